@@ -1,0 +1,73 @@
+"""The one exception hierarchy of Kansei Face.
+
+::
+
+    KanseiError
+    ├── DictionaryError      the WordNet source is missing, unreadable or malformed
+    ├── SpaceCacheError      a cached semantic space cannot be read (callers rebuild it)
+    ├── InputError           user input that cannot be processed (empty, not UTF-8, too large)
+    ├── LexiconError         an evaluation lexicon file that does not parse
+    ├── ProtocolError        a wire message that does not parse or has the wrong shape
+    │   └── MessageTooLarge  a wire message over the configured size limit
+    ├── ConfigError          a configuration file or flag that makes no sense
+    ├── FaceModelError       a face model file that does not parse
+    └── RecordingError       a recording that cannot be written or replayed
+
+Every error the command line can meet is a :class:`KanseiError`; ``kansei`` prints its
+message (never a traceback) and exits non-zero.
+"""
+
+from __future__ import annotations
+
+__all__ = [
+    "ConfigError",
+    "DictionaryError",
+    "FaceModelError",
+    "InputError",
+    "KanseiError",
+    "LexiconError",
+    "MessageTooLarge",
+    "ProtocolError",
+    "RecordingError",
+    "SpaceCacheError",
+]
+
+
+class KanseiError(Exception):
+    """Base class of every error Kansei Face raises on purpose."""
+
+
+class DictionaryError(KanseiError):
+    """The dictionary (WordNet database files) is missing or malformed."""
+
+
+class SpaceCacheError(KanseiError):
+    """A cached semantic space is corrupt or was built from other inputs."""
+
+
+class InputError(KanseiError):
+    """User input that cannot be processed."""
+
+
+class LexiconError(KanseiError):
+    """An evaluation lexicon that does not parse."""
+
+
+class ProtocolError(KanseiError):
+    """A wire message that does not parse or has the wrong shape."""
+
+
+class MessageTooLarge(ProtocolError):
+    """A wire message over the configured size limit."""
+
+
+class ConfigError(KanseiError):
+    """A configuration file or command-line flag that makes no sense."""
+
+
+class FaceModelError(KanseiError):
+    """A face model file that does not parse."""
+
+
+class RecordingError(KanseiError):
+    """A recording that cannot be written or replayed."""
