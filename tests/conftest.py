@@ -13,3 +13,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 
 os.environ.setdefault("KANSEI_CACHE_DIR", str(ROOT / ".pytest_cache" / "kansei-cache"))
+
+# Session-wide fixtures, one module per area (meaning: the paper model and WordNet;
+# pipeline: the text -> Expression pipeline; default_model: the shipped model).
+pytest_plugins = ["fixtures.meaning", "fixtures.pipeline", "fixtures.default_model"]

@@ -1,0 +1,53 @@
+"""``kansei bench``: measured figures as JSON (never asserted in tests).
+
+Each report lives beside the code it measures and returns a JSON-ready dict:
+``streamer.meaning.bench.report(args)`` and ``streamer.engine.bench.report(args)``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import json
+import sys
+from typing import Any
+
+from streamer.errors import ConfigError
+
+__all__ = ["register"]
+
+REPORTS: dict[str, str] = {
+    "meaning": "streamer.meaning.bench",
+    "engine": "streamer.engine.bench",
+}
+
+
+def register(subparsers: Any) -> None:
+    parser = subparsers.add_parser(
+        "bench",
+        help="measure speed and memory; prints JSON",
+        description="Measure speed and memory of the meaning model and the engine; prints JSON.",
+    )
+    parser.add_argument(
+        "reports",
+        nargs="*",
+        metavar="REPORT",
+        help=f"which reports to run ({', '.join(REPORTS)}); default all",
+    )
+    parser.add_argument("--quick", action="store_true", help="fewer repetitions (smoke run)")
+    parser.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    names = args.reports or list(REPORTS)
+    unknown = [name for name in names if name not in REPORTS]
+    if unknown:
+        raise ConfigError(f"unknown bench report {unknown[0]!r}; choose from {', '.join(REPORTS)}")
+    out: dict[str, Any] = {}
+    for name in names:
+        module = importlib.import_module(REPORTS[name])
+        print(f"kansei bench: running {name} ...", file=sys.stderr)
+        out[name] = module.report(args)
+    json.dump(out, sys.stdout, indent=2)
+    sys.stdout.write("\n")
+    return 0

@@ -1,0 +1,89 @@
+"""The interface between text processing and the meaning models.
+
+Text processing (:mod:`streamer.text`) turns a line into weighted :class:`Term` s; an
+:class:`EmotionModel` turns those into six non-negative correlations keyed by
+:data:`streamer.vocab.EMOTIONS` (the paper's ``fev``, eq. 7).
+
+Two models exist, chosen by name with :func:`load_model`:
+
+``paper``
+    The paper-faithful MMM (:mod:`streamer.meaning.paper`).
+``default``
+    The best-measuring model (:mod:`streamer.meaning.default`), still an MMM.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Protocol
+
+from streamer.errors import ConfigError
+
+__all__ = ["MODES", "EmotionModel", "Term", "load_model"]
+
+MODES: tuple[str, ...] = ("default", "paper")
+
+
+@dataclass(frozen=True, slots=True)
+class Term:
+    """One impression word of a context.
+
+    ``weight`` scales the word's contribution: 1 for a plain word, above 1 when intensified
+    ("very happy"), between 0 and 1 when softened ("slightly sad"), negative when negated
+    ("not happy").
+    """
+
+    lemma: str
+    weight: float = 1.0
+
+
+class EmotionModel(Protocol):
+    """What the pipeline needs from a meaning model."""
+
+    @property
+    def name(self) -> str:
+        """``"paper"`` or ``"default"``."""
+        ...
+
+    def lemmatize(self, token: str) -> str | None:
+        """The headword this model can score for ``token`` (lower-case), or None."""
+        ...
+
+    def correlations(self, terms: Sequence[Term]) -> Mapping[str, float]:
+        """Six non-negative correlations keyed by emotion name (eq. 7).
+
+        ``terms`` hold only lemmas for which :meth:`lemmatize` returned a headword.
+        Raises :class:`~streamer.errors.InputError` when ``terms`` is empty.
+        """
+        ...
+
+
+def load_model(
+    mode: str = "default",
+    *,
+    source: Path | None = None,
+    progress: bool = True,
+) -> EmotionModel:
+    """Load (building and caching on first use) the emotion model called ``mode``.
+
+    ``source`` is a WordNet database directory (default: the bundled WordNet 3.0);
+    ``progress`` shows a progress bar on stderr while a space is built.
+    """
+    loaders: dict[str, Callable[..., EmotionModel]] = {}
+    if mode == "paper":
+        from streamer.meaning.paper import load_paper_model
+
+        loaders[mode] = load_paper_model
+    elif mode == "default":
+        try:
+            from streamer.meaning.default import load_default_model
+        except ModuleNotFoundError as exc:  # until the default model lands
+            if exc.name != "streamer.meaning.default":
+                raise
+            from streamer.meaning.paper import load_paper_model as load_default_model
+        loaders[mode] = load_default_model
+    else:
+        raise ConfigError(f"unknown model mode {mode!r}; choose one of {', '.join(MODES)}")
+    return loaders[mode](source=source, progress=progress)
