@@ -1,0 +1,235 @@
+"""Expression synthesis, paper §3.2: correlations -> mix -> em -> g(em) -> au -> 0-1 intensity.
+
+All functions are pure and work on vectors in :data:`streamer.vocab.EMOTIONS` order.
+
+eq. (8)  ``mix_i = cn_i / sum_j cn_j * 100`` -- the emotion mix in percent. An all-zero input
+         (no word correlates with anything) gives an all-zero mix, never NaN.
+eq. (9)  ``em_i = mix_i if mix_i >= eps else 0`` -- weak emotions are dropped.
+eq. (10) the threshold. As printed, (10) averages the *raw* ``cn_j`` while (9) compares the
+         *percentages*; raw correlations are ~0.1 and percentages ~17, so the printed rule
+         would drop nothing. The paper's own argument (Case-1 vs Case-2: keep what is above
+         average) needs the mean of the normalised values, which is ``100/6`` whenever any
+         correlation is non-zero. ``removal="mean"`` implements that reading; ``"none"``
+         keeps everything (the paper's Experiment A baseline); ``"fixed"`` uses ``epsilon``
+         (percent) as the paper allows ("ε is not limited to eq. 10").
+eq. (17) ``g(x)_j = k * log_alpha(x_j) + 1`` for ``x_j > 0``, else 0 (Fechner's law).
+         For ``0 < x < alpha**(-1/k)`` (0.749 % at k=10, alpha=18) the formula goes negative:
+         the stimulus is below Fechner's threshold ``b`` and produces no sensation, so g is
+         clamped at 0 there. Wherever the formula is >= 0, g is exactly eq. (17).
+eq. (13) ``au = T . g(em)``.
+scaling  ``intensity = clip(au / g_max, 0, 1)`` with ``g_max = k * log_alpha(100) + 1``, the
+         sensation of one pure emotion at 100 %: a pure emotion drives its prototype AUs
+         (T cell 1.0) to exactly 1.0. Blends that stack several emotions on one AU can exceed
+         g_max and are clipped. ``facs = 5 * intensity`` (FACS 0-5), lettered A-E by
+         :func:`facs_letter`.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field, replace
+from types import MappingProxyType
+from typing import Any, Final
+
+import numpy as np
+import numpy.typing as npt
+
+from streamer.errors import ConfigError
+from streamer.expression.table import AUTable, default_table
+from streamer.vocab import AU_NAMES, EMOTIONS
+
+__all__ = [
+    "FACS_LETTERS",
+    "FACS_MAX",
+    "REMOVAL_RULES",
+    "Synthesis",
+    "SynthesisParams",
+    "facs_letter",
+    "g_max",
+    "normalise",
+    "remove_weak",
+    "sensation",
+    "synthesise",
+    "threshold",
+]
+
+Vector = npt.NDArray[np.float64]
+
+REMOVAL_RULES: Final[tuple[str, ...]] = ("mean", "none", "fixed")
+
+#: FACS intensity letters A (trace) .. E (maximum) for the steps 1..5 of the 0-5 scale.
+FACS_LETTERS: Final[str] = "ABCDE"
+FACS_MAX: Final[float] = 5.0
+
+
+@dataclass(frozen=True, slots=True)
+class SynthesisParams:
+    """The free parameters of §3.2: sensation volume ``k``, log base ``alpha`` (the paper's
+    panel chose k=10, alpha=18) and the weak-emotion removal rule (``epsilon`` in percent,
+    only for ``removal="fixed"``)."""
+
+    k: float = 10.0
+    alpha: float = 18.0
+    removal: str = "mean"
+    epsilon: float | None = None
+
+    def __post_init__(self) -> None:
+        if isinstance(self.k, bool) or not isinstance(self.k, int | float):
+            raise ConfigError(f"k must be a number, not {self.k!r}")
+        if isinstance(self.alpha, bool) or not isinstance(self.alpha, int | float):
+            raise ConfigError(f"alpha must be a number, not {self.alpha!r}")
+        if not (math.isfinite(self.k) and self.k > 0):
+            raise ConfigError(f"k (sensation volume) must be a finite number > 0, not {self.k}")
+        if not (math.isfinite(self.alpha) and self.alpha > 1):
+            raise ConfigError(f"alpha (log base) must be a finite number > 1, not {self.alpha}")
+        if self.removal not in REMOVAL_RULES:
+            raise ConfigError(
+                f"unknown removal rule {self.removal!r}; choose one of {', '.join(REMOVAL_RULES)}"
+            )
+        if self.removal == "fixed":
+            eps = self.epsilon
+            if eps is None:
+                raise ConfigError("removal 'fixed' needs epsilon (a threshold in percent)")
+            if isinstance(eps, bool) or not isinstance(eps, int | float):
+                raise ConfigError(f"epsilon must be a number, not {eps!r}")
+            if not (math.isfinite(eps) and 0 <= eps <= 100):
+                raise ConfigError(f"epsilon must be a percentage in [0, 100], not {eps}")
+        elif self.epsilon is not None:
+            raise ConfigError(
+                f"epsilon only applies to removal 'fixed' (removal is {self.removal!r})"
+            )
+
+    def with_changes(self, **changes: Any) -> SynthesisParams:
+        """A copy with ``changes``; switching away from ``fixed`` drops ``epsilon``."""
+        if changes.get("removal", "fixed") != "fixed" and "epsilon" not in changes:
+            changes["epsilon"] = None
+        unknown = sorted(set(changes) - {"k", "alpha", "removal", "epsilon"})
+        if unknown:
+            raise ConfigError(f"unknown synthesis parameter {unknown[0]!r}")
+        return replace(self, **changes)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"k": self.k, "alpha": self.alpha, "removal": self.removal, "epsilon": self.epsilon}
+
+
+def _vector(values: Sequence[float] | Vector, what: str) -> Vector:
+    vec = np.asarray(values, dtype=np.float64)
+    if vec.shape != (len(EMOTIONS),):
+        raise ValueError(f"{what} needs {len(EMOTIONS)} values, got shape {vec.shape}")
+    if not np.all(np.isfinite(vec)) or np.any(vec < 0):
+        raise ValueError(f"{what} must be finite and non-negative: {vec.tolist()}")
+    return vec
+
+
+def normalise(cn: Sequence[float] | Vector) -> Vector:
+    """eq. (8): correlations -> percentages summing to 100 (all zero stays all zero)."""
+    vec = _vector(cn, "correlations")
+    total = float(vec.sum())
+    if total <= 0.0:
+        return np.zeros(len(EMOTIONS), dtype=np.float64)
+    return vec / total * 100.0
+
+
+def threshold(mix: Sequence[float] | Vector, params: SynthesisParams) -> float:
+    """The ε of eq. (9) for this mix under ``params.removal`` (0 for ``none``)."""
+    if params.removal == "none":
+        return 0.0
+    if params.removal == "fixed":
+        assert params.epsilon is not None  # guaranteed by SynthesisParams
+        return float(params.epsilon)
+    return float(_vector(mix, "mix").mean())
+
+
+def remove_weak(mix: Sequence[float] | Vector, params: SynthesisParams) -> Vector:
+    """eq. (9)-(10): keep the emotions at or above the threshold, zero the rest."""
+    vec = _vector(mix, "mix")
+    if params.removal == "none":
+        return vec.copy()
+    eps = threshold(vec, params)
+    return np.where(vec >= eps, vec, 0.0)
+
+
+def sensation(x: Sequence[float] | Vector, k: float, alpha: float) -> Vector:
+    """eq. (17), Fechner's sensation operator, clamped at 0 below the threshold."""
+    if not (math.isfinite(k) and k > 0):
+        raise ConfigError(f"k (sensation volume) must be a finite number > 0, not {k}")
+    if not (math.isfinite(alpha) and alpha > 1):
+        raise ConfigError(f"alpha (log base) must be a finite number > 1, not {alpha}")
+    vec = np.asarray(x, dtype=np.float64)
+    out = np.zeros_like(vec)
+    positive = vec > 0
+    out[positive] = k * np.log(vec[positive]) / math.log(alpha) + 1.0
+    return np.maximum(out, 0.0)
+
+
+def g_max(params: SynthesisParams) -> float:
+    """Sensation of a single emotion at 100 %: ``k * log_alpha(100) + 1``."""
+    return params.k * math.log(100.0) / math.log(params.alpha) + 1.0
+
+
+def facs_letter(facs: float) -> str:
+    """FACS intensity letter for a value on the 0-5 scale.
+
+    The bands are centred on the steps: [0.5, 1.5) A, [1.5, 2.5) B, [2.5, 3.5) C,
+    [3.5, 4.5) D, [4.5, 5] E; below 0.5 the AU is not scored ("").
+    """
+    if not math.isfinite(facs) or facs < 0.5:
+        return ""
+    step = min(math.floor(facs + 0.5), len(FACS_LETTERS))
+    return FACS_LETTERS[step - 1]
+
+
+def _by(names: Sequence[str], values: Vector) -> Mapping[str, float]:
+    return MappingProxyType({n: float(v) for n, v in zip(names, values, strict=True)})
+
+
+@dataclass(frozen=True, eq=False)
+class Synthesis:
+    """Every intermediate of §3.2 for one set of correlations, keyed by name."""
+
+    correlations: Mapping[str, float]
+    mix: Mapping[str, float]
+    em: Mapping[str, float]
+    g: Mapping[str, float]
+    au: Mapping[str, float]
+    intensity: Mapping[str, float]
+    epsilon: float
+    params: SynthesisParams = field(default_factory=SynthesisParams)
+
+    @property
+    def facs(self) -> Mapping[str, float]:
+        return MappingProxyType({n: FACS_MAX * v for n, v in self.intensity.items()})
+
+
+def synthesise(
+    correlations: Mapping[str, float] | Sequence[float] | Vector,
+    params: SynthesisParams | None = None,
+    table: AUTable | None = None,
+) -> Synthesis:
+    """Run eq. (8), (9)-(10), (17), (13) and the 0-1 scaling."""
+    params = params or SynthesisParams()
+    table = table or default_table()
+    if isinstance(correlations, Mapping):
+        missing = [e for e in EMOTIONS if e not in correlations]
+        if missing:
+            raise ValueError(f"correlations lack {', '.join(missing)}")
+        cn = _vector([correlations[e] for e in EMOTIONS], "correlations")
+    else:
+        cn = _vector(correlations, "correlations")
+    mix = normalise(cn)
+    eps = threshold(mix, params)
+    em = remove_weak(mix, params)
+    g = sensation(em, params.k, params.alpha)
+    au = table.matrix @ g
+    intensity = np.clip(au / g_max(params), 0.0, 1.0)
+    return Synthesis(
+        correlations=_by(EMOTIONS, cn),
+        mix=_by(EMOTIONS, mix),
+        em=_by(EMOTIONS, em),
+        g=_by(EMOTIONS, g),
+        au=_by(AU_NAMES, au),
+        intensity=_by(AU_NAMES, intensity),
+        epsilon=eps,
+        params=params,
+    )
