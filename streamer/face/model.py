@@ -1,0 +1,419 @@
+"""The face model: a neutral 2-D face and how each Action Unit moves it.
+
+The model is data (``web_viewer/face_model.json``); the browser viewer and the OpenCV renderer
+both read that one file, so the two faces cannot drift apart. Coordinates are normalised
+(face centre at 0, 0; y grows downwards); the ``viewbox`` says which rectangle a renderer fits
+to its canvas.
+
+Posing is linear: every AU carries the displacement of named points at full intensity, and
+a pose is the neutral points plus ``sum(intensity * displacement)``. Shading features (forehead
+wrinkles, nasolabial furrows, crow's feet, ...) are named *overlays* whose opacity is
+``clamp(sum(intensity * weight), 0, 1)``. After displacement, *constraints* keep upper lids
+and upper lips from crossing the lower ones (so a blink during a wide-eyed surprise closes the
+eye instead of turning it inside out).
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+from typing import Any, Final
+
+import numpy as np
+import numpy.typing as npt
+
+from streamer.errors import FaceModelError
+from streamer.vocab import AU_NAMES
+
+__all__ = [
+    "DEFAULT_MODEL_RESOURCE",
+    "SHAPE_KINDS",
+    "AUAction",
+    "Constraint",
+    "FaceModel",
+    "Pose",
+    "Shape",
+    "clean_au",
+    "default_model",
+    "load_face_model",
+    "parse_face_model",
+]
+
+log = logging.getLogger(__name__)
+
+#: The file both renderers read (inside the ``web_viewer`` package).
+DEFAULT_MODEL_RESOURCE: Final[str] = "face_model.json"
+FORMAT_NAME: Final[str] = "kansei-face-model"
+SHAPE_KINDS: Final[frozenset[str]] = frozenset({"path", "circle"})
+
+FloatArray = npt.NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class Shape:
+    """One drawable element, painted in file order."""
+
+    name: str
+    kind: str  # "path" (open or closed polyline through named points) or "circle"
+    points: tuple[str, ...] = ()
+    center: str | None = None
+    radius: float = 0.0
+    closed: bool = False
+    smooth: bool = False
+    fill: str | None = None
+    stroke: str | None = None
+    width: float = 0.0
+    opacity: float = 1.0
+    overlay: str | None = None  # opacity also scaled by this overlay's activation
+    clip: str | None = None  # name of an earlier closed path this shape is clipped to
+    blur: float = 0.0  # soft edge, in model units
+
+
+@dataclass(frozen=True)
+class AUAction:
+    """What one Action Unit does at full intensity."""
+
+    au: str
+    name: str
+    facs: str
+    moves: Mapping[str, tuple[float, float]]
+    overlays: Mapping[str, float]
+
+
+@dataclass(frozen=True)
+class Constraint:
+    """``point`` may not end up below ``not_below`` (larger y)."""
+
+    point: str
+    not_below: str
+
+
+@dataclass(frozen=True)
+class Pose:
+    """The face at one set of AU intensities."""
+
+    points: Mapping[str, tuple[float, float]]
+    overlays: Mapping[str, float]
+
+
+@dataclass(frozen=True)
+class FaceModel:
+    point_names: tuple[str, ...]
+    neutral: FloatArray = field(repr=False)  # (n_points, 2)
+    shapes: tuple[Shape, ...]
+    overlays: Mapping[str, str]
+    constraints: tuple[Constraint, ...]
+    aus: Mapping[str, AUAction]
+    viewbox: tuple[float, float, float, float]
+    background: str
+    samples_per_segment: int
+    source: str
+
+    def index(self, point: str) -> int:
+        return self.point_names.index(point)
+
+    def pose_array(self, au: Mapping[str, Any]) -> tuple[FloatArray, dict[str, float]]:
+        """Point coordinates (n_points, 2) and overlay opacities for ``au`` (cleaned first)."""
+        levels = clean_au(au)
+        pts = self.neutral.copy()
+        index = {name: i for i, name in enumerate(self.point_names)}
+        activation = dict.fromkeys(self.overlays, 0.0)
+        for name, level in levels.items():
+            if level <= 0.0:
+                continue
+            action = self.aus.get(name)
+            if action is None:
+                continue
+            for point, (dx, dy) in action.moves.items():
+                row = index[point]
+                pts[row, 0] += level * dx
+                pts[row, 1] += level * dy
+            for overlay, weight in action.overlays.items():
+                activation[overlay] += level * weight
+        for c in self.constraints:
+            upper, lower = index[c.point], index[c.not_below]
+            if pts[upper, 1] > pts[lower, 1]:
+                pts[upper, 1] = pts[lower, 1]
+        return pts, {k: min(1.0, max(0.0, v)) for k, v in activation.items()}
+
+    def pose(self, au: Mapping[str, Any]) -> Pose:
+        pts, overlays = self.pose_array(au)
+        points = {n: (float(pts[i, 0]), float(pts[i, 1])) for i, n in enumerate(self.point_names)}
+        return Pose(points=points, overlays=overlays)
+
+
+def clean_au(au: Mapping[str, Any]) -> dict[str, float]:
+    """Every AU in AU_NAMES with a finite 0-1 value; bad values clamped, unknowns dropped.
+
+    Missing AUs are 0 (neutral); NaN / non-numbers are 0; values outside 0-1 are clamped.
+    Keys may be ``"AU12"``, ``"au12"``, ``"12"`` or ``12``.
+    """
+    out = dict.fromkeys(AU_NAMES, 0.0)
+    for key, value in au.items():
+        name = _au_key(key)
+        if name is None:
+            log.debug("ignoring unknown AU %r", key)
+            continue
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            log.debug("ignoring non-numeric value for %s: %r", name, value)
+            continue
+        number = float(value)
+        if math.isnan(number):
+            continue
+        out[name] = min(1.0, max(0.0, number))
+    return out
+
+
+def _au_key(key: object) -> str | None:
+    if isinstance(key, bool):
+        return None
+    if isinstance(key, int):
+        text = str(key)
+    elif isinstance(key, str):
+        text = key.strip().upper()
+        text = text.removeprefix("AU")
+    else:
+        return None
+    if not text.isdigit():
+        return None
+    name = f"AU{int(text):02d}"
+    return name if name in AU_NAMES else None
+
+
+# -- loading and validation -------------------------------------------------------------------
+
+
+def default_model() -> FaceModel:
+    """The shipped model (``web_viewer/face_model.json``), parsed once per process."""
+    global _DEFAULT
+    if _DEFAULT is None:
+        text = resources.files("web_viewer").joinpath(DEFAULT_MODEL_RESOURCE).read_text("utf-8")
+        _DEFAULT = parse_face_model(text, origin="web_viewer/face_model.json")
+    return _DEFAULT
+
+
+_DEFAULT: FaceModel | None = None
+
+
+def load_face_model(path: str | Path | None = None) -> FaceModel:
+    """Load and validate a face model file; ``None`` means the shipped one."""
+    if path is None:
+        return default_model()
+    p = Path(path)
+    try:
+        text = p.read_text("utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise FaceModelError(f"cannot read face model {p}: {exc}") from exc
+    return parse_face_model(text, origin=str(p))
+
+
+def parse_face_model(text: str, origin: str = "<face model>") -> FaceModel:
+    """Parse JSON text into a :class:`FaceModel`; any problem -> FaceModelError naming it."""
+    try:
+        raw = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise FaceModelError(
+            f"{origin}: not valid JSON (line {exc.lineno}, column {exc.colno}: {exc.msg})"
+        ) from exc
+    return _Validator(origin).model(raw)
+
+
+class _Validator:
+    """Checks the document shape and cross references; errors say where (a JSON path)."""
+
+    def __init__(self, origin: str) -> None:
+        self.origin = origin
+
+    def fail(self, where: str, message: str) -> FaceModelError:
+        return FaceModelError(f"{self.origin}: {where}: {message}")
+
+    def obj(self, value: object, where: str) -> dict[str, Any]:
+        if not isinstance(value, dict):
+            raise self.fail(where, f"expected an object, got {type(value).__name__}")
+        return value
+
+    def num(self, value: object, where: str) -> float:
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise self.fail(where, f"expected a number, got {value!r}")
+        if not math.isfinite(value):
+            raise self.fail(where, "number must be finite")
+        return float(value)
+
+    def string(self, value: object, where: str) -> str:
+        if not isinstance(value, str) or not value:
+            raise self.fail(where, f"expected a non-empty string, got {value!r}")
+        return value
+
+    def pair(self, value: object, where: str) -> tuple[float, float]:
+        if not isinstance(value, list) or len(value) != 2:
+            raise self.fail(where, f"expected [x, y], got {value!r}")
+        return self.num(value[0], f"{where}[0]"), self.num(value[1], f"{where}[1]")
+
+    def colour(self, value: object, where: str) -> str:
+        text = self.string(value, where)
+        if len(text) != 7 or text[0] != "#" or any(c not in "0123456789abcdefABCDEF" for c in text[1:]):
+            raise self.fail(where, f"expected a colour like '#a1b2c3', got {text!r}")
+        return text.lower()
+
+    def model(self, raw: object) -> FaceModel:
+        doc = self.obj(raw, "$")
+        if doc.get("format") != FORMAT_NAME:
+            raise self.fail("$.format", f"expected {FORMAT_NAME!r}, got {doc.get('format')!r}")
+        if doc.get("version") != 1:
+            raise self.fail("$.version", f"unsupported version {doc.get('version')!r} (know 1)")
+        coords = self.obj(doc.get("coordinates"), "$.coordinates")
+        vb = coords.get("viewbox")
+        if not isinstance(vb, list) or len(vb) != 4:
+            raise self.fail("$.coordinates.viewbox", "expected [x, y, width, height]")
+        viewbox = tuple(self.num(v, f"$.coordinates.viewbox[{i}]") for i, v in enumerate(vb))
+        if viewbox[2] <= 0 or viewbox[3] <= 0:
+            raise self.fail("$.coordinates.viewbox", "width and height must be positive")
+        curve = self.obj(doc.get("curve", {"samples_per_segment": 8}), "$.curve")
+        samples = curve.get("samples_per_segment", 8)
+        if not isinstance(samples, int) or isinstance(samples, bool) or not 1 <= samples <= 64:
+            raise self.fail("$.curve.samples_per_segment", "expected an integer 1-64")
+
+        raw_points = self.obj(doc.get("points"), "$.points")
+        if not raw_points:
+            raise self.fail("$.points", "no points")
+        names = tuple(raw_points)
+        neutral = np.array(
+            [self.pair(raw_points[n], f"$.points.{n}") for n in names], dtype=np.float64
+        )
+        known = set(names)
+
+        overlays_raw = self.obj(doc.get("overlays", {}), "$.overlays")
+        overlays = {k: self.string(v, f"$.overlays.{k}") for k, v in overlays_raw.items()}
+
+        shapes_raw = doc.get("shapes")
+        if not isinstance(shapes_raw, list) or not shapes_raw:
+            raise self.fail("$.shapes", "expected a non-empty list")
+        shapes: list[Shape] = []
+        closed_paths: set[str] = set()
+        for i, item in enumerate(shapes_raw):
+            shape = self.shape(item, f"$.shapes[{i}]", known, overlays, closed_paths)
+            if shape.kind == "path" and shape.closed:
+                closed_paths.add(shape.name)
+            shapes.append(shape)
+        if len({s.name for s in shapes}) != len(shapes):
+            raise self.fail("$.shapes", "shape names must be unique")
+
+        constraints: list[Constraint] = []
+        for i, item in enumerate(doc.get("constraints", [])):
+            c = self.obj(item, f"$.constraints[{i}]")
+            point = self.ref(c.get("point"), f"$.constraints[{i}].point", known)
+            below = self.ref(c.get("not_below"), f"$.constraints[{i}].not_below", known)
+            constraints.append(Constraint(point, below))
+
+        aus_raw = self.obj(doc.get("aus"), "$.aus")
+        missing = [au for au in AU_NAMES if au not in aus_raw]
+        if missing:
+            raise self.fail("$.aus", f"missing AUs {', '.join(missing)}")
+        aus: dict[str, AUAction] = {}
+        for au, spec in aus_raw.items():
+            if au not in AU_NAMES:
+                raise self.fail(f"$.aus.{au}", f"unknown AU (known: {', '.join(AU_NAMES)})")
+            aus[au] = self.action(au, spec, known, overlays)
+
+        background = self.colour(doc.get("background", "#000000"), "$.background")
+        return FaceModel(
+            point_names=names,
+            neutral=neutral,
+            shapes=tuple(shapes),
+            overlays=overlays,
+            constraints=tuple(constraints),
+            aus=aus,
+            viewbox=(viewbox[0], viewbox[1], viewbox[2], viewbox[3]),
+            background=background,
+            samples_per_segment=samples,
+            source=str(doc.get("source", "")),
+        )
+
+    def ref(self, value: object, where: str, known: set[str]) -> str:
+        name = self.string(value, where)
+        if name not in known:
+            raise self.fail(where, f"unknown point {name!r}")
+        return name
+
+    def shape(
+        self,
+        item: object,
+        where: str,
+        known: set[str],
+        overlays: Mapping[str, str],
+        closed_paths: set[str],
+    ) -> Shape:
+        s = self.obj(item, where)
+        name = self.string(s.get("name"), f"{where}.name")
+        kind = s.get("kind")
+        if kind not in SHAPE_KINDS:
+            raise self.fail(f"{where}.kind", f"expected one of {sorted(SHAPE_KINDS)}, got {kind!r}")
+        fill = self.colour(s["fill"], f"{where}.fill") if "fill" in s else None
+        stroke = self.colour(s["stroke"], f"{where}.stroke") if "stroke" in s else None
+        if fill is None and stroke is None:
+            raise self.fail(where, "a shape needs a fill or a stroke")
+        width = self.num(s.get("width", 0.0), f"{where}.width")
+        if stroke is not None and width <= 0:
+            raise self.fail(f"{where}.width", "a stroked shape needs a positive width")
+        opacity = self.num(s.get("opacity", 1.0), f"{where}.opacity")
+        if not 0.0 <= opacity <= 1.0:
+            raise self.fail(f"{where}.opacity", "must be within 0-1")
+        overlay = s.get("overlay")
+        if overlay is not None and overlay not in overlays:
+            raise self.fail(f"{where}.overlay", f"unknown overlay {overlay!r}")
+        clip = s.get("clip")
+        if clip is not None and clip not in closed_paths:
+            raise self.fail(f"{where}.clip", f"{clip!r} is not an earlier closed path")
+        blur = self.num(s.get("blur", 0.0), f"{where}.blur")
+        if kind == "path":
+            pts = s.get("points")
+            if not isinstance(pts, list) or len(pts) < 2:
+                raise self.fail(f"{where}.points", "a path needs at least two points")
+            points = tuple(self.ref(p, f"{where}.points[{j}]", known) for j, p in enumerate(pts))
+            closed = bool(s.get("closed", False))
+            if fill is not None and not closed:
+                raise self.fail(where, "only closed paths can be filled")
+            return Shape(
+                name, kind, points=points, closed=closed, smooth=bool(s.get("smooth", False)),
+                fill=fill, stroke=stroke, width=width, opacity=opacity, overlay=overlay,
+                clip=clip, blur=blur,
+            )
+        center = self.ref(s.get("center"), f"{where}.center", known)
+        radius = self.num(s.get("radius"), f"{where}.radius")
+        if radius <= 0:
+            raise self.fail(f"{where}.radius", "must be positive")
+        return Shape(
+            name, kind, center=center, radius=radius, fill=fill, stroke=stroke, width=width,
+            opacity=opacity, overlay=overlay, clip=clip, blur=blur,
+        )
+
+    def action(
+        self, au: str, spec: object, known: set[str], overlays: Mapping[str, str]
+    ) -> AUAction:
+        where = f"$.aus.{au}"
+        s = self.obj(spec, where)
+        moves_raw = self.obj(s.get("moves", {}), f"{where}.moves")
+        moves = {
+            self.ref(p, f"{where}.moves", known): self.pair(d, f"{where}.moves.{p}")
+            for p, d in moves_raw.items()
+        }
+        ovs_raw = self.obj(s.get("overlays", {}), f"{where}.overlays")
+        ovs: dict[str, float] = {}
+        for name, weight in ovs_raw.items():
+            if name not in overlays:
+                raise self.fail(f"{where}.overlays", f"unknown overlay {name!r}")
+            ovs[name] = self.num(weight, f"{where}.overlays.{name}")
+        if not moves and not ovs:
+            raise self.fail(where, "an AU must move points or drive an overlay")
+        return AUAction(
+            au=au,
+            name=self.string(s.get("name"), f"{where}.name"),
+            facs=self.string(s.get("facs"), f"{where}.facs"),
+            moves=moves,
+            overlays=ovs,
+        )
