@@ -1,0 +1,51 @@
+"""The seams every adapter plugs into: outputs receive frames, inputs push text events.
+
+Adding an avatar protocol (VMC, VRChat OSC, VTube Studio) means writing one more
+:class:`Output`; adding a chat source (Twitch/IRC) means one more :class:`Input` that calls
+the sink with :class:`~streamer.engine.frame.TextEvent` s. The engine knows neither.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from typing import Any, Protocol
+
+from streamer.engine.frame import AcceptedEvent, Frame, TextEvent
+from streamer.vocab import AU_NAMES, EMOTIONS
+
+__all__ = ["EngineInfo", "EventSink", "Input", "Output"]
+
+
+@dataclass(frozen=True, slots=True)
+class EngineInfo:
+    """What an output needs to know before the first frame (hello message, file header)."""
+
+    fps: float
+    params: Mapping[str, Any] = field(default_factory=dict)
+    animation: Mapping[str, Any] = field(default_factory=dict)
+    au_names: tuple[str, ...] = AU_NAMES
+    emotions: tuple[str, ...] = EMOTIONS
+
+
+#: Called by inputs with each event; returns the accepted event, or None if it was coalesced.
+EventSink = Callable[[TextEvent], AcceptedEvent | None]
+
+
+class Output(Protocol):
+    async def start(self, info: EngineInfo) -> None: ...
+
+    def send_frame(self, frame: Frame) -> None:
+        """Called once per frame inside the tick: must not block (queue or drop instead)."""
+
+    def send_event(self, event: AcceptedEvent) -> None:
+        """Called once per accepted text event."""
+
+    async def close(self) -> None: ...
+
+
+class Input(Protocol):
+    async def start(self, sink: EventSink) -> None:
+        """Begin delivering events to ``sink`` (returns once listening)."""
+
+    async def close(self) -> None: ...
