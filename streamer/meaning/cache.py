@@ -1,0 +1,243 @@
+"""On-disk cache of built semantic spaces.
+
+A space is built once and stored under the per-user cache directory
+(``platformdirs.user_cache_dir("kansei-face")``, or ``$KANSEI_CACHE_DIR``) in a directory
+named ``<name>-<key>``, where ``key`` hashes everything the space depends on (dictionary
+source path and file sizes/mtimes, vocabulary, negation rule, format version: whatever the
+caller puts in ``params``).
+
+Layout of one entry: uncompressed ``.npy`` files (M as CSR ``data``/``indices``/``indptr``,
+the basis Q, the eigenvalues, the headwords as one UTF-8 string joined by newlines, and any
+``extras`` arrays the caller adds) plus ``meta.json`` written last, which records the
+parameters, the basic words, the build time and a CRC-32 and shape of every array. Loading
+checks all of them; a missing, truncated or corrupt entry raises
+:class:`~streamer.errors.SpaceCacheError`, which :func:`load_or_build` turns into a warning
+and a rebuild (never a crash). Entries are written to a temporary directory and renamed into
+place, so concurrent builders never see half an entry.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import logging
+import os
+import shutil
+import tempfile
+import time
+import zlib
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Final
+
+import numpy as np
+import platformdirs
+from scipy import sparse
+
+from streamer.errors import SpaceCacheError
+from streamer.meaning.space import SemanticSpace
+
+__all__ = [
+    "CACHE_FORMAT",
+    "ENV_CACHE_DIR",
+    "BuiltSpace",
+    "LoadedSpace",
+    "cache_key",
+    "cache_root",
+    "entry_path",
+    "entry_size",
+    "load_or_build",
+    "load_space",
+    "save_space",
+]
+
+ENV_CACHE_DIR: Final = "KANSEI_CACHE_DIR"
+#: Bump when the on-disk layout changes; old entries are then simply never found.
+CACHE_FORMAT: Final = 1
+_META: Final = "meta.json"
+_CORE_ARRAYS: Final = ("m_data", "m_indices", "m_indptr", "basis", "eigenvalues", "headwords")
+
+logger = logging.getLogger(__name__)
+
+
+def cache_root() -> Path:
+    """``$KANSEI_CACHE_DIR`` or the per-user cache directory of kansei-face."""
+    override = os.environ.get(ENV_CACHE_DIR)
+    if override:
+        return Path(override).expanduser()
+    return Path(platformdirs.user_cache_dir("kansei-face"))
+
+
+def cache_key(params: Mapping[str, Any]) -> str:
+    """A short stable hash of JSON-ready ``params``."""
+    blob = json.dumps({"format": CACHE_FORMAT, **params}, sort_keys=True, default=str)
+    return hashlib.sha256(blob.encode()).hexdigest()[:16]
+
+
+def entry_path(name: str, params: Mapping[str, Any], root: Path | None = None) -> Path:
+    return (root or cache_root()) / f"{name}-{cache_key(params)}"
+
+
+def entry_size(path: Path) -> int:
+    """Bytes on disk of one entry."""
+    return sum(p.stat().st_size for p in path.iterdir() if p.is_file()) if path.is_dir() else 0
+
+
+@dataclass(frozen=True, slots=True)
+class BuiltSpace:
+    """What a builder returns: the space, extra arrays to store, extra JSON metadata."""
+
+    space: SemanticSpace
+    extras: Mapping[str, np.ndarray] = field(default_factory=dict)
+    info: Mapping[str, Any] = field(default_factory=dict)
+
+
+@dataclass(frozen=True, slots=True)
+class LoadedSpace:
+    """A space from the cache (or just built), with where it lives and how it was made."""
+
+    space: SemanticSpace
+    extras: Mapping[str, np.ndarray]
+    meta: Mapping[str, Any]
+    path: Path
+    built: bool
+    load_seconds: float
+
+
+def _crc(array: np.ndarray) -> int:
+    return zlib.crc32(np.ascontiguousarray(array).view(np.uint8).ravel().data)
+
+
+def _arrays_of(space: SemanticSpace) -> dict[str, np.ndarray]:
+    joined = "\n".join(space.headwords).encode("utf-8")
+    return {
+        "m_data": np.ascontiguousarray(space.matrix.data, dtype=np.float64),
+        "m_indices": np.ascontiguousarray(space.matrix.indices, dtype=np.int32),
+        "m_indptr": np.ascontiguousarray(space.matrix.indptr, dtype=np.int64),
+        "basis": np.ascontiguousarray(space.basis, dtype=np.float64),
+        "eigenvalues": np.ascontiguousarray(space.eigenvalues, dtype=np.float64),
+        "headwords": np.frombuffer(joined, dtype=np.uint8),
+    }
+
+
+def save_space(
+    path: Path,
+    built: BuiltSpace,
+    params: Mapping[str, Any],
+    build_seconds: float,
+) -> None:
+    """Write one entry atomically (temporary directory, then rename into ``path``).
+
+    If another process already put an entry at ``path`` the new one is discarded.
+    """
+    path.parent.mkdir(parents=True, exist_ok=True)
+    arrays = _arrays_of(built.space)
+    for name, array in built.extras.items():
+        if name in arrays:
+            raise SpaceCacheError(f"extra array name {name!r} is reserved")
+        arrays[name] = np.ascontiguousarray(array)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{path.name}.", dir=path.parent))
+    try:
+        for name, array in arrays.items():
+            np.save(tmp / f"{name}.npy", array, allow_pickle=False)
+        meta = {
+            "format": CACHE_FORMAT,
+            "params": dict(params),
+            "basic_words": list(built.space.basic_words),
+            "shape": list(built.space.matrix.shape),
+            "rank": built.space.rank,
+            "build_seconds": build_seconds,
+            "info": dict(built.info),
+            "extras": sorted(built.extras),
+            "arrays": {
+                name: {"crc32": _crc(a), "shape": list(a.shape), "dtype": a.dtype.str}
+                for name, a in arrays.items()
+            },
+        }
+        (tmp / _META).write_text(json.dumps(meta, default=str), encoding="utf-8")
+        if path.exists():
+            trash = Path(tempfile.mkdtemp(prefix=f".{path.name}.old.", dir=path.parent))
+            os.replace(path, trash / "entry")
+            shutil.rmtree(trash, ignore_errors=True)
+        try:
+            os.rename(tmp, path)
+        except OSError:
+            if not (path / _META).is_file():
+                raise
+            logger.info("another process cached %s first; keeping its entry", path)
+    except OSError as exc:
+        raise SpaceCacheError(f"cannot write the space cache {path}: {exc}") from exc
+    finally:
+        if tmp.exists():
+            shutil.rmtree(tmp, ignore_errors=True)
+
+
+def _load_array(path: Path, name: str, expected: Mapping[str, Any]) -> np.ndarray:
+    array = np.load(path / f"{name}.npy", allow_pickle=False)
+    if list(array.shape) != list(expected["shape"]) or array.dtype.str != expected["dtype"]:
+        raise SpaceCacheError(f"cached array {name} has the wrong shape or type")
+    if _crc(array) != int(expected["crc32"]):
+        raise SpaceCacheError(f"cached array {name} is corrupt (checksum mismatch)")
+    loaded: np.ndarray = array
+    return loaded
+
+
+def load_space(path: Path) -> tuple[SemanticSpace, dict[str, np.ndarray], dict[str, Any]]:
+    """Read one entry, verifying it; raises :class:`SpaceCacheError` if anything is off."""
+    try:
+        meta = json.loads((path / _META).read_text(encoding="utf-8"))
+        if meta.get("format") != CACHE_FORMAT:
+            raise SpaceCacheError(f"cache entry {path} has another format")
+        specs: Mapping[str, Any] = meta["arrays"]
+        arrays = {name: _load_array(path, name, specs[name]) for name in specs}
+        m, n = meta["shape"]
+        matrix = sparse.csr_matrix(
+            (arrays["m_data"], arrays["m_indices"], arrays["m_indptr"]), shape=(m, n)
+        )
+        headwords = tuple(arrays["headwords"].tobytes().decode("utf-8").split("\n"))
+        space = SemanticSpace(
+            headwords=headwords if m else (),
+            basic_words=tuple(meta["basic_words"]),
+            matrix=matrix,
+            basis=arrays["basis"],
+            eigenvalues=arrays["eigenvalues"],
+        )
+    except SpaceCacheError:
+        raise
+    except (OSError, ValueError, KeyError, TypeError, UnicodeDecodeError, EOFError) as exc:
+        raise SpaceCacheError(f"cache entry {path} is unreadable: {exc}") from exc
+    extras = {name: arrays[name] for name in meta.get("extras", [])}
+    return space, extras, meta
+
+
+def load_or_build(
+    name: str,
+    params: Mapping[str, Any],
+    builder: Callable[[], BuiltSpace],
+    *,
+    force: bool = False,
+    root: Path | None = None,
+) -> LoadedSpace:
+    """The cached space ``name`` for ``params``, building (and caching) it when needed.
+
+    A corrupt entry is reported with a warning and rebuilt. ``force`` rebuilds regardless.
+    """
+    path = entry_path(name, params, root)
+    if not force and (path / _META).is_file():
+        start = time.perf_counter()
+        try:
+            space, extras, meta = load_space(path)
+        except SpaceCacheError as exc:
+            logger.warning("%s; rebuilding the space", exc)
+        else:
+            return LoadedSpace(space, extras, meta, path, False, time.perf_counter() - start)
+    elif not force and path.exists():
+        logger.warning("cache entry %s is incomplete; rebuilding the space", path)
+    start = time.perf_counter()
+    built = builder()
+    build_seconds = time.perf_counter() - start
+    save_space(path, built, params, build_seconds)
+    start = time.perf_counter()
+    space, extras, meta = load_space(path)
+    return LoadedSpace(space, extras, meta, path, True, time.perf_counter() - start)

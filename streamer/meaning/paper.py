@@ -1,0 +1,342 @@
+"""The paper-faithful emotion model: MMM over WordNet definitions (paper §2, eq. 7).
+
+Rows of M (see :mod:`streamer.meaning.space` for the space itself):
+
+* **Headwords** are all WordNet lemmas (multiword ones with underscores, ``ice_cream``).
+* A headword's row holds the basic words (:mod:`streamer.meaning.vocabulary`) used in the
+  *definitions* of all its synsets (all parts of speech; the quoted usage examples are left
+  out, as the paper used definitions). Each definition word counts as its
+  :func:`~streamer.meaning.vocabulary.canonical_lemma` (morphy).
+* **Negation rule** (:func:`gloss_row`): a cue word (:data:`NEGATION_CUES`: not, no, never,
+  without, lacking, nor, neither, non, cannot, nothing) puts the next
+  :data:`NEGATION_WINDOW` = 3 content words (function words do not count) in a negated
+  sense; punctuation and "but" end the scope early. A basic word used only in a negated
+  sense gets −1; one used affirmatively anywhere gets +1 (affirmative wins). Prefixed
+  negatives ("unhappy") are left alone: they are headwords in their own right.
+* A headword that is itself a basic word has +1 in its own column.
+
+The model (:class:`PaperModel`, name ``"paper"``): the six candidates are the rows of the
+emotion words (``happiness`` … ``sadness``) mapped into the space (precomputed); a context's
+terms are mapped, weighted (:class:`~streamer.meaning.model.Term` weight) into the semantic
+centre G⁺, the subspace Λ = {j : G⁺_j > ε_s} is selected, and each candidate's published
+correlation η (eq. 7's ``cnᵢ``) is returned.
+
+The space is cached (:mod:`streamer.meaning.cache`) keyed by the dictionary files and these
+parameters; the first build shows a tqdm progress bar on stderr.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Final
+
+import numpy as np
+from scipy import sparse
+from tqdm import tqdm
+
+from streamer.errors import InputError, SpaceCacheError
+from streamer.meaning.cache import BuiltSpace, LoadedSpace, load_or_build
+from streamer.meaning.model import Term
+from streamer.meaning.space import (
+    DEFAULT_EPSILON_S,
+    FloatArray,
+    SemanticSpace,
+    build_space,
+    correlation,
+    select_subspace,
+    semantic_centre,
+)
+from streamer.meaning.vocabulary import (
+    DEFAULT_SIZE,
+    DEFAULT_VOCABULARY,
+    NEGATION_CUES,
+    STOPWORDS,
+    Vocabulary,
+    canonical_lemma,
+    gloss_tokens,
+    make_vocabulary,
+)
+from streamer.meaning.wordnet import (
+    POS_ORDER,
+    WordNet,
+    apply_morphy,
+    find_wordnet_dir,
+    load_wordnet,
+    source_fingerprint,
+)
+from streamer.vocab import EMOTIONS
+
+__all__ = [
+    "NEGATION_BREAKS",
+    "NEGATION_WINDOW",
+    "PAPER_SPACE",
+    "SPACE_VERSION",
+    "ContextScore",
+    "PaperModel",
+    "build_paper_space",
+    "gloss_matrix",
+    "gloss_row",
+    "load_paper_model",
+    "load_paper_space",
+    "paper_space_params",
+]
+
+PAPER_SPACE: Final = "paper"
+#: Bump when the row construction changes (part of the cache key).
+SPACE_VERSION: Final = 1
+NEGATION_WINDOW: Final = 3
+NEGATION_BREAKS: Final[frozenset[str]] = frozenset({",", ";", ":", ".", "(", ")", "but"})
+
+logger = logging.getLogger(__name__)
+
+
+def gloss_row(
+    tokens: Iterable[str],
+    vocabulary: Vocabulary,
+    lemma_of: Callable[[str], str | None],
+    window: int = NEGATION_WINDOW,
+) -> dict[int, float]:
+    """Basic-word column -> +1 / −1 for one definition (see the module docstring's rule)."""
+    row: dict[int, float] = {}
+    scope = 0
+    for token in tokens:
+        if token in NEGATION_CUES:
+            scope = window
+            continue
+        if token in NEGATION_BREAKS or not token[0].isalpha():
+            if token in NEGATION_BREAKS:
+                scope = 0
+            continue
+        if token in STOPWORDS:
+            continue
+        negated = scope > 0
+        scope = max(scope - 1, 0)
+        lemma = lemma_of(token)
+        column = None if lemma is None else vocabulary.get(lemma)
+        if column is None:
+            continue
+        if negated:
+            row.setdefault(column, -1.0)
+        else:
+            row[column] = 1.0
+    return row
+
+
+def _merge(into: dict[int, float], row: Mapping[int, float]) -> None:
+    for column, value in row.items():
+        if value > 0 or column not in into:
+            into[column] = value
+
+
+def gloss_matrix(
+    wordnet: WordNet,
+    vocabulary: Vocabulary,
+    headwords: Sequence[str] | None = None,
+    *,
+    progress: bool = False,
+) -> tuple[sparse.csr_matrix, tuple[str, ...]]:
+    """The raw data matrix M (±1/0) of WordNet definitions over ``vocabulary``.
+
+    ``headwords`` default to every lemma of ``wordnet``.
+    """
+    names = tuple(headwords) if headwords is not None else tuple(wordnet.lemmas())
+    memo: dict[str, str | None] = {}
+
+    def lemma_of(token: str) -> str | None:
+        if token not in memo:
+            memo[token] = canonical_lemma(wordnet, token)
+        return memo[token]
+
+    synset_rows: dict[str, dict[int, float]] = {}
+    for synset in tqdm(
+        wordnet.synsets.values(), desc="definitions", unit="synset", disable=not progress,
+        leave=False,
+    ):
+        synset_rows[synset.id] = gloss_row(gloss_tokens(synset.definition), vocabulary, lemma_of)
+    indptr = [0]
+    indices: list[int] = []
+    data: list[float] = []
+    for headword in tqdm(names, desc="rows", unit="word", disable=not progress, leave=False):
+        row: dict[int, float] = {}
+        for synset in wordnet.synsets_of(headword):
+            _merge(row, synset_rows[synset.id])
+        own = vocabulary.get(headword)
+        if own is not None:
+            row[own] = 1.0
+        for column in sorted(row):
+            indices.append(column)
+            data.append(row[column])
+        indptr.append(len(indices))
+    matrix = sparse.csr_matrix(
+        (np.asarray(data), np.asarray(indices, dtype=np.int32), np.asarray(indptr)),
+        shape=(len(names), len(vocabulary)),
+    )
+    return matrix, names
+
+
+def build_paper_space(wordnet: WordNet, vocabulary: Vocabulary, *,
+                      progress: bool = False) -> SemanticSpace:
+    """The paper's metadata space over WordNet definitions."""
+    matrix, names = gloss_matrix(wordnet, vocabulary, progress=progress)
+    return build_space(matrix, names, vocabulary.words)
+
+
+def paper_space_params(
+    directory: Path, vocabulary: str = DEFAULT_VOCABULARY, size: int = DEFAULT_SIZE
+) -> dict[str, Any]:
+    """Everything the paper space depends on (its cache key)."""
+    vocab_key: Any = vocabulary
+    vocab_path = Path(vocabulary)
+    if vocab_path.is_file():
+        stat = vocab_path.stat()
+        vocab_key = [str(vocab_path.resolve()), stat.st_size, stat.st_mtime_ns]
+    return {
+        "space": PAPER_SPACE,
+        "version": SPACE_VERSION,
+        "source": str(directory),
+        "files": source_fingerprint(directory),
+        "vocabulary": vocab_key,
+        "vocabulary_size": size,
+        "negation": {
+            "cues": sorted(NEGATION_CUES),
+            "window": NEGATION_WINDOW,
+            "breaks": sorted(NEGATION_BREAKS),
+        },
+        "rows": "definitions of all synsets, morphy-lemmatised",
+    }
+
+
+def load_paper_space(
+    source: Path | str | None = None,
+    *,
+    progress: bool = True,
+    force: bool = False,
+    vocabulary: str = DEFAULT_VOCABULARY,
+    size: int = DEFAULT_SIZE,
+) -> LoadedSpace:
+    """The cached paper space (built on first use). Extras hold the morphy exception lists."""
+    directory = find_wordnet_dir(source)
+    params = paper_space_params(directory, vocabulary, size)
+
+    def builder() -> BuiltSpace:
+        with tqdm(total=3, desc="building the semantic space", unit="step",
+                  disable=not progress) as bar:
+            bar.set_postfix_str("parsing WordNet")
+            wordnet = load_wordnet(directory)
+            bar.update()
+            bar.set_postfix_str("basic vocabulary")
+            vocab = make_vocabulary(wordnet, vocabulary, size)
+            bar.update()
+            bar.set_postfix_str("rows and eigendecomposition")
+            space = build_paper_space(wordnet, vocab, progress=progress)
+            bar.update()
+        exceptions = json.dumps(wordnet.exceptions).encode("utf-8")
+        license_path = wordnet.license_path
+        return BuiltSpace(
+            space=space,
+            extras={"exceptions": np.frombuffer(exceptions, dtype=np.uint8)},
+            info={
+                "vocabulary_source": vocab.source,
+                "license": str(license_path) if license_path else None,
+            },
+        )
+
+    return load_or_build(PAPER_SPACE, params, builder, force=force)
+
+
+@dataclass(frozen=True, slots=True)
+class ContextScore:
+    """The correlations of one context and how they came about."""
+
+    correlations: Mapping[str, float]
+    centre: FloatArray
+    subspace: int
+
+
+class PaperModel:
+    """The paper-faithful :class:`~streamer.meaning.model.EmotionModel` (name ``"paper"``)."""
+
+    def __init__(
+        self,
+        space: SemanticSpace,
+        exceptions: Mapping[str, Mapping[str, Sequence[str]]],
+        *,
+        epsilon: float = DEFAULT_EPSILON_S,
+        candidates: Sequence[str] = EMOTIONS,
+    ) -> None:
+        self.space = space
+        self.exceptions = exceptions
+        self.epsilon = epsilon
+        self.candidate_words = tuple(candidates)
+        missing = [w for w in self.candidate_words if not space.has_meaning(w)]
+        if missing:
+            raise SpaceCacheError(f"the space has no row for the emotion words {missing}")
+        self.candidates: FloatArray = np.stack(
+            [space.map_headword(word) for word in self.candidate_words]
+        )
+
+    @property
+    def name(self) -> str:
+        return "paper"
+
+    def lemmatize(self, token: str) -> str | None:
+        """The first morphy base form of ``token`` that has a row (nouns, verbs, adj, adv)."""
+        for pos in POS_ORDER:
+            forms = apply_morphy(token, pos, self.exceptions, self._is_headword)
+            if forms:
+                return forms[0]
+        return None
+
+    def _is_headword(self, form: str, _pos: str) -> bool:
+        return self.space.has_meaning(form)
+
+    def score(self, terms: Sequence[Term]) -> ContextScore:
+        """Eq. 7 for one context, with the centre and the subspace size."""
+        if not terms:
+            raise InputError("a context needs at least one known word")
+        indices: list[int] = []
+        for term in terms:
+            index = self.space.index_of(term.lemma)
+            if index is None or self.space.row_size(index) == 0:
+                raise InputError(f"{term.lemma!r} is not a headword of the space")
+            indices.append(index)
+        mapped = np.stack([self.space.map_index(i) for i in indices])
+        centre = semantic_centre(mapped, [term.weight for term in terms])
+        subspace = select_subspace(centre, self.epsilon)
+        values = correlation(self.candidates, centre, subspace)
+        return ContextScore(
+            correlations=dict(zip(EMOTIONS, (float(v) for v in values), strict=True)),
+            centre=centre,
+            subspace=int(subspace.sum()),
+        )
+
+    def correlations(self, terms: Sequence[Term]) -> Mapping[str, float]:
+        return self.score(terms).correlations
+
+
+def _exceptions_from(extras: Mapping[str, np.ndarray]) -> dict[str, dict[str, list[str]]]:
+    try:
+        table: dict[str, dict[str, list[str]]] = json.loads(
+            extras["exceptions"].tobytes().decode("utf-8")
+        )
+    except (KeyError, ValueError, UnicodeDecodeError) as exc:
+        raise SpaceCacheError(f"cached exception lists are unreadable: {exc}") from exc
+    return table
+
+
+def load_paper_model(
+    source: Path | str | None = None,
+    progress: bool = True,
+    *,
+    epsilon: float = DEFAULT_EPSILON_S,
+    force: bool = False,
+) -> PaperModel:
+    """The paper model over the (cached) WordNet-definition space."""
+    loaded = load_paper_space(source, progress=progress, force=force)
+    model = PaperModel(loaded.space, _exceptions_from(loaded.extras), epsilon=epsilon)
+    logger.info("paper model loaded from %s in %.3f s", loaded.path, loaded.load_seconds)
+    return model
