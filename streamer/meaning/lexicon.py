@@ -1,0 +1,137 @@
+"""Evaluation lexicons: ``word<TAB>emotion`` files and the ones bundled with Kansei Face.
+
+Format, one entry a line::
+
+    # comment lines and blank lines are skipped
+    cheerful<TAB>happiness
+    terror<TAB>fear
+
+The emotion is one of :data:`streamer.vocab.EMOTIONS` or an alias (``joy`` -> happiness,
+see :func:`streamer.vocab.canonical_emotion`). A malformed line (no tab, an empty word, an
+unknown emotion) raises :class:`~streamer.errors.LexiconError` naming the file and line:
+silently dropping lines would make an evaluation figure mean something else than its
+file says. A word listed twice with the same emotion is kept once; listed with two different
+emotions it is an error too (a six-way top-1 needs one true answer).
+
+Bundled, licence-clean lexicons (derived from WordNet 3.0 alone; see :mod:`streamer.meaning.items`)
+live in ``streamer/meaning/data/wordnet_emotions_{train,dev,test}.tsv``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+
+from streamer.errors import LexiconError
+from streamer.vocab import EMOTIONS, canonical_emotion
+
+__all__ = [
+    "BUNDLED_SPLITS",
+    "Lexicon",
+    "LexiconEntry",
+    "bundled_lexicon",
+    "format_lexicon",
+    "parse_lexicon",
+    "read_lexicon",
+]
+
+#: Names of the bundled WordNet-derived splits.
+BUNDLED_SPLITS: tuple[str, ...] = ("train", "dev", "test")
+
+
+@dataclass(frozen=True, slots=True)
+class LexiconEntry:
+    word: str
+    emotion: str  # canonical, one of EMOTIONS
+
+
+@dataclass(frozen=True, slots=True)
+class Lexicon:
+    """Labelled words in file order (duplicates removed)."""
+
+    entries: tuple[LexiconEntry, ...]
+    name: str = ""
+
+    def __len__(self) -> int:
+        return len(self.entries)
+
+    @property
+    def words(self) -> tuple[str, ...]:
+        return tuple(entry.word for entry in self.entries)
+
+    def counts(self) -> dict[str, int]:
+        """Number of words per emotion, keyed in EMOTIONS order."""
+        out = dict.fromkeys(EMOTIONS, 0)
+        for entry in self.entries:
+            out[entry.emotion] += 1
+        return out
+
+    def without(self, words: Iterable[str]) -> Lexicon:
+        """This lexicon less ``words`` (e.g. the words a model learned from)."""
+        drop = set(words)
+        kept = tuple(entry for entry in self.entries if entry.word not in drop)
+        return Lexicon(kept, self.name)
+
+
+def parse_lexicon(text: str, name: str = "<lexicon>") -> Lexicon:
+    """Parse lexicon text; see the module docstring for the format and the errors."""
+    entries: list[LexiconEntry] = []
+    seen: dict[str, str] = {}
+    for number, raw in enumerate(text.splitlines(), start=1):
+        line = raw.strip()
+        if not line or line.startswith("#"):
+            continue
+        line = raw.rstrip()
+        if "\t" not in line:
+            raise LexiconError(f"{name}:{number}: expected 'word<TAB>emotion', got {raw!r}")
+        word_part, _, emotion_part = line.partition("\t")
+        word = word_part.strip().lower()
+        if not word:
+            raise LexiconError(f"{name}:{number}: empty word")
+        emotion = canonical_emotion(emotion_part.split("\t")[0])
+        if emotion is None:
+            raise LexiconError(
+                f"{name}:{number}: unknown emotion {emotion_part.strip()!r}; "
+                f"use one of {', '.join(EMOTIONS)} (or joy)"
+            )
+        previous = seen.get(word)
+        if previous is not None:
+            if previous != emotion:
+                raise LexiconError(
+                    f"{name}:{number}: {word!r} labelled {emotion} here but {previous} earlier"
+                )
+            continue
+        seen[word] = emotion
+        entries.append(LexiconEntry(word, emotion))
+    return Lexicon(tuple(entries), name)
+
+
+def read_lexicon(path: Path) -> Lexicon:
+    """Read a lexicon file (UTF-8)."""
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError as exc:
+        raise LexiconError(f"{path}: no such lexicon file") from exc
+    except UnicodeDecodeError as exc:
+        raise LexiconError(f"{path}: not UTF-8 text ({exc.reason})") from exc
+    except OSError as exc:
+        raise LexiconError(f"{path}: cannot read ({exc.strerror})") from exc
+    return parse_lexicon(text, str(path))
+
+
+def bundled_lexicon(split: str) -> Lexicon:
+    """One of the bundled WordNet-derived splits: ``train``, ``dev`` or ``test``."""
+    if split not in BUNDLED_SPLITS:
+        raise LexiconError(f"unknown bundled split {split!r}; choose {', '.join(BUNDLED_SPLITS)}")
+    filename = f"wordnet_emotions_{split}.tsv"
+    text = resources.files("streamer.meaning.data").joinpath(filename).read_text("utf-8")
+    return parse_lexicon(text, filename)
+
+
+def format_lexicon(entries: Iterable[LexiconEntry], header: str = "") -> str:
+    """Lexicon text for ``entries`` (the inverse of :func:`parse_lexicon`)."""
+    lines = [f"# {line}" for line in header.splitlines()]
+    lines.extend(f"{entry.word}\t{entry.emotion}" for entry in entries)
+    return "\n".join(lines) + "\n"
