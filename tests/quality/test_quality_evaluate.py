@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
@@ -73,9 +72,7 @@ weeps\tsadness
 
 
 def test_metrics_match_hand_computation() -> None:
-    lexicon = parse_lexicon(LEXICON_TEXT, "hand")
-    lexicon = type(lexicon)(lexicon.entries[:-1] + (type(lexicon.entries[0])("nope", "sadness"),),
-                            "hand")
+    lexicon = parse_lexicon(LEXICON_TEXT.replace("weeps", "nope"), "hand")
     ev = evaluate_model(TableModel(TABLE), lexicon)
     assert ev.n == 7
     assert ev.n_scored == 5  # blank (all equal) and nope (unknown) are unscored
