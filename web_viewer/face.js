@@ -1,0 +1,145 @@
+// Kansei Face — the shared face model drawn on a 2-D canvas.
+// Mirrors streamer/face/{model,geometry,render}.py: same points, same Catmull-Rom curves,
+// same painting order, same clamping of AU values. Keep the two in step.
+"use strict";
+
+(function (global) {
+  const CIRCLE_SEGMENTS = 48;
+
+  // Uniform Catmull-Rom through pts ([[x, y], ...]); same rule as geometry.sample_curve.
+  function sampleCurve(pts, closed, smooth, samples) {
+    const n = pts.length;
+    if (!smooth || n < 3) return pts.slice();
+    const padded = closed
+      ? [pts[n - 1], ...pts, pts[0], pts[1]]
+      : [pts[0], ...pts, pts[n - 1]];
+    const segments = closed ? n : n - 1;
+    const out = [];
+    for (let i = 0; i < segments; i++) {
+      const [p0, p1, p2, p3] = [padded[i], padded[i + 1], padded[i + 2], padded[i + 3]];
+      for (let s = 0; s < samples; s++) {
+        const t = s / samples, t2 = t * t, t3 = t2 * t;
+        const b0 = 0.5 * (-t3 + 2 * t2 - t);
+        const b1 = 0.5 * (3 * t3 - 5 * t2 + 2);
+        const b2 = 0.5 * (-3 * t3 + 4 * t2 + t);
+        const b3 = 0.5 * (t3 - t2);
+        out.push([
+          b0 * p0[0] + b1 * p1[0] + b2 * p2[0] + b3 * p3[0],
+          b0 * p0[1] + b1 * p1[1] + b2 * p2[1] + b3 * p3[1],
+        ]);
+      }
+    }
+    if (!closed) out.push(pts[n - 1]);
+    return out;
+  }
+
+  // One AU value -> a number in 0..1 (NaN, non-numbers -> 0), like model.clean_au.
+  function clamp01(value) {
+    if (typeof value !== "number" || !Number.isFinite(value)) return 0;
+    return Math.min(1, Math.max(0, value));
+  }
+
+  // Known AUs only, every one present; bad values clamped, unknown names dropped.
+  function cleanAu(model, au) {
+    const out = {};
+    for (const name of Object.keys(model.aus)) out[name] = 0;
+    if (au && typeof au === "object") {
+      for (const [name, value] of Object.entries(au)) {
+        if (Object.prototype.hasOwnProperty.call(out, name)) out[name] = clamp01(value);
+      }
+    }
+    return out;
+  }
+
+  // Posed points and overlay activations for cleaned AU levels.
+  function pose(model, au) {
+    const levels = cleanAu(model, au);
+    const pts = {};
+    for (const [name, xy] of Object.entries(model.points)) pts[name] = [xy[0], xy[1]];
+    const overlays = {};
+    for (const name of Object.keys(model.overlays || {})) overlays[name] = 0;
+    for (const [name, level] of Object.entries(levels)) {
+      if (level <= 0) continue;
+      const action = model.aus[name];
+      for (const [p, d] of Object.entries(action.moves || {})) {
+        pts[p][0] += level * d[0];
+        pts[p][1] += level * d[1];
+      }
+      for (const [o, w] of Object.entries(action.overlays || {})) overlays[o] += level * w;
+    }
+    for (const c of model.constraints || []) {
+      if (pts[c.point][1] > pts[c.not_below][1]) pts[c.point][1] = pts[c.not_below][1];
+    }
+    for (const o of Object.keys(overlays)) overlays[o] = Math.min(1, Math.max(0, overlays[o]));
+    return { pts, overlays };
+  }
+
+  function outline(model, shape, pts) {
+    if (shape.kind === "circle") {
+      const [cx, cy] = pts[shape.center];
+      const out = [];
+      for (let i = 0; i < CIRCLE_SEGMENTS; i++) {
+        const a = (i * 2 * Math.PI) / CIRCLE_SEGMENTS;
+        out.push([cx + shape.radius * Math.cos(a), cy + shape.radius * Math.sin(a)]);
+      }
+      return out;
+    }
+    const samples = (model.curve && model.curve.samples_per_segment) || 8;
+    return sampleCurve(shape.points.map((p) => pts[p]), !!shape.closed, !!shape.smooth, samples);
+  }
+
+  function tracePath(ctx, poly, closed) {
+    ctx.beginPath();
+    ctx.moveTo(poly[0][0], poly[0][1]);
+    for (let i = 1; i < poly.length; i++) ctx.lineTo(poly[i][0], poly[i][1]);
+    if (closed) ctx.closePath();
+  }
+
+  // Draw the face for `au` into the whole canvas (device pixels). `background` null = transparent.
+  function drawFace(ctx, model, au, background) {
+    const W = ctx.canvas.width, H = ctx.canvas.height;
+    const [vx, vy, vw, vh] = model.coordinates.viewbox;
+    const scale = Math.min(W / vw, H / vh);
+    const dx = (W - vw * scale) / 2 - vx * scale;
+    const dy = (H - vh * scale) / 2 - vy * scale;
+    ctx.setTransform(1, 0, 0, 1, 0, 0);
+    ctx.clearRect(0, 0, W, H);
+    if (background) {
+      ctx.fillStyle = background;
+      ctx.fillRect(0, 0, W, H);
+    }
+    ctx.setTransform(scale, 0, 0, scale, dx, dy);
+    ctx.lineCap = "round";
+    ctx.lineJoin = "round";
+    const { pts, overlays } = pose(model, au);
+    const closedPaths = {};
+    for (const shape of model.shapes) {
+      const poly = outline(model, shape, pts);
+      const closed = shape.kind === "circle" || !!shape.closed;
+      if (shape.kind === "path" && shape.closed) closedPaths[shape.name] = poly;
+      const opacity = shape.opacity === undefined ? 1 : shape.opacity;
+      const alpha = opacity * (shape.overlay ? overlays[shape.overlay] || 0 : 1);
+      if (alpha < 1 / 255) continue;
+      ctx.save();
+      if (shape.clip) {
+        tracePath(ctx, closedPaths[shape.clip], true);
+        ctx.clip();
+      }
+      ctx.globalAlpha = alpha;
+      if (shape.blur) ctx.filter = `blur(${shape.blur * scale}px)`;
+      tracePath(ctx, poly, closed);
+      if (shape.fill) {
+        ctx.fillStyle = shape.fill;
+        ctx.fill();
+      }
+      if (shape.stroke) {
+        ctx.strokeStyle = shape.stroke;
+        ctx.lineWidth = shape.width;
+        ctx.stroke();
+      }
+      ctx.restore();
+    }
+  }
+
+  global.KanseiFace = { sampleCurve, clamp01, cleanAu, pose, drawFace };
+})(window);
