@@ -1,0 +1,284 @@
+"""``kansei emotions``: the six correlations of a context (eq. 7), one context or a batch.
+
+::
+
+    kansei emotions joy merry                 # ranked table
+    kansei emotions --json cheerful exciting  # one JSON object
+    kansei emotions --batch contexts.txt      # one JSON object per input line, in order
+    printf 'joy merry\\nsad\\n' | kansei emotions --batch -
+
+Text goes through the same text processing as ``kansei au`` (:mod:`streamer.text`, when
+present; until then a plain split on letters with "not"/"no"/"never" negating the next
+word). Words the model cannot score are reported under ``"unknown"``.
+
+Batch contract: every input line yields exactly one output line, in input order. A line
+that fails (empty, only unknown words, not UTF-8, over :data:`MAX_CONTEXT_CHARS`) yields
+``{"line": n, "context": ..., "error": ...}`` and the batch goes on. Exit status 0 when at
+least one line succeeded (or the input was empty), 1 when every line failed. Outside batch
+mode an empty or all-unknown context is an error (exit 1).
+
+``--k/--alpha/--removal/--epsilon`` are accepted for symmetry with ``kansei au``: eq. 7's
+correlations do not depend on them; they are echoed under ``"params"``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import re
+import sys
+from collections.abc import Iterator, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import IO, Any, Final
+
+from streamer.errors import InputError
+from streamer.expression.params import add_synthesis_flags, params_from_args
+from streamer.meaning.model import MODES, EmotionModel, Term, load_model
+from streamer.vocab import EMOTIONS
+
+__all__ = [
+    "MAX_CONTEXT_CHARS",
+    "BatchSummary",
+    "ContextResult",
+    "ContextScorer",
+    "format_table",
+    "register",
+    "run",
+    "run_batch",
+]
+
+#: Longest context accepted (characters); longer input is refused with a clear error.
+MAX_CONTEXT_CHARS: Final = 10_000
+_MAX_LINE_BYTES: Final = 4 * MAX_CONTEXT_CHARS
+_NEGATORS: Final[frozenset[str]] = frozenset({"not", "no", "never", "n't"})
+_WORD: Final = re.compile(r"[^\W\d_]+(?:['\-][^\W\d_]+)*")
+
+
+@dataclass(frozen=True, slots=True)
+class ContextResult:
+    """The outcome for one context: correlations, or an error message."""
+
+    context: str
+    correlations: Mapping[str, float] | None = None
+    words: tuple[str, ...] = ()
+    unknown: tuple[str, ...] = ()
+    error: str | None = None
+    line: int | None = None
+    extra: Mapping[str, Any] = field(default_factory=dict)
+
+    def to_dict(self) -> dict[str, Any]:
+        """The JSON record of ``kansei emotions --json`` / one ``--batch`` output line."""
+        out: dict[str, Any] = {}
+        if self.line is not None:
+            out["line"] = self.line
+        out["context"] = self.context
+        if self.error is not None:
+            out["error"] = self.error
+        if self.correlations is not None:
+            out["correlations"] = {name: self.correlations[name] for name in EMOTIONS}
+        out["words"] = list(self.words)
+        out["unknown"] = list(self.unknown)
+        out.update(self.extra)
+        return out
+
+
+def _plain_terms(model: EmotionModel, text: str) -> tuple[list[Term], list[str], list[str]]:
+    """Fallback text processing: letters-only words, negators flip the next known word."""
+    terms: list[Term] = []
+    words: list[str] = []
+    unknown: list[str] = []
+    negate = False
+    for token in _WORD.findall(text.lower()):
+        if token in _NEGATORS or token.endswith("n't"):
+            negate = True
+            continue
+        lemma = model.lemmatize(token)
+        if lemma is None:
+            unknown.append(token)
+            continue
+        terms.append(Term(lemma, -1.0 if negate else 1.0))
+        words.append(f"not {lemma}" if negate else lemma)
+        negate = False
+    return terms, words, unknown
+
+
+class ContextScorer:
+    """Text -> :class:`ContextResult` with one model (the ``emotions`` code path)."""
+
+    def __init__(self, model: EmotionModel, params: Mapping[str, Any] | None = None) -> None:
+        self.model = model
+        self.extra: dict[str, Any] = {"mode": model.name}
+        if params is not None:
+            self.extra["params"] = dict(params)
+
+    def score(self, text: str, line: int | None = None) -> ContextResult:
+        context = text.strip()
+        if len(context) > MAX_CONTEXT_CHARS:
+            return ContextResult(
+                context=context[:80] + "…",
+                error=f"context longer than {MAX_CONTEXT_CHARS} characters",
+                line=line,
+            )
+        if not context:
+            return ContextResult(context="", error="empty context", line=line)
+        terms, words, unknown = _plain_terms(self.model, context)
+        if not terms:
+            return ContextResult(
+                context=context,
+                unknown=tuple(unknown),
+                error="no known words" if unknown else "no words",
+                line=line,
+            )
+        correlations = self.model.correlations(terms)
+        return ContextResult(
+            context=context,
+            correlations=correlations,
+            words=tuple(words),
+            unknown=tuple(unknown),
+            line=line,
+            extra=self.extra,
+        )
+
+
+@dataclass(frozen=True, slots=True)
+class BatchSummary:
+    ok: int
+    failed: int
+
+
+def _lines(stream: IO[bytes]) -> Iterator[bytes | None]:
+    """Input lines without their newline; None for a line over the byte limit (skipped)."""
+    while True:
+        chunk = stream.readline(_MAX_LINE_BYTES + 1)
+        if not chunk:
+            return
+        if len(chunk) > _MAX_LINE_BYTES and not chunk.endswith(b"\n"):
+            while chunk and not chunk.endswith(b"\n"):  # drop the rest of the long line
+                chunk = stream.readline(_MAX_LINE_BYTES)
+            yield None
+            continue
+        yield chunk.rstrip(b"\r\n")
+
+
+def _dump(record: Mapping[str, Any]) -> str:
+    return json.dumps(record, ensure_ascii=False)
+
+
+def run_batch(scorer: ContextScorer, stream: IO[bytes], out: IO[str]) -> BatchSummary:
+    """One JSON line per input line, in order; failures become ``"error"`` records."""
+    ok = failed = 0
+    for number, raw in enumerate(_lines(stream), start=1):
+        if raw is None:
+            result = ContextResult(
+                context="", error=f"line longer than {MAX_CONTEXT_CHARS} characters", line=number
+            )
+        else:
+            try:
+                text = raw.decode("utf-8")
+            except UnicodeDecodeError:
+                result = ContextResult(
+                    context=raw.decode("utf-8", errors="replace"),
+                    error="line is not valid UTF-8",
+                    line=number,
+                )
+            else:
+                result = scorer.score(text, line=number)
+        if result.error is None:
+            ok += 1
+        else:
+            failed += 1
+        out.write(_dump(result.to_dict()))
+        out.write("\n")
+    out.flush()
+    return BatchSummary(ok=ok, failed=failed)
+
+
+def format_table(result: ContextResult) -> str:
+    """The readable ranked table of one context."""
+    ranked = sorted((result.correlations or {}).items(), key=lambda item: -item[1])
+    top = max((value for _, value in ranked), default=0.0) or 1.0
+    lines = [f"context: {result.context}", f"words:   {', '.join(result.words)}"]
+    if result.unknown:
+        lines.append(f"unknown: {', '.join(result.unknown)}")
+    lines.append(f"model:   {result.extra.get('mode', '?')}")
+    lines.append("")
+    for rank, (name, value) in enumerate(ranked, start=1):
+        bar = "█" * round(20 * value / top)
+        lines.append(f"{rank}. {name:<10} {value:.6f}  {bar}")
+    return "\n".join(lines)
+
+
+def register(subparsers: Any) -> None:
+    parser = subparsers.add_parser(
+        "emotions",
+        help="six basic-emotion correlations of impression words (eq. 7)",
+        description="Correlations of a context with the six basic emotions in the semantic "
+        "space (paper eq. 7), as a ranked table, JSON, or JSON lines for a batch.",
+    )
+    parser.add_argument("words", nargs="*", metavar="WORD", help="the context (impression words)")
+    parser.add_argument("--json", action="store_true", help="print one JSON object")
+    parser.add_argument(
+        "--batch",
+        metavar="FILE",
+        help="read one context per line from FILE ('-' = stdin); one JSON object per line",
+    )
+    parser.add_argument(
+        "--mode", choices=MODES, default="default", help="meaning model (default: default)"
+    )
+    parser.add_argument(
+        "--source", type=Path, default=None, metavar="DIR", help="WordNet database directory"
+    )
+    parser.add_argument(
+        "--no-progress", action="store_true", help="no progress bar while the space is built"
+    )
+    add_synthesis_flags(parser)
+    parser.set_defaults(func=run)
+
+
+def _check_argv(words: Sequence[str]) -> str:
+    text = " ".join(words)
+    try:
+        text.encode("utf-8")
+    except UnicodeEncodeError:
+        raise InputError("the words are not valid UTF-8") from None
+    return text
+
+
+def _open_batch(name: str) -> IO[bytes]:
+    if name == "-":
+        return sys.stdin.buffer
+    try:
+        return Path(name).open("rb")
+    except OSError as exc:
+        raise InputError(f"cannot read batch file {name}: {exc.strerror}") from exc
+
+
+def run(args: argparse.Namespace) -> int:
+    params = params_from_args(args)
+    if args.batch is not None and args.words:
+        raise InputError("give either --batch FILE or WORDs, not both")
+    text = None if args.batch is not None else _check_argv(args.words)
+    if text is not None and not text.strip():
+        raise InputError("no words given; try `kansei emotions joy merry`")
+    model = load_model(args.mode, source=args.source, progress=not args.no_progress)
+    scorer = ContextScorer(model, params.to_dict())
+    if args.batch is not None:
+        stream = _open_batch(args.batch)
+        try:
+            summary = run_batch(scorer, stream, sys.stdout)
+        finally:
+            if stream is not sys.stdin.buffer:
+                stream.close()
+        return 1 if summary.failed and not summary.ok else 0
+    assert text is not None
+    result = scorer.score(text)
+    if result.error is not None:
+        detail = f" (unknown: {', '.join(result.unknown)})" if result.unknown else ""
+        raise InputError(f"{result.error}{detail}")
+    if args.json:
+        print(_dump(result.to_dict()))
+    else:
+        print(format_table(result))
+    return 0
+
