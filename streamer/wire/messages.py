@@ -1,0 +1,168 @@
+"""The WebSocket protocol (JSON text messages), encoded and decoded in one place.
+
+Server → client::
+
+    {"type": "hello", "version": 1, "fps": 60, "au_names": [...], "emotions": [...],
+     "params": {"k": 10, "alpha": 18, "removal": "mean", "epsilon": null}}
+    {"type": "frame", "seq": 120, "t": 2.0, "event": 3,
+     "au": {"AU01": 0.01, ...}, "emotions": {"happiness": 0.7, ...}}
+    {"type": "analysis", "id": 3, "t": 1.98, "text": "...", "words": [...], ...}
+    {"type": "params", "params": {...}}          (after a params change, to everyone)
+    {"type": "error", "error": "bad_json", "message": "..."}
+
+Client → server::
+
+    {"type": "text", "text": "so happy", "intensity": 1.0}   (intensity optional, 0–2)
+    {"type": "params", "k": 8, "alpha": 18, "removal": "none"}   (each optional)
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any, Final
+
+from streamer.engine.frame import AcceptedEvent, Frame
+from streamer.engine.ports import EngineInfo
+from streamer.errors import ProtocolError
+
+__all__ = [
+    "ERROR_CODES",
+    "PROTOCOL_VERSION",
+    "ClientMessage",
+    "ParamsRequest",
+    "TextRequest",
+    "WireError",
+    "decode_client",
+    "encode_analysis",
+    "encode_error",
+    "encode_frame",
+    "encode_hello",
+    "encode_params",
+    "to_json",
+]
+
+PROTOCOL_VERSION: Final = 1
+#: Every ``error`` code a client can receive.
+ERROR_CODES: Final[tuple[str, ...]] = (
+    "bad_json",  # not JSON / not UTF-8 / binary frame
+    "bad_message",  # JSON, but the wrong shape or types
+    "unknown_type",  # a "type" the server does not know
+    "bad_params",  # params the pipeline refuses
+    "bad_text",  # text the pipeline refuses (empty after cleaning, too long)
+    "too_large",  # over the message size limit (then the connection closes with 1009)
+)
+_PARAM_KEYS: Final = ("k", "alpha", "removal", "epsilon")
+_DIGITS: Final = 4
+
+
+def to_json(obj: Any) -> str:
+    return json.dumps(obj, separators=(",", ":"), ensure_ascii=False, default=_default)
+
+
+def _default(obj: Any) -> Any:
+    # numpy scalars / arrays and tuples of them from the analysis record.
+    if hasattr(obj, "tolist"):
+        return obj.tolist()
+    if isinstance(obj, Mapping):
+        return dict(obj)
+    raise TypeError(f"not JSON serialisable: {type(obj).__name__}")
+
+
+def _rounded(values: Mapping[str, float]) -> dict[str, float]:
+    return {k: round(v, _DIGITS) for k, v in values.items()}
+
+
+def encode_hello(info: EngineInfo) -> str:
+    return to_json({"type": "hello", "version": PROTOCOL_VERSION, "fps": info.fps,
+                    "au_names": list(info.au_names), "emotions": list(info.emotions),
+                    "params": dict(info.params)})
+
+
+def encode_frame(frame: Frame) -> str:
+    return to_json({"type": "frame", "seq": frame.seq, "t": round(frame.t, 6),
+                    "event": frame.event, "au": _rounded(frame.au),
+                    "emotions": _rounded(frame.emotions)})
+
+
+def encode_analysis(event: AcceptedEvent) -> str:
+    body = {k: v for k, v in event.analysis.items() if k not in ("type", "id")}
+    return to_json({"type": "analysis", "id": event.id, "t": round(event.t, 6), **body})
+
+
+def encode_params(params: Mapping[str, Any]) -> str:
+    return to_json({"type": "params", "params": dict(params)})
+
+
+def encode_error(code: str, message: str) -> str:
+    assert code in ERROR_CODES, code
+    return to_json({"type": "error", "error": code, "message": message})
+
+
+@dataclass(frozen=True, slots=True)
+class TextRequest:
+    text: str
+    intensity: float | None = None
+
+
+@dataclass(frozen=True, slots=True)
+class ParamsRequest:
+    changes: Mapping[str, Any]
+
+
+ClientMessage = TextRequest | ParamsRequest
+
+
+class WireError(ProtocolError):
+    """A client message that cannot be taken, with the ``error`` code to answer with."""
+
+    def __init__(self, code: str, message: str) -> None:
+        super().__init__(message)
+        assert code in ERROR_CODES, code
+        self.code = code
+
+
+def _fail(code: str, message: str) -> WireError:
+    return WireError(code, message)
+
+
+def _number(value: Any) -> bool:
+    return isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
+
+
+def decode_client(data: str | bytes) -> ClientMessage:
+    """Parse one client message; :class:`WireError` (a ProtocolError with a code) otherwise."""
+    if isinstance(data, bytes):
+        raise _fail("bad_json", "binary messages are not accepted; send JSON text")
+    try:
+        msg = json.loads(data)
+    except (json.JSONDecodeError, RecursionError) as exc:
+        raise _fail("bad_json", f"not valid JSON: {exc}") from None
+    if not isinstance(msg, dict):
+        raise _fail("bad_message", "a message must be a JSON object")
+    kind = msg.get("type")
+    if kind == "text":
+        text = msg.get("text")
+        if not isinstance(text, str):
+            raise _fail("bad_message", "'text' must be a string")
+        intensity = msg.get("intensity")
+        if intensity is not None and not (_number(intensity) and 0.0 <= intensity <= 2.0):
+            raise _fail("bad_message", "'intensity' must be a number in [0, 2]")
+        extra = sorted(set(msg) - {"type", "text", "intensity"})
+        if extra:
+            raise _fail("bad_message", f"unknown field {extra[0]!r} in a text message")
+        return TextRequest(text, None if intensity is None else float(intensity))
+    if kind == "params":
+        changes = {k: v for k, v in msg.items() if k != "type"}
+        unknown = sorted(set(changes) - set(_PARAM_KEYS))
+        if unknown:
+            raise _fail("bad_message", f"unknown parameter {unknown[0]!r}; "
+                        f"known: {', '.join(_PARAM_KEYS)}")
+        if not changes:
+            raise _fail("bad_message", "a params message needs at least one parameter")
+        return ParamsRequest(changes)
+    if not isinstance(kind, str):
+        raise _fail("bad_message", "a message needs a string 'type'")
+    raise _fail("unknown_type", f"unknown message type {kind!r}; send 'text' or 'params'")

@@ -1,0 +1,186 @@
+"""Wire formats: OSC golden datagrams, WebSocket message codec, recording format + schema."""
+
+from __future__ import annotations
+
+import json
+import struct
+from pathlib import Path
+from types import MappingProxyType
+
+import jsonschema
+import pytest
+
+from streamer.engine import AcceptedEvent, EngineInfo, Frame, TextEvent
+from streamer.errors import ProtocolError, RecordingError
+from streamer.vocab import AU_NAMES, EMOTIONS
+from streamer.wire import messages, osc, recording
+
+
+def _frame(seq: int = 3, v: float = 0.5) -> Frame:
+    return Frame(seq, seq / 60, MappingProxyType(dict.fromkeys(AU_NAMES, v)),
+                 MappingProxyType(dict.fromkeys(EMOTIONS, v / 2)), event=2)
+
+
+# ---- OSC -------------------------------------------------------------------------------
+
+def test_osc_bundle_golden_bytes_from_the_spec() -> None:
+    # OSC 1.0: "#bundle\0", timetag 1 = "immediately", then (int32 size, message) elements.
+    # Message: address padded to 4 bytes with >= 1 NUL, type tag ",f" padded, big-endian float.
+    expected = (
+        b"#bundle\x00"
+        + b"\x00\x00\x00\x00\x00\x00\x00\x01"
+        + b"\x00\x00\x00\x18"  # 24 bytes follow
+        + b"/kansei/au/AU12\x00"  # 15 chars + 1 NUL = 16
+        + b",f\x00\x00"
+        + b"\x3f\x00\x00\x00"  # 0.5
+    )
+    assert osc.encode_messages([("/kansei/au/AU12", 0.5)]) == [expected]
+
+
+def test_osc_emotion_message_golden_bytes() -> None:
+    [bundle] = osc.encode_messages([("/kansei/emotion/sadness", 1.0)])
+    element = bundle[16:]
+    assert element[:4] == struct.pack(">i", 32)
+    assert element[4:] == b"/kansei/emotion/sadness\x00,f\x00\x00\x3f\x80\x00\x00"
+
+
+def test_frame_fits_one_bundle_with_every_au_and_emotion() -> None:
+    [bundle] = osc.encode_frame(_frame())
+    assert len(bundle) <= 1500
+    for name in AU_NAMES:
+        assert f"/kansei/au/{name}\x00".encode() in bundle
+    for name in EMOTIONS:
+        assert f"/kansei/emotion/{name}".encode() in bundle
+
+
+def test_bundles_split_under_the_byte_limit_and_keep_every_value() -> None:
+    bundles = osc.encode_frame(_frame(), max_bytes=200)
+    assert len(bundles) > 3
+    assert all(len(b) <= 200 for b in bundles)
+    from pythonosc.osc_bundle import OscBundle
+
+    addresses = [m.address for b in bundles for m in OscBundle(b)]
+    assert addresses == [a for a, _ in osc.frame_values(_frame())]
+
+
+def test_osc_text_packet_decoding() -> None:
+    from pythonosc.osc_message_builder import OscMessageBuilder
+
+    b = OscMessageBuilder("/kansei/text")
+    b.add_arg("so happy")
+    b.add_arg(1.5)
+    assert osc.decode_text_packet(b.build().dgram) == [osc.OscText("so happy", 1.5)]
+    with pytest.raises(ProtocolError, match="not an OSC packet"):
+        osc.decode_text_packet(b"\x00garbage")
+    other = OscMessageBuilder("/other")
+    other.add_arg("x")
+    with pytest.raises(ProtocolError, match="unknown OSC address"):
+        osc.decode_text_packet(other.build().dgram)
+    num = OscMessageBuilder("/kansei/text")
+    num.add_arg(3)
+    with pytest.raises(ProtocolError, match="string"):
+        osc.decode_text_packet(num.build().dgram)
+
+
+# ---- WebSocket messages -----------------------------------------------------------------
+
+def test_frame_message_shape() -> None:
+    msg = json.loads(messages.encode_frame(_frame()))
+    assert msg["type"] == "frame" and msg["seq"] == 3 and msg["event"] == 2
+    assert msg["t"] == pytest.approx(0.05)
+    assert list(msg["au"]) == list(AU_NAMES) and msg["au"]["AU12"] == 0.5
+    assert list(msg["emotions"]) == list(EMOTIONS)
+
+
+@pytest.mark.parametrize(
+    ("raw", "code"),
+    [
+        ("{nope", "bad_json"),
+        (b"\xff\xfe", "bad_json"),
+        ("[1, 2]", "bad_message"),
+        ('{"type": "text", "text": 5}', "bad_message"),
+        ('{"type": "text", "text": "a", "intensity": "loud"}', "bad_message"),
+        ('{"type": "text", "text": "a", "intensity": 9}', "bad_message"),
+        ('{"type": "text", "text": "a", "colour": 1}', "bad_message"),
+        ('{"type": "params", "beta": 1}', "bad_message"),
+        ('{"type": "params"}', "bad_message"),
+        ('{"type": "dance"}', "unknown_type"),
+        ('{"text": "x"}', "bad_message"),
+    ],
+)
+def test_bad_client_messages_get_codes(raw: str | bytes, code: str) -> None:
+    with pytest.raises(messages.WireError) as info:
+        messages.decode_client(raw)
+    assert info.value.code == code
+    reply = json.loads(messages.encode_error(info.value.code, str(info.value)))
+    assert reply["type"] == "error" and reply["error"] == code and reply["message"]
+
+
+def test_good_client_messages() -> None:
+    assert messages.decode_client('{"type":"text","text":"hi","intensity":0.5}') == \
+        messages.TextRequest("hi", 0.5)
+    assert messages.decode_client('{"type":"params","k":4,"removal":"none"}') == \
+        messages.ParamsRequest({"k": 4, "removal": "none"})
+
+
+# ---- recording ---------------------------------------------------------------------------
+
+def _write_recording(path: Path, frames: int, torn: bool = False) -> None:
+    info = EngineInfo(fps=60, params={"k": 10.0}, animation={"seed": 0})
+    ev = AcceptedEvent(1, 0.01, TextEvent("so happy", None, "ws"), {"text": "so happy"})
+    lines = [recording.encode_header(info), recording.encode_event(ev)]
+    lines += [recording.encode_frame(_frame(i, i / frames), AU_NAMES, EMOTIONS)
+              for i in range(frames)]
+    text = "\n".join(lines) + "\n"
+    if torn:
+        text += recording.encode_frame(_frame(frames), AU_NAMES, EMOTIONS)[:25]
+    else:
+        text += recording.encode_end(frames, 0) + "\n"
+    path.write_text(text, encoding="utf-8")
+
+
+def test_recording_lines_validate_against_the_schema(tmp_path: Path) -> None:
+    schema = json.loads(recording.SCHEMA_PATH.read_text(encoding="utf-8"))
+    jsonschema.Draft202012Validator.check_schema(schema)
+    path = tmp_path / "r.jsonl"
+    _write_recording(path, 10)
+    for line in path.read_text(encoding="utf-8").splitlines():
+        jsonschema.validate(json.loads(line), schema)
+    with pytest.raises(jsonschema.ValidationError):
+        jsonschema.validate({"type": "frame", "seq": 1, "t": 0, "event": 0, "au": [2.0],
+                             "emotions": []}, schema)
+
+
+def test_recording_round_trip_and_torn_last_line(tmp_path: Path) -> None:
+    path = tmp_path / "r.jsonl"
+    _write_recording(path, 10)
+    rec = recording.read_recording(path)
+    assert rec.complete and not rec.torn
+    assert [f.seq for f in rec.frames] == list(range(10))
+    assert rec.frames[5].au["AU12"] == pytest.approx(0.5)
+    assert rec.events[0].event.text == "so happy"
+    torn = tmp_path / "torn.jsonl"
+    _write_recording(torn, 10, torn=True)
+    rec2 = recording.read_recording(torn)
+    assert rec2.torn and not rec2.complete and len(rec2.frames) == 10
+
+
+def test_recording_errors(tmp_path: Path) -> None:
+    bad = tmp_path / "bad.jsonl"
+    bad.write_text('{"type":"frame"}\n', encoding="utf-8")
+    with pytest.raises(RecordingError, match="not a Kansei recording"):
+        recording.read_recording(bad)
+    with pytest.raises(RecordingError, match="cannot read"):
+        recording.read_recording(tmp_path / "missing.jsonl")
+    path = tmp_path / "mid.jsonl"
+    _write_recording(path, 3)
+    lines = path.read_text(encoding="utf-8").splitlines()
+    lines[2] = lines[2][:10]
+    path.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    with pytest.raises(RecordingError, match=":3: not JSON"):
+        recording.read_recording(path)
+    future = tmp_path / "v9.jsonl"
+    future.write_text(json.dumps({"type": "header", "format": "kansei-recording",
+                                  "version": 9}) + "\n", encoding="utf-8")
+    with pytest.raises(RecordingError, match="version 9"):
+        recording.read_recording(future)
