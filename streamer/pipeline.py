@@ -1,0 +1,193 @@
+"""Text -> :class:`Expression`: the whole method of the paper for one line.
+
+``text --(streamer.text)--> Terms --(EmotionModel, eq. 7)--> correlations
+--(streamer.expression, eq. 8-13, 17)--> mix, em, g, au, 0-1 intensity``
+
+:meth:`Pipeline.analyse` is what the engine calls on every text event: it never raises for
+unknown words (the Expression then has no words and all-zero intensity) and raises
+:class:`~streamer.errors.InputError` only for text over the size limit or undecodable text.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from functools import lru_cache
+from pathlib import Path
+from types import MappingProxyType
+from typing import Any, Final
+
+from streamer.expression.synthesis import (
+    FACS_MAX,
+    SynthesisParams,
+    facs_letter,
+    synthesise,
+)
+from streamer.expression.table import AUTable, default_table
+from streamer.meaning.model import EmotionModel, load_model
+from streamer.text.analysis import DEFAULT_MAX_CHARS, Lemmatizer, TextAnalysis, TextAnalyzer
+from streamer.text.rules import TextRules
+from streamer.vocab import AU_NAMES, EMOTIONS
+
+__all__ = ["LEMMA_CACHE_SIZE", "Expression", "Pipeline", "load_pipeline"]
+
+#: Distinct tokens whose lemma is remembered per model (bounded: chat floods invent words).
+LEMMA_CACHE_SIZE: Final = 65_536
+
+_ZERO_EMOTIONS: Final = MappingProxyType(dict.fromkeys(EMOTIONS, 0.0))
+_ZERO_AUS: Final = MappingProxyType(dict.fromkeys(AU_NAMES, 0.0))
+
+
+@dataclass(frozen=True, eq=False)
+class Expression:
+    """One line's expression with every intermediate of the method.
+
+    ``correlations`` (eq. 7), ``mix`` (eq. 8, percent), ``em`` (eq. 9), ``g`` (eq. 17) are
+    keyed by :data:`~streamer.vocab.EMOTIONS`; ``au`` (eq. 13) and ``intensity`` (0-1) by
+    :data:`~streamer.vocab.AU_NAMES`. ``strength`` is the line's emphasis (1.0 neutral,
+    above 1 intensified or shouted, below 1 softened; in [0, 2]); it is *not* folded into
+    ``intensity`` -- the animator applies it.
+    """
+
+    text: str
+    words: tuple[str, ...]
+    unknown: tuple[str, ...]
+    correlations: Mapping[str, float]
+    mix: Mapping[str, float]
+    em: Mapping[str, float]
+    g: Mapping[str, float]
+    au: Mapping[str, float]
+    intensity: Mapping[str, float]
+    strength: float = 1.0
+    params: SynthesisParams = field(default_factory=SynthesisParams)
+    model: str = ""
+    #: the ε of eq. 9 actually applied (percent; 0 for removal "none").
+    epsilon: float = 0.0
+    weights: tuple[float, ...] = ()
+
+    @property
+    def emotions(self) -> Mapping[str, float]:
+        """0-1 share per emotion (``em / 100``), as frames carry it."""
+        return MappingProxyType({e: self.em[e] / 100.0 for e in EMOTIONS})
+
+    @property
+    def facs(self) -> Mapping[str, float]:
+        """FACS 0-5 scale: ``5 x intensity``."""
+        return MappingProxyType({a: FACS_MAX * self.intensity[a] for a in AU_NAMES})
+
+    @property
+    def empty(self) -> bool:
+        """No word of the line was understood."""
+        return not self.words
+
+    def to_dict(self) -> dict[str, Any]:
+        """The JSON record of ``kansei au --json`` (and of the engine's analysis message)."""
+        facs = self.facs
+        return {
+            "text": self.text,
+            "model": self.model,
+            "words": list(self.words),
+            "weights": list(self.weights),
+            "unknown": list(self.unknown),
+            "strength": self.strength,
+            "correlations": dict(self.correlations),
+            "mix": dict(self.mix),
+            "epsilon": self.epsilon,
+            "em": dict(self.em),
+            "g": dict(self.g),
+            "au": dict(self.au),
+            "intensity": dict(self.intensity),
+            "facs": dict(facs),
+            "facs_letters": {a: facs_letter(v) for a, v in facs.items()},
+            "params": self.params.to_dict(),
+        }
+
+
+class Pipeline:
+    """A meaning model plus synthesis parameters; cheap to copy with :meth:`with_params`."""
+
+    def __init__(
+        self,
+        model: EmotionModel,
+        params: SynthesisParams | None = None,
+        *,
+        table: AUTable | None = None,
+        rules: TextRules | None = None,
+        max_chars: int = DEFAULT_MAX_CHARS,
+        _lemmatize: Lemmatizer | None = None,
+    ) -> None:
+        self.model = model
+        self.params = params or SynthesisParams()
+        self.table = table
+        self.max_chars = max_chars
+        # The lemma cache is shared by copies made with with_params (same model).
+        self._lemmatize: Lemmatizer = _lemmatize or lru_cache(maxsize=LEMMA_CACHE_SIZE)(
+            model.lemmatize
+        )
+        self._analyzer = TextAnalyzer(self._lemmatize, rules, max_chars)
+
+    def with_params(self, **changes: Any) -> Pipeline:
+        """The same model with changed synthesis parameters (``k``, ``alpha``, ``removal``,
+        ``epsilon``); ConfigError for nonsense."""
+        return Pipeline(
+            self.model,
+            self.params.with_changes(**changes),
+            table=self.table,
+            rules=self._analyzer.rules,
+            max_chars=self.max_chars,
+            _lemmatize=self._lemmatize,
+        )
+
+    def read(self, text: str) -> TextAnalysis:
+        """Only the text step (tokens -> weighted dictionary words)."""
+        return self._analyzer.analyse(text)
+
+    def analyse(self, text: str) -> Expression:
+        """The expression for ``text`` (see the module docstring for what raises)."""
+        reading = self._analyzer.analyse(text)
+        if reading.empty:
+            return Expression(
+                text=text,
+                words=(),
+                unknown=reading.unknown,
+                correlations=_ZERO_EMOTIONS,
+                mix=_ZERO_EMOTIONS,
+                em=_ZERO_EMOTIONS,
+                g=_ZERO_EMOTIONS,
+                au=_ZERO_AUS,
+                intensity=_ZERO_AUS,
+                strength=reading.strength,
+                params=self.params,
+                model=self.model.name,
+            )
+        correlations = self.model.correlations(reading.terms)
+        synthesis = synthesise(correlations, self.params, self.table or default_table())
+        return Expression(
+            text=text,
+            words=reading.words,
+            unknown=reading.unknown,
+            correlations=synthesis.correlations,
+            mix=synthesis.mix,
+            em=synthesis.em,
+            g=synthesis.g,
+            au=synthesis.au,
+            intensity=synthesis.intensity,
+            strength=reading.strength,
+            params=self.params,
+            model=self.model.name,
+            epsilon=synthesis.epsilon,
+            weights=tuple(t.weight for t in reading.terms),
+        )
+
+
+def load_pipeline(
+    mode: str = "default",
+    params: SynthesisParams | None = None,
+    progress: bool = True,
+    *,
+    source: Path | None = None,
+    max_chars: int = DEFAULT_MAX_CHARS,
+) -> Pipeline:
+    """Load the meaning model ``mode`` (building its space on first use) into a Pipeline."""
+    model = load_model(mode, source=source, progress=progress)
+    return Pipeline(model, params, max_chars=max_chars)
