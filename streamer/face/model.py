@@ -256,7 +256,11 @@ class _Validator:
 
     def colour(self, value: object, where: str) -> str:
         text = self.string(value, where)
-        if len(text) != 7 or text[0] != "#" or any(c not in "0123456789abcdefABCDEF" for c in text[1:]):
+        if (
+            len(text) != 7
+            or text[0] != "#"
+            or any(c not in "0123456789abcdefABCDEF" for c in text[1:])
+        ):
             raise self.fail(where, f"expected a colour like '#a1b2c3', got {text!r}")
         return text.lower()
 
@@ -379,17 +383,35 @@ class _Validator:
             if fill is not None and not closed:
                 raise self.fail(where, "only closed paths can be filled")
             return Shape(
-                name, kind, points=points, closed=closed, smooth=bool(s.get("smooth", False)),
-                fill=fill, stroke=stroke, width=width, opacity=opacity, overlay=overlay,
-                clip=clip, blur=blur,
+                name,
+                kind,
+                points=points,
+                closed=closed,
+                smooth=bool(s.get("smooth", False)),
+                fill=fill,
+                stroke=stroke,
+                width=width,
+                opacity=opacity,
+                overlay=overlay,
+                clip=clip,
+                blur=blur,
             )
         center = self.ref(s.get("center"), f"{where}.center", known)
         radius = self.num(s.get("radius"), f"{where}.radius")
         if radius <= 0:
             raise self.fail(f"{where}.radius", "must be positive")
         return Shape(
-            name, kind, center=center, radius=radius, fill=fill, stroke=stroke, width=width,
-            opacity=opacity, overlay=overlay, clip=clip, blur=blur,
+            name,
+            kind,
+            center=center,
+            radius=radius,
+            fill=fill,
+            stroke=stroke,
+            width=width,
+            opacity=opacity,
+            overlay=overlay,
+            clip=clip,
+            blur=blur,
         )
 
     def action(

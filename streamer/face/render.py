@@ -52,10 +52,13 @@ class Transform:
     def fit(cls, viewbox: tuple[float, float, float, float], width: int, height: int) -> Transform:
         vx, vy, vw, vh = viewbox
         scale = min(width / vw, height / vh)
-        return cls(scale, (width - vw * scale) / 2 - vx * scale, (height - vh * scale) / 2 - vy * scale)
+        return cls(
+            scale, (width - vw * scale) / 2 - vx * scale, (height - vh * scale) / 2 - vy * scale
+        )
 
     def apply(self, pts: FloatArray) -> FloatArray:
-        return pts * self.scale + np.array([self.dx, self.dy])
+        out: FloatArray = pts * self.scale + np.array([self.dx, self.dy])
+        return out
 
 
 def shape_outline(model: FaceModel, shape: Shape, pts: FloatArray) -> FloatArray:
@@ -104,7 +107,9 @@ def render_face(
     pts, overlays = face.pose_array(au)
     _paint_face(canvas, face, pts, overlays, Transform.fit(face.viewbox, big_w, big_h))
     if supersample > 1:
-        canvas = cv2.resize(canvas, (width, height), interpolation=cv2.INTER_AREA)
+        canvas = np.asarray(
+            cv2.resize(canvas, (width, height), interpolation=cv2.INTER_AREA), dtype=np.uint8
+        )
     if labels:
         _draw_labels(canvas, labels)
     return canvas
@@ -133,8 +138,13 @@ def _paint_face(
                 cv2.fillPoly(canvas, [_fixed(px)], hex_to_bgr(shape.fill), cv2.LINE_AA, _SHIFT)
             if shape.stroke is not None:
                 cv2.polylines(
-                    canvas, [_fixed(px)], closed, hex_to_bgr(shape.stroke), thickness,
-                    cv2.LINE_AA, _SHIFT,
+                    canvas,
+                    [_fixed(px)],
+                    closed,
+                    hex_to_bgr(shape.stroke),
+                    thickness,
+                    cv2.LINE_AA,
+                    _SHIFT,
                 )
             continue
         blur_px = shape.blur * tf.scale
@@ -151,25 +161,34 @@ def _paint_face(
             clip = np.zeros((y1 - y0, x1 - x0), np.uint8)
             cv2.fillPoly(clip, [_fixed(outlines[shape.clip] - origin)], 255, cv2.LINE_AA, _SHIFT)
         local = _fixed(px - origin)
-        for colour, draw in (
-            (shape.fill, lambda m: cv2.fillPoly(m, [local], 255, cv2.LINE_AA, _SHIFT)),
-            (
-                shape.stroke,
-                lambda m: cv2.polylines(m, [local], closed, 255, thickness, cv2.LINE_AA, _SHIFT),
-            ),
-        ):
-            if colour is None:
-                continue
+        if shape.fill is not None:
             mask = np.zeros((y1 - y0, x1 - x0), np.uint8)
-            draw(mask)
-            if blur_px > 0.5:
-                mask = cv2.GaussianBlur(mask, (0, 0), blur_px)
-            if clip is not None:
-                mask = np.minimum(mask, clip)
-            _blend(canvas[y0:y1, x0:x1], mask, hex_to_bgr(colour), alpha)
+            cv2.fillPoly(mask, [local], 255, cv2.LINE_AA, _SHIFT)
+            _composite(canvas[y0:y1, x0:x1], mask, clip, blur_px, hex_to_bgr(shape.fill), alpha)
+        if shape.stroke is not None:
+            mask = np.zeros((y1 - y0, x1 - x0), np.uint8)
+            cv2.polylines(mask, [local], closed, 255, thickness, cv2.LINE_AA, _SHIFT)
+            _composite(canvas[y0:y1, x0:x1], mask, clip, blur_px, hex_to_bgr(shape.stroke), alpha)
 
 
-def _blend(region: Image, mask: npt.NDArray[np.uint8], bgr: tuple[int, int, int], alpha: float) -> None:
+def _composite(
+    region: Image,
+    mask: npt.NDArray[np.uint8],
+    clip: npt.NDArray[np.uint8] | None,
+    blur_px: float,
+    bgr: tuple[int, int, int],
+    alpha: float,
+) -> None:
+    if blur_px > 0.5:
+        mask = np.asarray(cv2.GaussianBlur(mask, (0, 0), blur_px), dtype=np.uint8)
+    if clip is not None:
+        mask = np.minimum(mask, clip)
+    _blend(region, mask, bgr, alpha)
+
+
+def _blend(
+    region: Image, mask: npt.NDArray[np.uint8], bgr: tuple[int, int, int], alpha: float
+) -> None:
     weight = mask.astype(np.float32)[:, :, None] * (alpha / 255.0)
     colour = np.array(bgr, dtype=np.float32)
     region[:] = np.clip(region * (1.0 - weight) + colour * weight + 0.5, 0, 255).astype(np.uint8)
@@ -193,6 +212,12 @@ def _draw_labels(canvas: Image, labels: Mapping[str, float]) -> None:
         bar = round(share * width * 0.35)
         cv2.rectangle(canvas, (8, y - line // 2), (8 + bar, y), (90, 170, 230), -1, cv2.LINE_AA)
         cv2.putText(
-            canvas, f"{name} {share * 100:.0f}%", (14 + round(width * 0.35), y),
-            cv2.FONT_HERSHEY_SIMPLEX, font_scale, (235, 235, 235), thickness, cv2.LINE_AA,
+            canvas,
+            f"{name} {share * 100:.0f}%",
+            (14 + round(width * 0.35), y),
+            cv2.FONT_HERSHEY_SIMPLEX,
+            font_scale,
+            (235, 235, 235),
+            thickness,
+            cv2.LINE_AA,
         )

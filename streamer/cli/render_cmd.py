@@ -1,0 +1,176 @@
+"""``kansei render``: the face for a text (or explicit AUs) as a PNG still or an MP4/AVI clip.
+
+A still shows the expression at its peak (the target AU intensities); a clip shows the engine's
+envelope over time (attack, hold, release, blinks) sampled from :class:`Animator` at ``--fps``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import re
+import sys
+from pathlib import Path
+from typing import Any
+
+from streamer.errors import ConfigError, InputError
+from streamer.vocab import AU_NAMES, EMOTIONS, au_name
+
+__all__ = ["parse_au_spec", "parse_size", "register", "run"]
+
+#: The engine's default frame rate (streamer.engine.Engine).
+DEFAULT_FPS = 60.0
+_SIZE = re.compile(r"^\s*(\d+)\s*(?:[xX]\s*(\d+))?\s*$")
+
+
+def parse_size(text: str) -> tuple[int, int]:
+    """``"512"`` -> (512, 512); ``"640x480"`` -> (640, 480)."""
+    m = _SIZE.match(text)
+    if not m:
+        raise argparse.ArgumentTypeError(f"expected N or WxH, got {text!r}")
+    w = int(m.group(1))
+    h = int(m.group(2)) if m.group(2) else w
+    if not (16 <= w <= 4096 and 16 <= h <= 4096):
+        raise argparse.ArgumentTypeError("width and height must be within 16-4096")
+    return w, h
+
+
+def parse_au_spec(text: str) -> dict[str, float]:
+    """``"AU06=1,AU12=0.8"`` or ``"6+12"`` (full intensity) -> AU intensities."""
+    out: dict[str, float] = {}
+    for part in re.split(r"[,+\s]+", text.strip()):
+        if not part:
+            continue
+        name, _, value = part.partition("=")
+        digits = name.strip().upper().removeprefix("AU")
+        if not digits.isdigit() or au_name(int(digits)) not in AU_NAMES:
+            raise ConfigError(f"unknown AU {name!r} (known: {', '.join(AU_NAMES)})")
+        try:
+            level = float(value) if value else 1.0
+        except ValueError as exc:
+            raise ConfigError(f"bad intensity {value!r} for {name}") from exc
+        if not (math.isfinite(level) and 0.0 <= level <= 1.0):
+            raise ConfigError(f"intensity of {name} must be within 0-1, got {value}")
+        out[au_name(int(digits))] = level
+    if not out:
+        raise ConfigError("--au needs at least one AU, e.g. --au 6+12 or --au AU12=0.8")
+    return out
+
+
+def register(subparsers: Any) -> None:
+    from streamer.expression.params import add_synthesis_flags
+
+    p = subparsers.add_parser(
+        "render",
+        help="render the face for a text as an image (.png) or a clip (.mp4 / .avi)",
+        description=(
+            "Render the face for TEXT (or --au) with OpenCV. Image suffixes (.png, .jpg) write "
+            "the expression at its peak; .mp4 (mp4v codec) and .avi (MJPG) write the animated "
+            "envelope at --fps. The OpenCV wheel cannot write H.264."
+        ),
+    )
+    p.add_argument("text", nargs="?", help="impression words, e.g. 'joy merry'")
+    p.add_argument(
+        "-o", "--output", required=True, type=Path, help="face.png, clip.mp4 or clip.avi"
+    )
+    p.add_argument(
+        "--au", metavar="SPEC", help="explicit AUs instead of TEXT: '6+12' or 'AU12=0.8,AU06=1'"
+    )
+    p.add_argument(
+        "--size",
+        type=parse_size,
+        default=(512, 512),
+        metavar="N|WxH",
+        help="image size in pixels (default 512)",
+    )
+    p.add_argument(
+        "--fps",
+        type=float,
+        default=DEFAULT_FPS,
+        help=f"clip frame rate (default {DEFAULT_FPS:g}, the engine's)",
+    )
+    p.add_argument(
+        "--labels", action="store_true", help="caption the strongest emotions of the mix"
+    )
+    p.add_argument(
+        "--mode",
+        choices=("default", "paper"),
+        default="default",
+        help="meaning model: default (shipped) or paper (faithful MMM)",
+    )
+    p.add_argument("--codec", metavar="FOURCC", help="override the video codec (e.g. MJPG)")
+    p.add_argument("--face-model", type=Path, metavar="JSON", help="another face model file")
+    p.add_argument(
+        "--supersample",
+        type=int,
+        default=2,
+        choices=(1, 2, 3, 4),
+        help="render at N times the size, then downscale (default 2)",
+    )
+    add_synthesis_flags(p)
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from streamer.animation import Target
+    from streamer.face.model import load_face_model
+    from streamer.face.video import (
+        CODECS,
+        IMAGE_SUFFIXES,
+        ClipSpec,
+        clip_states,
+        write_clip,
+        write_still,
+    )
+
+    if (args.text is None) == (args.au is None):
+        raise ConfigError("give either TEXT or --au")
+    suffix = args.output.suffix.lower()
+    if suffix not in IMAGE_SUFFIXES and suffix not in CODECS:
+        raise ConfigError(
+            f"{args.output}: unknown output type; use .png/.jpg (still) or .mp4/.avi (clip)"
+        )
+    model = load_face_model(args.face_model)
+    spec = ClipSpec(
+        size=args.size,
+        fps=args.fps,
+        labels=args.labels,
+        codec=args.codec,
+        supersample=args.supersample,
+    )
+    if args.au is not None:
+        target = Target.make(parse_au_spec(args.au))
+        summary = "AUs " + " ".join(f"{k}={v:.2f}" for k, v in target.au.items() if v > 0)
+    else:
+        target, summary = _target_for_text(args)
+    if suffix in IMAGE_SUFFIXES:
+        write_still(target.au, args.output, spec, emotions=target.emotions, model=model)
+        print(f"wrote {args.output} ({spec.size[0]}x{spec.size[1]}; {summary})", file=sys.stderr)
+    else:
+        frames = write_clip(clip_states(target, spec.fps), args.output, spec, model=model)
+        print(
+            f"wrote {args.output} ({frames} frames at {spec.fps:g} fps, "
+            f"{frames / spec.fps:.2f} s, {spec.codec or CODECS[suffix]}; {summary})",
+            file=sys.stderr,
+        )
+    return 0
+
+
+def _target_for_text(args: argparse.Namespace) -> tuple[Any, str]:
+    from streamer.animation import Target
+    from streamer.expression.params import params_from_args
+    from streamer.pipeline import load_pipeline
+
+    if not args.text.strip():
+        raise InputError("TEXT is empty")
+    pipeline = load_pipeline(mode=args.mode, params=params_from_args(args))
+    expr = pipeline.analyse(args.text)
+    words = ", ".join(expr.words) or "no impression word understood"
+    mix = " ".join(
+        f"{e} {expr.emotions.get(e, 0.0) * 100:.0f}%"
+        for e in EMOTIONS
+        if expr.emotions.get(e, 0.0) > 0
+    )
+    if expr.unknown:
+        words += f"; unknown: {', '.join(expr.unknown)}"
+    return Target.from_expression(expr), f"{words}; {mix or 'neutral'}"
