@@ -1,0 +1,226 @@
+"""``kansei au``: text -> Action Units through the whole method (paper §3.2).
+
+::
+
+    kansei au joy merry                        # readable tables
+    kansei au --json sorrow dark               # one JSON record (Expression.to_dict)
+    kansei au --k 14 --alpha 16 --removal none cheerful exciting
+    kansei au --batch lines.txt                # one JSON record per input line, in order
+    printf 'joy merry\\nsorrow dark\\n' | kansei au --batch -
+
+Batch contract: every input line yields exactly one output line, in input order, with its
+1-based ``line`` number. A line that fails (empty, no dictionary word, not UTF-8, over the
+size limit) yields ``{"line": n, "text": ..., "error": ...}`` and the batch goes on. Exit
+status 0 when at least one line succeeded (or the input was empty), 1 when every line
+failed. Input that looks binary (a NUL byte in its first block) is refused before any
+output. Outside batch mode an empty text or one without any dictionary word is an error.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections.abc import Iterator, Mapping, Sequence
+from pathlib import Path
+from typing import IO, Any, Final
+
+from streamer.errors import InputError
+from streamer.expression.params import add_synthesis_flags, params_from_args
+from streamer.expression.synthesis import SynthesisParams, facs_letter
+from streamer.expression.table import default_table
+from streamer.meaning.model import MODES
+from streamer.pipeline import Expression, Pipeline, load_pipeline
+from streamer.text.analysis import DEFAULT_MAX_CHARS, check_text
+from streamer.text.decode import decode_utf8
+from streamer.vocab import AU_NAMES, EMOTIONS
+
+__all__ = ["dump_record", "explain_empty", "format_table", "register", "run", "run_batch"]
+
+_SNIFF_BYTES: Final = 8192
+_QUOTE_CHARS: Final = 60
+
+
+def dump_record(record: Mapping[str, Any], indent: int | None = None) -> str:
+    """The one JSON encoding of ``kansei au`` output."""
+    return json.dumps(record, ensure_ascii=False, allow_nan=False, indent=indent)
+
+
+def _quote(text: str) -> str:
+    flat = " ".join(text.split())
+    return flat if len(flat) <= _QUOTE_CHARS else flat[: _QUOTE_CHARS - 1] + "…"
+
+
+def explain_empty(expr: Expression) -> str:
+    """Why an Expression has no words, as the one-line error message."""
+    if expr.unknown:
+        return (
+            f"no word in '{_quote(expr.text)}' is in the dictionary "
+            f"(unknown: {', '.join(expr.unknown)})"
+        )
+    return f"no impression word in '{_quote(expr.text)}' (only function words or neutral slang)"
+
+
+def format_table(expr: Expression) -> str:
+    """The readable form: emotions, AUs, words understood / unknown."""
+    table = default_table()
+    p = expr.params
+    eps = f", ε={expr.epsilon:.2f} %" if p.removal != "none" else ""
+    lines = [
+        f"text:    {expr.text}",
+        f"model:   {expr.model}   k={p.k:g}  alpha={p.alpha:g}  removal={p.removal}{eps}",
+        f"words:   {', '.join(expr.words) or '-'}   (strength {expr.strength:.2f})",
+        f"unknown: {', '.join(expr.unknown) or '-'}",
+        "",
+        f"{'emotion':<10} {'correlation':>11} {'mix %':>7} {'em':>7} {'g':>7}",
+    ]
+    for e in EMOTIONS:
+        lines.append(
+            f"{e:<10} {expr.correlations[e]:>11.4f} {expr.mix[e]:>7.2f} "
+            f"{expr.em[e]:>7.2f} {expr.g[e]:>7.3f}"
+        )
+    lines += ["", f"{'AU':<5} {'name':<21} {'au':>7} {'intensity':>9} {'FACS':>5}"]
+    facs = expr.facs
+    for a in AU_NAMES:
+        letter = facs_letter(facs[a]) or "-"
+        lines.append(
+            f"{a:<5} {table.au_labels[a]:<21} {expr.au[a]:>7.3f} "
+            f"{expr.intensity[a]:>9.3f} {letter:>5}"
+        )
+    return "\n".join(lines)
+
+
+def register(subparsers: Any) -> None:
+    parser = subparsers.add_parser(
+        "au",
+        help="text -> Action Units (the whole method, eq. 7-17)",
+        description="Turn impression words into FACS Action Unit intensities: "
+        "correlations (eq. 7), mix (eq. 8), weak-emotion removal (eq. 9-10), "
+        "sensation g (eq. 17), au = T g(em) (eq. 13), 0-1 intensity and FACS 0-5.",
+    )
+    parser.add_argument("text", nargs="*", metavar="TEXT", help="impression words / a chat line")
+    parser.add_argument("--json", action="store_true", help="print one JSON record")
+    parser.add_argument(
+        "--batch",
+        metavar="FILE",
+        help="one text per line from FILE ('-' = stdin); one JSON record per line out",
+    )
+    parser.add_argument(
+        "--mode", choices=MODES, default="default", help="meaning model (default: default)"
+    )
+    parser.add_argument(
+        "--max-chars",
+        type=int,
+        default=DEFAULT_MAX_CHARS,
+        metavar="N",
+        help=f"longest text accepted (default {DEFAULT_MAX_CHARS:,})",
+    )
+    parser.add_argument(
+        "--no-progress", action="store_true", help="no progress bar while a space is built"
+    )
+    add_synthesis_flags(parser)
+    parser.set_defaults(func=run)
+
+
+def _argv_text(words: Sequence[str], max_chars: int) -> str:
+    text = " ".join(words)
+    check_text(text, max_chars)  # argv undecodable as UTF-8 arrives as lone surrogates
+    if not text.strip():
+        raise InputError("empty text: give impression words, e.g. `kansei au joy merry`")
+    return text
+
+
+def _lines(stream: IO[bytes], max_bytes: int) -> Iterator[bytes | None]:
+    """Lines without their newline; None for a line longer than ``max_bytes``."""
+    while True:
+        chunk = stream.readline(max_bytes + 1)
+        if not chunk:
+            return
+        if len(chunk) > max_bytes and not chunk.endswith(b"\n"):
+            while chunk and not chunk.endswith(b"\n"):  # skip the rest of the long line
+                chunk = stream.readline(max_bytes)
+            yield None
+            continue
+        yield chunk.rstrip(b"\r\n") if chunk.endswith(b"\n") else chunk
+
+
+def run_batch(pipeline: Pipeline, stream: IO[bytes], out: IO[str], what: str) -> tuple[int, int]:
+    """Process ``stream`` line by line; returns (lines, failed)."""
+    peek = getattr(stream, "peek", None)
+    head: bytes = peek(_SNIFF_BYTES)[:_SNIFF_BYTES] if callable(peek) else b""
+    nul = head.find(b"\x00")
+    if nul >= 0:
+        raise InputError(f"{what} looks binary (NUL byte at offset {nul}); expected UTF-8 text")
+    # A character is at most 4 UTF-8 bytes; the character limit is checked after decoding.
+    max_bytes = 4 * pipeline.max_chars
+    total = failed = 0
+    for number, raw in enumerate(_lines(stream, max_bytes), start=1):
+        total += 1
+        record: dict[str, Any] = {"line": number}
+        try:
+            if raw is None:
+                raise InputError(f"line is over {max_bytes:,} bytes; the limit is "
+                                 f"{pipeline.max_chars:,} characters")
+            text = decode_utf8(raw, f"line {number}")
+            record["text"] = text
+            if not text.strip():
+                raise InputError("empty text")
+            expr = pipeline.analyse(text)
+            if expr.empty:
+                record["unknown"] = list(expr.unknown)
+                raise InputError(explain_empty(expr))
+            record.update(expr.to_dict())
+        except InputError as exc:
+            failed += 1
+            record.setdefault("text", None)
+            record["error"] = str(exc)
+        out.write(dump_record(record) + "\n")
+    out.flush()
+    return total, failed
+
+
+def _open_batch(name: str) -> IO[bytes]:
+    if name == "-":
+        return sys.stdin.buffer
+    path = Path(name)
+    if path.is_dir():
+        raise InputError(f"cannot read {name}: it is a directory")
+    try:
+        return path.open("rb")
+    except OSError as exc:
+        raise InputError(f"cannot open {name}: {exc.strerror or exc}") from exc
+
+
+def _pipeline(args: argparse.Namespace, params: SynthesisParams) -> Pipeline:
+    return load_pipeline(
+        args.mode, params, progress=not args.no_progress, max_chars=args.max_chars
+    )
+
+
+def run(args: argparse.Namespace) -> int:
+    params = params_from_args(args)  # flag errors before any expensive work
+    if args.max_chars < 1:
+        raise InputError("--max-chars must be at least 1")
+    if args.batch is not None:
+        if args.text:
+            raise InputError("give either TEXT or --batch FILE, not both")
+        stream = _open_batch(args.batch)
+        what = "standard input" if args.batch == "-" else args.batch
+        try:
+            pipeline = _pipeline(args, params)
+            total, failed = run_batch(pipeline, stream, sys.stdout, what)
+        finally:
+            if stream is not sys.stdin.buffer:
+                stream.close()
+        if failed:
+            print(f"kansei au: {failed} of {total} lines failed", file=sys.stderr)
+        return 1 if total and failed == total else 0
+    text = _argv_text(args.text, args.max_chars)
+    expr = _pipeline(args, params).analyse(text)
+    if expr.empty:
+        raise InputError(explain_empty(expr))
+    if args.json:
+        print(dump_record(expr.to_dict(), indent=2))
+    else:
+        print(format_table(expr))
+    return 0
