@@ -1,0 +1,247 @@
+"""Live MJPEG preview of the face: ``GET /preview.mjpg`` (multipart/x-mixed-replace).
+
+Anything that reads an MJPEG stream can show the engine's face: OBS (media source / browser
+source), ffmpeg/ffplay, VLC, or a browser ``<img src=".../preview.mjpg">``. ``/preview.jpg``
+returns the current frame once.
+
+One renderer task draws at most ``fps`` frames per second of *engine* time (frame ``t``, not a
+wall clock) and only while someone watches; each JPEG goes into a latest-wins fan-out, so a
+slow reader skips frames instead of queueing them and never delays anyone else. Requests are
+parsed by websockets' sans-I/O HTTP/1.1 parser; responses are serialised by it as well.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import logging
+from collections.abc import Mapping
+from typing import Final
+
+import cv2
+from websockets.datastructures import Headers
+from websockets.http11 import Request, Response
+from websockets.streams import StreamReader
+
+from streamer.engine.fanout import Fanout, FanoutClosed, Subscription
+from streamer.engine.frame import Frame
+from streamer.errors import ConfigError, RecordingError
+from streamer.face.model import FaceModel
+from streamer.face.render import render_face
+
+__all__ = ["BOUNDARY", "DEFAULT_PORT", "PREVIEW_PATH", "STILL_PATH", "PreviewServer", "encode_jpeg"]
+
+log = logging.getLogger(__name__)
+
+DEFAULT_PORT: Final[int] = 8766
+PREVIEW_PATH: Final[str] = "/preview.mjpg"
+STILL_PATH: Final[str] = "/preview.jpg"
+BOUNDARY: Final[str] = "kanseiframe"
+MAX_REQUEST_BYTES: Final[int] = 8192
+REQUEST_TIMEOUT: Final[float] = 10.0
+MAX_CLIENTS: Final[int] = 32
+JPEG_QUALITY: Final[int] = 85
+
+
+def encode_jpeg(
+    au: Mapping[str, float],
+    size: tuple[int, int],
+    *,
+    model: FaceModel | None = None,
+    labels: Mapping[str, float] | None = None,
+    quality: int = JPEG_QUALITY,
+) -> bytes:
+    """One face as JPEG bytes (no supersampling: a preview must be cheap)."""
+    image = render_face(au, size, model=model, supersample=1, labels=labels)
+    ok, buf = cv2.imencode(".jpg", image, [cv2.IMWRITE_JPEG_QUALITY, quality])
+    if not ok:
+        raise RecordingError("JPEG encoding failed")
+    return bytes(buf.tobytes())
+
+
+def _part_header(length: int) -> bytes:
+    return (f"--{BOUNDARY}\r\nContent-Type: image/jpeg\r\nContent-Length: {length}\r\n\r\n").encode(
+        "ascii"
+    )
+
+
+def _response(
+    status: int, reason: str, content_type: str, body: bytes = b"", stream: bool = False
+) -> bytes:
+    headers = Headers()
+    headers["Content-Type"] = content_type
+    headers["Cache-Control"] = "no-cache, no-store"
+    headers["Connection"] = "close"
+    if not stream:
+        headers["Content-Length"] = str(len(body))
+    return Response(status, reason, headers, body).serialize()
+
+
+class PreviewServer:
+    """Serves the face of every frame published on ``frames`` as MJPEG over HTTP."""
+
+    def __init__(
+        self,
+        frames: Fanout[Frame],
+        host: str = "127.0.0.1",
+        port: int = DEFAULT_PORT,
+        fps: float = 15.0,
+        size: tuple[int, int] = (384, 384),
+        *,
+        model: FaceModel | None = None,
+        labels: bool = False,
+        max_clients: int = MAX_CLIENTS,
+    ) -> None:
+        if not 0 < fps <= 60:
+            raise ConfigError(f"preview fps must be within (0, 60], got {fps}")
+        self.frames = frames
+        self.host = host
+        self.port = port
+        self.fps = fps
+        self.size = size
+        self.model = model
+        self.labels = labels
+        self.max_clients = max_clients
+        self.jpegs: Fanout[bytes] = Fanout()
+        self.rendered = 0
+        self._server: asyncio.Server | None = None
+        self._renderer: asyncio.Task[None] | None = None
+        self._source: Subscription[Frame] | None = None
+        self._clients: set[asyncio.StreamWriter] = set()
+
+    @property
+    def url(self) -> str:
+        return f"http://{self.host}:{self.port}{PREVIEW_PATH}"
+
+    @property
+    def clients(self) -> int:
+        return len(self._clients)
+
+    async def start(self) -> None:
+        self._source = self.frames.subscribe()
+        self._server = await asyncio.start_server(self._serve, self.host, self.port)
+        sockets = self._server.sockets
+        if sockets:
+            self.port = int(sockets[0].getsockname()[1])
+        self._renderer = asyncio.create_task(self._render_loop(self._source), name="mjpeg-render")
+        log.info("MJPEG preview on %s", self.url)
+
+    async def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.cancel()
+            with contextlib.suppress(asyncio.CancelledError):
+                await self._renderer
+            self._renderer = None
+        if self._source is not None:
+            self._source.close()
+        self.jpegs.close()
+        for writer in list(self._clients):
+            writer.close()
+        if self._server is not None:
+            self._server.close()
+            await self._server.wait_closed()
+            self._server = None
+
+    async def _render_loop(self, source: Subscription[Frame]) -> None:
+        period = 1.0 / self.fps
+        next_t: float | None = None
+        while True:
+            try:
+                frame = await source.get()
+            except FanoutClosed:
+                return
+            if not self._clients and self.jpegs.latest is not None:
+                continue  # nobody watching: render nothing
+            if next_t is not None and frame.t < next_t:
+                continue
+            # Step on the grid of engine time so a late frame doesn't shift later ones.
+            next_t = frame.t + period if next_t is None else max(next_t + period, frame.t)
+            labels = frame.emotions if self.labels else None
+            jpeg = await asyncio.to_thread(
+                encode_jpeg, frame.au, self.size, model=self.model, labels=labels
+            )
+            self.rendered += 1
+            self.jpegs.publish(jpeg)
+
+    async def _read_request(self, reader: asyncio.StreamReader) -> Request:
+        buffer = StreamReader()
+        parser = Request.parse(buffer.read_line)
+        received = 0
+        while True:
+            try:
+                next(parser)
+            except StopIteration as done:
+                request: Request = done.value
+                return request
+            data = await asyncio.wait_for(reader.read(4096), REQUEST_TIMEOUT)
+            received += len(data)
+            if received > MAX_REQUEST_BYTES:
+                raise ValueError("request head too large")
+            if data:
+                buffer.feed_data(data)
+            else:
+                buffer.feed_eof()
+
+    async def _serve(self, reader: asyncio.StreamReader, writer: asyncio.StreamWriter) -> None:
+        peer = writer.get_extra_info("peername")
+        try:
+            try:
+                request = await self._read_request(reader)
+            except (
+                EOFError,
+                ValueError,
+                NotImplementedError,
+                UnicodeDecodeError,
+                TimeoutError,
+            ) as exc:
+                log.info("MJPEG preview: bad request from %s: %s", peer, exc)
+                writer.write(_response(400, "Bad Request", "text/plain", b"bad request\n"))
+                return
+            path = request.path.split("?", 1)[0]
+            if path == STILL_PATH:
+                await self._send_still(writer)
+            elif path == PREVIEW_PATH:
+                await self._stream(writer)
+            else:
+                body = f"not found; the preview is at {PREVIEW_PATH}\n".encode()
+                writer.write(_response(404, "Not Found", "text/plain", body))
+        except (ConnectionError, OSError) as exc:
+            log.debug("MJPEG preview: client %s went away: %s", peer, exc)
+        finally:
+            self._clients.discard(writer)
+            writer.close()
+            with contextlib.suppress(ConnectionError, OSError):
+                await writer.wait_closed()
+
+    async def _next_jpeg(self, sub: Subscription[bytes]) -> bytes:
+        latest = self.jpegs.latest
+        if latest is not None:
+            return latest
+        return await sub.get()
+
+    async def _send_still(self, writer: asyncio.StreamWriter) -> None:
+        self._clients.add(writer)  # a still also needs a rendered frame
+        with self.jpegs.subscribe() as sub:
+            try:
+                jpeg = await self._next_jpeg(sub)
+            except FanoutClosed:
+                return
+        writer.write(_response(200, "OK", "image/jpeg", jpeg))
+        await writer.drain()
+
+    async def _stream(self, writer: asyncio.StreamWriter) -> None:
+        if len(self._clients) >= self.max_clients:
+            writer.write(_response(503, "Service Unavailable", "text/plain", b"too many viewers\n"))
+            return
+        self._clients.add(writer)
+        content_type = f"multipart/x-mixed-replace; boundary={BOUNDARY}"
+        writer.write(_response(200, "OK", content_type, stream=True))
+        with self.jpegs.subscribe() as sub:
+            try:
+                jpeg = await self._next_jpeg(sub)
+                while True:
+                    writer.write(_part_header(len(jpeg)) + jpeg + b"\r\n")
+                    await writer.drain()  # a slow reader waits here; newer frames replace older
+                    jpeg = await sub.get()
+            except FanoutClosed:
+                return
