@@ -61,6 +61,7 @@ REMOVAL_RULES: Final[tuple[str, ...]] = ("mean", "none", "fixed")
 #: FACS intensity letters A (trace) .. E (maximum) for the steps 1..5 of the 0-5 scale.
 FACS_LETTERS: Final[str] = "ABCDE"
 FACS_MAX: Final[float] = 5.0
+_TOLERANCE: Final[float] = 1e-9
 
 
 @dataclass(frozen=True, slots=True)
@@ -117,37 +118,56 @@ def _vector(values: Sequence[float] | Vector, what: str) -> Vector:
     vec = np.asarray(values, dtype=np.float64)
     if vec.shape != (len(EMOTIONS),):
         raise ValueError(f"{what} needs {len(EMOTIONS)} values, got shape {vec.shape}")
-    if not np.all(np.isfinite(vec)) or np.any(vec < 0):
+    # Plain-Python checks: for six values they cost a fraction of numpy's reductions.
+    if not all(math.isfinite(v) and v >= 0 for v in vec.tolist()):
         raise ValueError(f"{what} must be finite and non-negative: {vec.tolist()}")
     return vec
 
 
-def normalise(cn: Sequence[float] | Vector) -> Vector:
-    """eq. (8): correlations -> percentages summing to 100 (all zero stays all zero)."""
-    vec = _vector(cn, "correlations")
+def _normalised(vec: Vector) -> Vector:
     total = float(vec.sum())
     if total <= 0.0:
         return np.zeros(len(EMOTIONS), dtype=np.float64)
-    return vec / total * 100.0
+    return vec * (100.0 / total)
 
 
-def threshold(mix: Sequence[float] | Vector, params: SynthesisParams) -> float:
-    """The ε of eq. (9) for this mix under ``params.removal`` (0 for ``none``)."""
+def _threshold(mix: Vector, params: SynthesisParams) -> float:
     if params.removal == "none":
         return 0.0
     if params.removal == "fixed":
         assert params.epsilon is not None  # guaranteed by SynthesisParams
         return float(params.epsilon)
-    return float(_vector(mix, "mix").mean())
+    return float(mix.sum()) / len(EMOTIONS)
+
+
+def _removed(mix: Vector, params: SynthesisParams) -> Vector:
+    if params.removal == "none":
+        return mix.copy()
+    # The tolerance keeps a value that *is* the mean (all six equal) from losing to rounding.
+    eps = _threshold(mix, params)
+    return np.where(mix >= eps - _TOLERANCE * max(eps, 1.0), mix, 0.0)
+
+
+def _sensation(vec: Vector, k: float, alpha: float) -> Vector:
+    out = np.zeros_like(vec)
+    positive = vec > 0
+    out[positive] = k * np.log(vec[positive]) / math.log(alpha) + 1.0
+    return np.maximum(out, 0.0)
+
+
+def normalise(cn: Sequence[float] | Vector) -> Vector:
+    """eq. (8): correlations -> percentages summing to 100 (all zero stays all zero)."""
+    return _normalised(_vector(cn, "correlations"))
+
+
+def threshold(mix: Sequence[float] | Vector, params: SynthesisParams) -> float:
+    """The ε of eq. (9) for this mix under ``params.removal`` (0 for ``none``)."""
+    return _threshold(_vector(mix, "mix"), params)
 
 
 def remove_weak(mix: Sequence[float] | Vector, params: SynthesisParams) -> Vector:
     """eq. (9)-(10): keep the emotions at or above the threshold, zero the rest."""
-    vec = _vector(mix, "mix")
-    if params.removal == "none":
-        return vec.copy()
-    eps = threshold(vec, params)
-    return np.where(vec >= eps, vec, 0.0)
+    return _removed(_vector(mix, "mix"), params)
 
 
 def sensation(x: Sequence[float] | Vector, k: float, alpha: float) -> Vector:
@@ -156,11 +176,7 @@ def sensation(x: Sequence[float] | Vector, k: float, alpha: float) -> Vector:
         raise ConfigError(f"k (sensation volume) must be a finite number > 0, not {k}")
     if not (math.isfinite(alpha) and alpha > 1):
         raise ConfigError(f"alpha (log base) must be a finite number > 1, not {alpha}")
-    vec = np.asarray(x, dtype=np.float64)
-    out = np.zeros_like(vec)
-    positive = vec > 0
-    out[positive] = k * np.log(vec[positive]) / math.log(alpha) + 1.0
-    return np.maximum(out, 0.0)
+    return _sensation(np.asarray(x, dtype=np.float64), k, alpha)
 
 
 def g_max(params: SynthesisParams) -> float:
@@ -181,7 +197,7 @@ def facs_letter(facs: float) -> str:
 
 
 def _by(names: Sequence[str], values: Vector) -> Mapping[str, float]:
-    return MappingProxyType({n: float(v) for n, v in zip(names, values, strict=True)})
+    return MappingProxyType(dict(zip(names, values.tolist(), strict=True)))
 
 
 @dataclass(frozen=True, eq=False)
@@ -217,10 +233,10 @@ def synthesise(
         cn = _vector([correlations[e] for e in EMOTIONS], "correlations")
     else:
         cn = _vector(correlations, "correlations")
-    mix = normalise(cn)
-    eps = threshold(mix, params)
-    em = remove_weak(mix, params)
-    g = sensation(em, params.k, params.alpha)
+    mix = _normalised(cn)
+    eps = _threshold(mix, params)
+    em = _removed(mix, params)
+    g = _sensation(em, params.k, params.alpha)
     au = table.matrix @ g
     intensity = np.clip(au / g_max(params), 0.0, 1.0)
     return Synthesis(
