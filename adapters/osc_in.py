@@ -1,0 +1,73 @@
+"""OSC over UDP in: ``/kansei/text s [f]`` messages (or bundles of them) become text events.
+
+Parsing is python-osc's (:func:`streamer.wire.osc.decode_text_packet`). A datagram that does
+not parse, or carries another address, is logged and counted — never silently dropped.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import logging
+
+from streamer.engine.frame import TextEvent
+from streamer.engine.ports import EventSink
+from streamer.errors import ConfigError, KanseiError
+from streamer.wire import osc
+
+__all__ = ["OscInput"]
+
+log = logging.getLogger(__name__)
+
+
+class _Protocol(asyncio.DatagramProtocol):
+    def __init__(self, owner: OscInput) -> None:
+        self._owner = owner
+
+    def datagram_received(self, data: bytes, addr: tuple[str | int, ...]) -> None:
+        self._owner.received(data, f"{addr[0]}:{addr[1]}")
+
+
+class OscInput:
+    def __init__(self, host: str = "127.0.0.1", port: int = 9000) -> None:
+        self.host = host
+        self.port = port
+        self._sink: EventSink | None = None
+        self._transport: asyncio.DatagramTransport | None = None
+        self.accepted = 0
+        self.rejected = 0
+
+    async def start(self, sink: EventSink) -> None:
+        self._sink = sink
+        loop = asyncio.get_running_loop()
+        try:
+            transport, _ = await loop.create_datagram_endpoint(
+                lambda: _Protocol(self), local_addr=(self.host, self.port)
+            )
+        except OSError as exc:
+            raise ConfigError(
+                f"--osc-in: cannot listen on {self.host}:{self.port}: {exc.strerror or exc}"
+            ) from None
+        self._transport = transport
+        self.port = int(transport.get_extra_info("sockname")[1])
+
+    def received(self, data: bytes, sender: str) -> None:
+        if self._sink is None:
+            return
+        try:
+            texts = osc.decode_text_packet(data)
+        except KanseiError as exc:
+            self.rejected += 1
+            log.warning("OSC from %s rejected (%d so far): %s", sender, self.rejected, exc)
+            return
+        for item in texts:
+            try:
+                self._sink(TextEvent(item.text, item.intensity, "osc", sender))
+                self.accepted += 1
+            except KanseiError as exc:
+                self.rejected += 1
+                log.warning("OSC text from %s refused: %s", sender, exc)
+
+    async def close(self) -> None:
+        if self._transport is not None:
+            self._transport.close()
+            self._transport = None

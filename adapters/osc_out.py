@@ -1,0 +1,64 @@
+"""OSC over UDP out: one bundle (or a few, each ≤ 1,500 bytes) per frame.
+
+Encoding lives in :mod:`streamer.wire.osc`; this module only owns the socket. The socket is
+non-blocking: a datagram the kernel cannot take right now is dropped and counted (the next
+frame supersedes it anyway), so OSC can never stall the tick.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import logging
+import socket
+
+from streamer.engine.frame import AcceptedEvent, Frame
+from streamer.engine.ports import EngineInfo
+from streamer.errors import ConfigError
+from streamer.wire import osc
+
+__all__ = ["OscOutput"]
+
+log = logging.getLogger(__name__)
+
+
+class OscOutput:
+    def __init__(self, host: str, port: int, max_bytes: int = osc.MAX_BUNDLE_BYTES) -> None:
+        self.host = host
+        self.port = port
+        self.max_bytes = max_bytes
+        self._sock: socket.socket | None = None
+        self.sent = 0
+        self.dropped = 0
+
+    async def start(self, info: EngineInfo) -> None:
+        loop = asyncio.get_running_loop()
+        try:
+            infos = await loop.getaddrinfo(self.host, self.port, type=socket.SOCK_DGRAM)
+        except OSError as exc:
+            raise ConfigError(f"--osc {self.host}:{self.port}: {exc.strerror or exc}") from None
+        family, kind, proto, _, address = infos[0]
+        sock = socket.socket(family, kind, proto)
+        sock.setblocking(False)
+        sock.connect(address)
+        self._sock = sock
+
+    def send_frame(self, frame: Frame) -> None:
+        if self._sock is None:
+            return
+        for bundle in osc.encode_frame(frame, self.max_bytes):
+            try:
+                self._sock.send(bundle)
+                self.sent += 1
+            except (BlockingIOError, ConnectionRefusedError) as exc:
+                # Refused: nobody listens yet (ICMP port unreachable); keep sending.
+                self.dropped += 1
+                if self.dropped == 1:
+                    log.info("OSC %s:%d: datagram dropped (%s)", self.host, self.port, exc)
+
+    def send_event(self, event: AcceptedEvent) -> None:
+        return None  # OSC carries frames only
+
+    async def close(self) -> None:
+        if self._sock is not None:
+            self._sock.close()
+            self._sock = None
