@@ -148,7 +148,8 @@ def gloss_matrix(
 
     def lemma_of(token: str) -> str | None:
         if token not in memo:
-            memo[token] = canonical_lemma(wordnet, token)
+            # A basic word counts as itself even where the dictionary lacks it as a lemma.
+            memo[token] = token if token in vocabulary else canonical_lemma(wordnet, token)
         return memo[token]
 
     synset_rows: dict[str, dict[int, float]] = {}

@@ -161,8 +161,9 @@ class Pointer:
 class Synset:
     """One synset of the database.
 
-    ``id`` is ``"<8-digit offset>-<pos>"`` with pos one of ``n v a s r`` (``s``: adjective
-    satellite). ``lemmas`` are lower-case with WordNet's underscores for spaces.
+    ``id`` is ``"<8-digit offset>-<n|v|a|r>"`` (satellites too have ``a`` in their id, as
+    pointers name them); ``pos`` is one of ``n v a s r`` (``s``: adjective satellite).
+    ``lemmas`` are lower-case with WordNet's underscores for spaces.
     """
 
     id: str
@@ -184,7 +185,8 @@ class Synset:
 
 
 def _synset_id(offset: str, pos: str) -> str:
-    return f"{offset}-{pos}"
+    # Pointers name satellites' targets with "a" or "s" inconsistently; one id for both.
+    return f"{offset}-{'a' if pos == _SATELLITE else pos}"
 
 
 def parse_data_line(line: str) -> Synset:

@@ -1,0 +1,118 @@
+"""The space cache: round trip, corruption and truncation -> warning + rebuild, force."""
+
+from __future__ import annotations
+
+import json
+import logging
+
+import numpy as np
+import pytest
+
+from streamer.errors import SpaceCacheError
+from streamer.meaning.cache import (
+    ENV_CACHE_DIR,
+    BuiltSpace,
+    cache_key,
+    cache_root,
+    entry_path,
+    load_or_build,
+    load_space,
+)
+from streamer.meaning.space import build_space
+
+PARAMS = {"space": "test", "source": "/nowhere", "n": 1}
+
+
+class CountingBuilder:
+    def __init__(self) -> None:
+        self.calls = 0
+
+    def __call__(self) -> BuiltSpace:
+        self.calls += 1
+        space = build_space(
+            np.array([[1, 1, 0], [1, 0, 1], [0, 0, 1]], float),
+            ["héllo", "ice_cream", "x"],
+            ["a", "b", "c"],
+        )
+        return BuiltSpace(space, extras={"blob": np.arange(5, dtype=np.int64)}, info={"k": 1})
+
+
+def test_round_trip_and_reuse(tmp_path) -> None:
+    builder = CountingBuilder()
+    first = load_or_build("t", PARAMS, builder, root=tmp_path)
+    assert first.built and builder.calls == 1
+    second = load_or_build("t", PARAMS, builder, root=tmp_path)
+    assert not second.built and builder.calls == 1
+    assert second.space.headwords == ("héllo", "ice_cream", "x")
+    assert second.space.basic_words == ("a", "b", "c")
+    np.testing.assert_array_equal(second.space.basis, first.space.basis)
+    np.testing.assert_array_equal(second.space.matrix.toarray(), first.space.matrix.toarray())
+    np.testing.assert_array_equal(second.extras["blob"], np.arange(5))
+    assert second.meta["info"] == {"k": 1}
+    assert second.meta["params"] == PARAMS
+    assert second.meta["build_seconds"] >= 0
+
+
+def test_other_params_are_another_entry(tmp_path) -> None:
+    builder = CountingBuilder()
+    load_or_build("t", PARAMS, builder, root=tmp_path)
+    load_or_build("t", {**PARAMS, "n": 2}, builder, root=tmp_path)
+    assert builder.calls == 2
+    assert cache_key(PARAMS) != cache_key({**PARAMS, "n": 2})
+
+
+@pytest.mark.parametrize("damage", ["flip", "truncate", "meta", "delete"])
+def test_damaged_entry_warns_and_rebuilds(tmp_path, caplog, damage) -> None:
+    builder = CountingBuilder()
+    path = load_or_build("t", PARAMS, builder, root=tmp_path).path
+    basis = path / "basis.npy"
+    if damage == "flip":
+        raw = bytearray(basis.read_bytes())
+        raw[-3] ^= 0xFF
+        basis.write_bytes(bytes(raw))
+    elif damage == "truncate":
+        basis.write_bytes(basis.read_bytes()[:40])
+    elif damage == "meta":
+        (path / "meta.json").write_text("{not json", encoding="utf-8")
+    else:
+        basis.unlink()
+    with pytest.raises(SpaceCacheError):
+        load_space(path)
+    with caplog.at_level(logging.WARNING, logger="streamer.meaning.cache"):
+        again = load_or_build("t", PARAMS, builder, root=tmp_path)
+    assert again.built and builder.calls == 2
+    assert any("rebuilding" in r.getMessage() for r in caplog.records)
+    assert not load_or_build("t", PARAMS, builder, root=tmp_path).built
+
+
+def test_directory_without_meta_is_rebuilt(tmp_path, caplog) -> None:
+    builder = CountingBuilder()
+    entry_path("t", PARAMS, tmp_path).mkdir(parents=True)
+    with caplog.at_level(logging.WARNING, logger="streamer.meaning.cache"):
+        loaded = load_or_build("t", PARAMS, builder, root=tmp_path)
+    assert loaded.built and "incomplete" in caplog.text
+
+
+def test_wrong_format_version_is_refused(tmp_path) -> None:
+    path = load_or_build("t", PARAMS, CountingBuilder(), root=tmp_path).path
+    meta = json.loads((path / "meta.json").read_text())
+    meta["format"] = 999
+    (path / "meta.json").write_text(json.dumps(meta))
+    with pytest.raises(SpaceCacheError, match="format"):
+        load_space(path)
+
+
+def test_force_rebuilds(tmp_path) -> None:
+    builder = CountingBuilder()
+    load_or_build("t", PARAMS, builder, root=tmp_path)
+    assert load_or_build("t", PARAMS, builder, root=tmp_path, force=True).built
+    assert builder.calls == 2
+    leftovers = [p.name for p in tmp_path.iterdir() if p.name.startswith(".")]
+    assert leftovers == []
+
+
+def test_cache_root_honours_env(tmp_path, monkeypatch) -> None:
+    monkeypatch.setenv(ENV_CACHE_DIR, str(tmp_path / "c"))
+    assert cache_root() == tmp_path / "c"
+    monkeypatch.delenv(ENV_CACHE_DIR)
+    assert "kansei-face" in str(cache_root())
