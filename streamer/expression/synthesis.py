@@ -114,6 +114,9 @@ class SynthesisParams:
         return {"k": self.k, "alpha": self.alpha, "removal": self.removal, "epsilon": self.epsilon}
 
 
+_DEFAULT_PARAMS: Final = SynthesisParams()
+
+
 def _vector(values: Sequence[float] | Vector, what: str) -> Vector:
     vec = np.asarray(values, dtype=np.float64)
     if vec.shape != (len(EMOTIONS),):
@@ -224,7 +227,7 @@ def synthesise(
     table: AUTable | None = None,
 ) -> Synthesis:
     """Run eq. (8), (9)-(10), (17), (13) and the 0-1 scaling."""
-    params = params or SynthesisParams()
+    params = params or _DEFAULT_PARAMS
     table = table or default_table()
     if isinstance(correlations, Mapping):
         missing = [e for e in EMOTIONS if e not in correlations]

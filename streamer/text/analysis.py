@@ -62,7 +62,7 @@ EXCLAMATION_STEP: Final = 0.15
 EXCLAMATION_CAP: Final = 3
 STRENGTH_MAX: Final = 2.0
 #: Elongated runs beyond this many are cut to two letters without trying one (bounds work).
-_MAX_RUNS: Final = 6
+_MAX_RUNS: Final = 3
 
 _SURROGATE = re.compile("[\ud800-\udfff]")
 _RUN = re.compile(r"(\w)\1{2,}")
