@@ -27,6 +27,7 @@
     socket: null,
     backoff: BACKOFF_MIN_MS,
     reconnectTimer: null,
+    lastAnalysis: null,
   };
 
   const $ = (id) => document.getElementById(id);
@@ -69,6 +70,7 @@
   }
 
   function onAnalysis(msg) {
+    state.lastAnalysis = msg;
     chips($("understood"), msg.words);
     chips($("unknown"), msg.unknown);
     $("message").textContent = Array.isArray(msg.words) && msg.words.length === 0
@@ -92,6 +94,7 @@
         case "frame": onFrame(msg); break;
         case "hello": onHello(msg); break;
         case "analysis": onAnalysis(msg); break;
+        case "params": if (msg.params && typeof msg.params === "object") showParams(msg.params); break;
         case "error": $("message").textContent = `${msg.error || "error"}: ${msg.message || ""}`; break;
         default: state.badMessages++;
       }
