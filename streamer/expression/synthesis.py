@@ -102,7 +102,10 @@ class SynthesisParams:
             )
 
     def with_changes(self, **changes: Any) -> SynthesisParams:
-        """A copy with ``changes``; switching away from ``fixed`` drops ``epsilon``."""
+        """A copy with ``changes``; switching away from ``fixed`` drops ``epsilon``, and an
+        ``epsilon`` given without ``removal`` implies ``fixed`` (as ``--epsilon`` does)."""
+        if changes.get("epsilon") is not None and "removal" not in changes:
+            changes["removal"] = "fixed"
         if changes.get("removal", "fixed") != "fixed" and "epsilon" not in changes:
             changes["epsilon"] = None
         unknown = sorted(set(changes) - {"k", "alpha", "removal", "epsilon"})

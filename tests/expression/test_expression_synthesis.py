@@ -132,6 +132,12 @@ def test_params_with_changes_drops_epsilon_when_leaving_fixed() -> None:
     fixed = SynthesisParams(removal="fixed", epsilon=20)
     assert fixed.with_changes(removal="mean") == SynthesisParams()
     assert fixed.with_changes(k=12).epsilon == 20
+    # a viewer's epsilon slider alone switches to the fixed rule
+    assert SynthesisParams().with_changes(epsilon=12) == SynthesisParams(
+        removal="fixed", epsilon=12
+    )
+    with pytest.raises(ConfigError):
+        SynthesisParams().with_changes(removal="none", epsilon=12)
     with pytest.raises(ConfigError, match="unknown synthesis parameter"):
         fixed.with_changes(beta=1)
     assert fixed.to_dict() == {"k": 10.0, "alpha": 18.0, "removal": "fixed", "epsilon": 20}
