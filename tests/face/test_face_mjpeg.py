@@ -1,0 +1,180 @@
+"""The MJPEG preview over real loopback sockets, read by ffprobe/ffmpeg and raw clients."""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import json
+from collections.abc import AsyncIterator
+
+import cv2
+import numpy as np
+import pytest
+
+from adapters.mjpeg import BOUNDARY, PREVIEW_PATH, PreviewServer
+from streamer.engine.fanout import Fanout
+from streamer.engine.frame import Frame
+from streamer.vocab import AU_NAMES
+
+FPS = 30.0
+HAPPY = {name: (1.0 if name in ("AU06", "AU12") else 0.0) for name in AU_NAMES}
+
+
+class Publisher:
+    """Stands in for the engine's frame clock: publishes a frame every 1/FPS seconds."""
+
+    def __init__(self, fanout: Fanout[Frame]) -> None:
+        self.fanout = fanout
+        self.au: dict[str, float] = dict.fromkeys(AU_NAMES, 0.0)
+        self.seq = 0
+
+    async def run(self) -> None:
+        while True:
+            self.seq += 1
+            self.fanout.publish(Frame(self.seq, self.seq / FPS, dict(self.au), {}))
+            await asyncio.sleep(1 / FPS)
+
+
+@pytest.fixture
+async def preview() -> AsyncIterator[tuple[PreviewServer, Publisher]]:
+    frames: Fanout[Frame] = Fanout()
+    server = PreviewServer(frames, "127.0.0.1", 0, fps=10.0, size=(96, 96))
+    await server.start()
+    publisher = Publisher(frames)
+    task = asyncio.create_task(publisher.run())
+    yield server, publisher
+    task.cancel()
+    with contextlib.suppress(asyncio.CancelledError):
+        await task
+    await server.close()
+
+
+async def run(*cmd: str) -> tuple[int, bytes, bytes]:
+    proc = await asyncio.create_subprocess_exec(
+        *cmd, stdout=asyncio.subprocess.PIPE, stderr=asyncio.subprocess.PIPE
+    )
+    out, err = await asyncio.wait_for(proc.communicate(), 60)
+    assert proc.returncode is not None
+    return proc.returncode, out, err
+
+
+async def test_ffprobe_reads_the_stream(preview: tuple[PreviewServer, Publisher]) -> None:
+    server, _ = preview
+    assert server.url.startswith("http://127.0.0.1:")
+    rc, out, err = await run(
+        "/usr/bin/ffprobe",
+        "-v",
+        "error",
+        "-f",
+        "mpjpeg",
+        "-show_entries",
+        "stream=codec_name,width,height",
+        "-of",
+        "json",
+        server.url,
+    )
+    assert rc == 0, err
+    stream = json.loads(out)["streams"][0]
+    assert (stream["codec_name"], stream["width"], stream["height"]) == ("mjpeg", 96, 96)
+
+
+async def test_ffmpeg_decodes_frames_that_follow_the_face(
+    preview: tuple[PreviewServer, Publisher],
+) -> None:
+    server, publisher = preview
+    publisher.au = dict(HAPPY)
+    rc, out, err = await run(
+        "/usr/bin/ffmpeg",
+        "-v",
+        "error",
+        "-f",
+        "mpjpeg",
+        "-i",
+        server.url,
+        "-frames:v",
+        "3",
+        "-f",
+        "image2pipe",
+        "-c:v",
+        "png",
+        "-",
+    )
+    assert rc == 0, err
+    first = cv2.imdecode(np.frombuffer(out, np.uint8), cv2.IMREAD_COLOR)
+    assert first.shape == (96, 96, 3)
+    assert server.rendered >= 3
+    # rendering is paced by engine time: about fps frames per second, not the publisher's 30
+    assert server.rendered <= publisher.seq / 2
+
+
+async def read_head(reader: asyncio.StreamReader) -> bytes:
+    return await asyncio.wait_for(reader.readuntil(b"\r\n\r\n"), 10)
+
+
+async def test_a_stalled_reader_does_not_hold_up_others(
+    preview: tuple[PreviewServer, Publisher],
+) -> None:
+    server, _ = preview
+    slow_r, slow_w = await asyncio.open_connection("127.0.0.1", server.port)
+    fast_r, fast_w = await asyncio.open_connection("127.0.0.1", server.port)
+    for w in (slow_w, fast_w):
+        w.write(f"GET {PREVIEW_PATH} HTTP/1.1\r\nHost: x\r\n\r\n".encode())
+        await w.drain()
+    head = await read_head(fast_r)
+    assert b"200 OK" in head and f"boundary={BOUNDARY}".encode() in head
+    # the fast client keeps receiving parts while the slow one reads nothing
+    for _ in range(8):
+        part = await read_head(fast_r)
+        assert part.startswith(f"--{BOUNDARY}".encode())
+        length = int(part.split(b"Content-Length: ")[1].split(b"\r\n")[0])
+        jpeg = await asyncio.wait_for(fast_r.readexactly(length + 2), 10)
+        assert jpeg[:2] == b"\xff\xd8"  # JPEG start-of-image
+    # the stalled client was served all along (latest-wins slot, see Fanout) and still streams
+    assert await read_head(slow_r)
+    assert (await read_head(slow_r)).startswith(f"--{BOUNDARY}".encode())
+    for w in (slow_w, fast_w):
+        w.close()
+
+
+@pytest.mark.parametrize(
+    ("request_bytes", "status"),
+    [
+        (b"GET /nowhere HTTP/1.1\r\nHost: x\r\n\r\n", b"404"),
+        (b"BREW /preview.mjpg HTCPCP/1.0\r\n\r\n", b"400"),
+        (b"garbage\r\n\r\n", b"400"),
+    ],
+)
+async def test_bad_requests_get_clear_statuses(
+    preview: tuple[PreviewServer, Publisher], request_bytes: bytes, status: bytes
+) -> None:
+    server, _ = preview
+    reader, writer = await asyncio.open_connection("127.0.0.1", server.port)
+    writer.write(request_bytes)
+    await writer.drain()
+    response = await asyncio.wait_for(reader.read(), 10)
+    assert response.split(b"\r\n")[0].split(b" ")[1] == status
+    writer.close()
+
+
+async def test_still_endpoint_and_vanishing_clients(
+    preview: tuple[PreviewServer, Publisher],
+) -> None:
+    server, _ = preview
+    # a client that hangs up mid-stream must not disturb the server
+    r, w = await asyncio.open_connection("127.0.0.1", server.port)
+    w.write(f"GET {PREVIEW_PATH} HTTP/1.1\r\nHost: x\r\n\r\n".encode())
+    await read_head(r)
+    w.close()
+    reader, writer = await asyncio.open_connection("127.0.0.1", server.port)
+    writer.write(b"GET /preview.jpg HTTP/1.1\r\nHost: x\r\n\r\n")
+    response = await asyncio.wait_for(reader.read(), 10)
+    head, _, body = response.partition(b"\r\n\r\n")
+    assert b"200 OK" in head and b"image/jpeg" in head
+    image = cv2.imdecode(np.frombuffer(body, np.uint8), cv2.IMREAD_COLOR)
+    assert image.shape == (96, 96, 3)
+    writer.close()
+
+
+def test_binds_loopback_by_default() -> None:
+    server = PreviewServer(Fanout())
+    assert server.host == "127.0.0.1"
