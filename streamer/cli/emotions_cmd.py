@@ -7,9 +7,10 @@
     kansei emotions --batch contexts.txt      # one JSON object per input line, in order
     printf 'joy merry\\nsad\\n' | kansei emotions --batch -
 
-Text goes through the same text processing as ``kansei au`` (:mod:`streamer.text`, when
-present; until then a plain split on letters with "not"/"no"/"never" negating the next
-word). Words the model cannot score are reported under ``"unknown"``.
+Text goes through the same text processing as ``kansei au`` (:class:`streamer.text.TextAnalyzer`:
+negation scopes, intensifiers, slang, emoji, elongation). Words the model cannot score are
+reported under ``"unknown"``; ``"words"`` shows the display form of each scored term
+(``"not happy"``).
 
 Batch contract: every input line yields exactly one output line, in input order. A line
 that fails (empty, only unknown words, not UTF-8, over :data:`MAX_CONTEXT_CHARS`) yields
@@ -25,16 +26,17 @@ from __future__ import annotations
 
 import argparse
 import json
-import re
 import sys
 from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
+from functools import lru_cache
 from pathlib import Path
 from typing import IO, Any, Final
 
 from streamer.errors import InputError
 from streamer.expression.params import add_synthesis_flags, params_from_args
-from streamer.meaning.model import MODES, EmotionModel, Term, load_model
+from streamer.meaning.model import MODES, EmotionModel, load_model
+from streamer.text import TextAnalyzer, decode_utf8
 from streamer.vocab import EMOTIONS
 
 __all__ = [
@@ -51,8 +53,7 @@ __all__ = [
 #: Longest context accepted (characters); longer input is refused with a clear error.
 MAX_CONTEXT_CHARS: Final = 10_000
 _MAX_LINE_BYTES: Final = 4 * MAX_CONTEXT_CHARS
-_NEGATORS: Final[frozenset[str]] = frozenset({"not", "no", "never", "n't"})
-_WORD: Final = re.compile(r"[^\W\d_]+(?:['\-][^\W\d_]+)*")
+_LEMMA_CACHE: Final = 65_536
 
 
 @dataclass(frozen=True, slots=True)
@@ -83,31 +84,15 @@ class ContextResult:
         return out
 
 
-def _plain_terms(model: EmotionModel, text: str) -> tuple[list[Term], list[str], list[str]]:
-    """Fallback text processing: letters-only words, negators flip the next known word."""
-    terms: list[Term] = []
-    words: list[str] = []
-    unknown: list[str] = []
-    negate = False
-    for token in _WORD.findall(text.lower()):
-        if token in _NEGATORS or token.endswith("n't"):
-            negate = True
-            continue
-        lemma = model.lemmatize(token)
-        if lemma is None:
-            unknown.append(token)
-            continue
-        terms.append(Term(lemma, -1.0 if negate else 1.0))
-        words.append(f"not {lemma}" if negate else lemma)
-        negate = False
-    return terms, words, unknown
-
-
 class ContextScorer:
     """Text -> :class:`ContextResult` with one model (the ``emotions`` code path)."""
 
     def __init__(self, model: EmotionModel, params: Mapping[str, Any] | None = None) -> None:
         self.model = model
+        # The same text step as `kansei au` (streamer.text), with a memo of the lemmatiser.
+        self.analyzer = TextAnalyzer(
+            lru_cache(maxsize=_LEMMA_CACHE)(model.lemmatize), max_chars=MAX_CONTEXT_CHARS
+        )
         self.extra: dict[str, Any] = {"mode": model.name}
         if params is not None:
             self.extra["params"] = dict(params)
@@ -122,20 +107,23 @@ class ContextScorer:
             )
         if not context:
             return ContextResult(context="", error="empty context", line=line)
-        terms, words, unknown = _plain_terms(self.model, context)
-        if not terms:
+        try:
+            reading = self.analyzer.analyse(context)
+        except InputError as exc:
+            return ContextResult(context=context, error=str(exc), line=line)
+        if reading.empty:
             return ContextResult(
                 context=context,
-                unknown=tuple(unknown),
-                error="no known words" if unknown else "no words",
+                unknown=reading.unknown,
+                error="no known words" if reading.unknown else "no words",
                 line=line,
             )
-        correlations = self.model.correlations(terms)
+        correlations = self.model.correlations(reading.terms)
         return ContextResult(
             context=context,
             correlations=correlations,
-            words=tuple(words),
-            unknown=tuple(unknown),
+            words=reading.words,
+            unknown=reading.unknown,
             line=line,
             extra=self.extra,
         )
@@ -175,12 +163,10 @@ def run_batch(scorer: ContextScorer, stream: IO[bytes], out: IO[str]) -> BatchSu
             )
         else:
             try:
-                text = raw.decode("utf-8")
-            except UnicodeDecodeError:
+                text = decode_utf8(raw, what=f"line {number}")
+            except InputError as exc:
                 result = ContextResult(
-                    context=raw.decode("utf-8", errors="replace"),
-                    error="line is not valid UTF-8",
-                    line=number,
+                    context=raw.decode("utf-8", errors="replace"), error=str(exc), line=number
                 )
             else:
                 result = scorer.score(text, line=number)

@@ -46,7 +46,6 @@ from streamer.meaning.space import (
     FloatArray,
     SemanticSpace,
     build_space,
-    correlation,
     select_subspace,
     semantic_centre,
 )
@@ -218,8 +217,12 @@ def load_paper_space(
     force: bool = False,
     vocabulary: str = DEFAULT_VOCABULARY,
     size: int = DEFAULT_SIZE,
+    cache_root: Path | None = None,
 ) -> LoadedSpace:
-    """The cached paper space (built on first use). Extras hold the morphy exception lists."""
+    """The cached paper space (built on first use). Extras hold the morphy exception lists.
+
+    ``cache_root`` overrides the cache directory (default: :func:`cache.cache_root`).
+    """
     directory = find_wordnet_dir(source)
     params = paper_space_params(directory, vocabulary, size)
 
@@ -246,7 +249,7 @@ def load_paper_space(
             },
         )
 
-    return load_or_build(PAPER_SPACE, params, builder, force=force)
+    return load_or_build(PAPER_SPACE, params, builder, force=force, root=cache_root)
 
 
 @dataclass(frozen=True, slots=True)
@@ -279,6 +282,12 @@ class PaperModel:
         self.candidates: FloatArray = np.stack(
             [space.map_headword(word) for word in self.candidate_words]
         )
+        # η's numerator is sqrt(Σ_Λ G_j² x̂_j²) = sqrt(x̂² · (G·1_Λ)²): one 6 × ν product.
+        self._squares: FloatArray = self.candidates**2
+        norms = np.linalg.norm(self.candidates, axis=1)
+        self._inverse_norms: FloatArray = np.divide(
+            1.0, norms, out=np.zeros_like(norms), where=norms > 0
+        )
 
     @property
     def name(self) -> str:
@@ -305,10 +314,18 @@ class PaperModel:
             if index is None or self.space.row_size(index) == 0:
                 raise InputError(f"{term.lemma!r} is not a headword of the space")
             indices.append(index)
-        mapped = np.stack([self.space.map_index(i) for i in indices])
-        centre = semantic_centre(mapped, [term.weight for term in terms])
+        # Mapping is linear, so Σ wᵢ ûᵢ = (Σ wᵢ xᵢ) Q: one product over all the rows' entries.
+        matrix = self.space.matrix
+        cols = np.concatenate([matrix.indices[matrix.indptr[i] : matrix.indptr[i + 1]]
+                               for i in indices])
+        vals = np.concatenate([
+            matrix.data[matrix.indptr[i] : matrix.indptr[i + 1]] * term.weight
+            for i, term in zip(indices, terms, strict=True)
+        ])
+        centre = semantic_centre(vals @ self.space.basis[cols])
         subspace = select_subspace(centre, self.epsilon)
-        values = correlation(self.candidates, centre, subspace)
+        selected = np.where(subspace, centre, 0.0)
+        values = np.sqrt(self._squares @ (selected * selected)) * self._inverse_norms
         return ContextScore(
             correlations=dict(zip(EMOTIONS, (float(v) for v in values), strict=True)),
             centre=centre,
@@ -335,9 +352,10 @@ def load_paper_model(
     *,
     epsilon: float = DEFAULT_EPSILON_S,
     force: bool = False,
+    cache_root: Path | None = None,
 ) -> PaperModel:
     """The paper model over the (cached) WordNet-definition space."""
-    loaded = load_paper_space(source, progress=progress, force=force)
+    loaded = load_paper_space(source, progress=progress, force=force, cache_root=cache_root)
     model = PaperModel(loaded.space, _exceptions_from(loaded.extras), epsilon=epsilon)
     logger.info("paper model loaded from %s in %.3f s", loaded.path, loaded.load_seconds)
     return model

@@ -10,6 +10,7 @@ import pytest
 from streamer.errors import InputError
 from streamer.meaning.model import Term, load_model
 from streamer.meaning.paper import gloss_matrix, gloss_row, load_paper_model
+from streamer.meaning.space import correlation, select_subspace, semantic_centre
 from streamer.meaning.vocabulary import Vocabulary, gloss_tokens
 from streamer.meaning.wordnet import load_wordnet
 from streamer.vocab import EMOTIONS
@@ -121,3 +122,21 @@ def test_load_model_paper_mode(paper_model) -> None:
     assert model.correlations([Term("sad")]) == pytest.approx(
         paper_model.correlations([Term("sad")])
     )
+
+
+def test_fast_scoring_equals_the_reference_equations(paper_model) -> None:
+    # PaperModel.score maps Σ wᵢxᵢ once and uses x̂²·(G⁺1_Λ)²; it must equal the
+    # term-by-term equations of streamer.meaning.space.
+    contexts = [
+        [Term("joy"), Term("merry")],
+        [Term("cheerful", 2.0), Term("exciting", -1.0)],
+        [Term("dog"), Term("run"), Term("quickly", 0.5)],
+    ]
+    for terms in contexts:
+        mapped = np.stack([paper_model.space.map_headword(t.lemma) for t in terms])
+        centre = semantic_centre(mapped, [t.weight for t in terms])
+        expected = correlation(paper_model.candidates, centre, select_subspace(centre, 0.0))
+        score = paper_model.score(terms)
+        np.testing.assert_allclose(score.centre, centre, atol=1e-12)
+        np.testing.assert_allclose(list(score.correlations.values()), expected, atol=1e-12)
+        assert score.subspace == int((centre > 0).sum())

@@ -1,0 +1,114 @@
+"""``kansei bench meaning``: build time, cached load time, memory, contexts per second.
+
+Figures (all measured here, never asserted in tests):
+
+``build_seconds``
+    Building the paper space from scratch into a fresh temporary cache directory (includes
+    parsing WordNet). With ``--quick`` the build time recorded in the existing cache entry is
+    reported instead (``build_measured: false``).
+``load_seconds``
+    Loading the paper model from the warm cache (median of 3), including the checksum
+    verification and the candidates' mapping.
+``memory_mb``
+    Python-heap bytes allocated by loading the model, measured with :mod:`tracemalloc`
+    (numpy reports its buffers to it): ``current`` after loading, ``peak`` during it.
+``contexts_per_second``
+    The real ``kansei emotions --batch`` code path (:func:`streamer.cli.emotions_cmd.run_batch`)
+    in-process over two-word contexts (5,000; 1,000 with ``--quick``) drawn with a fixed seed
+    from the headwords that have a row, parsing and JSON included; the first pass (cold
+    lemma memo) is the headline figure, the second is ``warm_contexts_per_second``. The
+    machine's load average is reported beside it (other work on the machine skews it).
+"""
+
+from __future__ import annotations
+
+import argparse
+import io
+import os
+import statistics
+import tempfile
+import time
+import tracemalloc
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from streamer.cli.emotions_cmd import ContextScorer, run_batch
+from streamer.meaning.paper import PaperModel, load_paper_model, load_paper_space
+
+__all__ = ["contexts_for", "report"]
+
+_SEED = 2003
+
+
+def contexts_for(model: PaperModel, count: int, words: int = 2) -> list[str]:
+    """``count`` contexts of ``words`` single-word headwords (seeded, reproducible)."""
+    space = model.space
+    sizes = np.diff(space.matrix.indptr)
+    pool = [h for h, n in zip(space.headwords, sizes, strict=True)
+            if n > 0 and h.isalpha()]
+    rng = np.random.default_rng(_SEED)
+    picks = rng.integers(0, len(pool), size=(count, words))
+    return [" ".join(pool[i] for i in row) for row in picks]
+
+
+def _build_seconds(quick: bool) -> tuple[float, bool]:
+    if quick:
+        loaded = load_paper_space(progress=False)
+        return float(loaded.meta["build_seconds"]), False
+    with tempfile.TemporaryDirectory(prefix="kansei-bench-") as tmp:
+        start = time.perf_counter()
+        load_paper_space(progress=False, cache_root=Path(tmp))
+        return time.perf_counter() - start, True
+
+
+def report(args: argparse.Namespace) -> dict[str, Any]:
+    quick = bool(getattr(args, "quick", False))
+    build_seconds, measured = _build_seconds(quick)
+    load_paper_model(progress=False)  # warm the cache (and the OS page cache)
+    loads = []
+    for _ in range(3):
+        start = time.perf_counter()
+        load_paper_model(progress=False)
+        loads.append(time.perf_counter() - start)
+    tracemalloc.start()
+    model = load_paper_model(progress=False)
+    current, peak = tracemalloc.get_traced_memory()
+    tracemalloc.stop()
+    count = 1000 if quick else 5000
+    text = "\n".join(contexts_for(model, count)) + "\n"
+    scorer = ContextScorer(model, {"k": 10.0, "alpha": 18.0, "removal": "mean", "epsilon": None})
+    passes = []
+    for _ in range(2):  # first pass with a cold lemma memo, second warm
+        start = time.perf_counter()
+        summary = run_batch(scorer, io.BytesIO(text.encode("utf-8")), io.StringIO())
+        passes.append(time.perf_counter() - start)
+    elapsed = passes[0]
+    space = model.space
+    return {
+        "space": {
+            "headwords": len(space.headwords),
+            "basic_words": len(space.basic_words),
+            "rank": space.rank,
+            "nonzeros": int(space.matrix.nnz),
+        },
+        "build_seconds": round(build_seconds, 3),
+        "build_measured": measured,
+        "load_seconds": round(statistics.median(loads), 4),
+        "memory_mb": {
+            "method": "tracemalloc",
+            "current": round(current / 1e6, 1),
+            "peak": round(peak / 1e6, 1),
+        },
+        "batch": {
+            "contexts": count,
+            "ok": summary.ok,
+            "failed": summary.failed,
+            "seconds": round(elapsed, 3),
+            "warm_contexts_per_second": round(count / passes[1], 1),
+        },
+        "contexts_per_second": round(count / elapsed, 1),
+        "load_average": [round(x, 2) for x in os.getloadavg()],
+        "targets": {"load_seconds": 1.0, "contexts_per_second": 2000, "memory_mb": 150},
+    }
