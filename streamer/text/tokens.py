@@ -21,8 +21,8 @@ from __future__ import annotations
 import re
 import unicodedata
 from dataclasses import dataclass
+from enum import StrEnum
 from functools import lru_cache
-from typing import Final
 
 import emoji
 
@@ -31,16 +31,16 @@ from streamer.text.rules import TextRules
 __all__ = ["Token", "TokenKind", "tokenize"]
 
 
-class TokenKind:
-    WORD: Final = "word"
-    EMOJI: Final = "emoji"
-    EMOTICON: Final = "emoticon"
-    BREAK: Final = "break"
+class TokenKind(StrEnum):
+    WORD = "word"
+    EMOJI = "emoji"
+    EMOTICON = "emoticon"
+    BREAK = "break"
 
 
 @dataclass(frozen=True, slots=True)
 class Token:
-    kind: str
+    kind: TokenKind
     text: str
     #: "!" count for breaks; mouth repeats for emoticons.
     count: int = 0
