@@ -91,3 +91,27 @@ def test_default_pipeline_fixture(pipeline: Pipeline) -> None:
     assert isinstance(expr, Expression)
     assert expr.model in ("default", "paper")
     assert expr.words and sum(expr.mix.values()) == pytest.approx(100.0)
+
+
+def _distance(a: Expression, b: Expression) -> float:
+    return sum(abs(a.mix[e] - b.mix[e]) for e in EMOTIONS)
+
+
+def test_lol_on_a_sad_line_stays_sad(paper_pipeline: Pipeline) -> None:
+    # "lol" is a tone marker (weight 0.5 against 1.5 for "so sad"): the line's mix must stay
+    # nearer to "sad" than to "lol"
+    line = paper_pipeline.analyse("lol i'm so sad")
+    sad = paper_pipeline.analyse("sad")
+    lol = paper_pipeline.analyse("lol")
+    assert _distance(line, sad) < _distance(line, lol)
+
+
+def test_chat_lines_give_complete_expressions(paper_pipeline: Pipeline) -> None:
+    lines = ["sooo happyyy 😂", "that was TERRIFYING!!!", "not happy at all", "omg :D",
+             "#blessed @mom https://example.com <3", "ugh, mondays... smh"]
+    for text in lines:
+        expr = paper_pipeline.analyse(text)
+        assert expr.words and expr.unknown == (), text
+        assert sum(expr.mix.values()) == pytest.approx(100.0), text
+        assert all(0.0 <= v <= 1.0 for v in expr.intensity.values()), text
+        assert 0.0 <= expr.strength <= 2.0
