@@ -4,9 +4,9 @@ Per word token, in order (tables in ``streamer/text/data/``):
 
 1. two-word modifier phrases (``a bit``, ``kind of``) multiply the next content word;
 2. ``...n't`` and the negators open a negation scope: the next ``negation_window`` (3)
-   content words get weight x ``negation_factor`` (-1) and display as ``not <word>``; the
-   scope ends early at punctuation, an emoji/emoticon, a contrast word (``but``) or a new
-   negator (which restarts it);
+   content words (unknown words count, stop words don't) get weight x ``negation_factor``
+   (-1) and display as ``not <word>``; the scope ends early at punctuation, an
+   emoji/emoticon, a contrast word (``but``) or a new negator (which restarts it);
 3. clitics are cut (``i'm`` -> ``i``, ``mom's`` -> ``mom``);
 4. the form is looked up as: negator, contrast word, intensifier/diminisher (multiplies the
    next content word; dropped if a stop word follows), stop word (ignored), chat slang
@@ -236,10 +236,10 @@ class TextAnalyzer:
         bangs = 0
 
         def add(lemmas: tuple[str, ...], emphasis: float, share: float, negated: bool) -> None:
-            if not lemmas or share == 0.0:
-                return
             sign = rules.negation_factor if negated else 1.0
-            weight = sign * emphasis * share / len(lemmas)
+            weight = sign * emphasis * share / len(lemmas) if lemmas else 0.0
+            if weight == 0.0:  # scores nothing; an all-zero context is empty to the model
+                return
             for lemma in lemmas:
                 terms.append(Term(lemma, weight))
                 words.append(f"not {lemma}" if negated else lemma)
