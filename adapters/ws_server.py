@@ -29,6 +29,7 @@ import asyncio
 import itertools
 import logging
 import mimetypes
+import socket
 from collections.abc import Mapping
 from dataclasses import dataclass
 from http import HTTPStatus
@@ -87,6 +88,10 @@ class WsConfig:
     allow_origins: tuple[str, ...] = ()
     max_message_bytes: int = 64 * 1024
     max_buffer_bytes: int = 64 * 1024
+    #: Kernel send buffer per client. Loopback defaults to megabytes — minutes of frames a
+    #: slow viewer would still have to chew through; capping it lets latest-wins kick in
+    #: within a second or two instead.
+    socket_send_buffer: int | None = 64 * 1024
     strategy: str = "broadcast"
     static_dir: Path | None = None  # None: the installed web_viewer package
     ping_interval: float | None = 20.0
@@ -141,6 +146,7 @@ class WebSocketServer:
                 max_size=self.config.max_message_bytes,
                 ping_interval=self.config.ping_interval,
                 ping_timeout=self.config.ping_interval,
+                close_timeout=2.0,  # a stalled peer must not hold up shutdown for long
                 logger=log,
             )
         except OSError as exc:
@@ -214,6 +220,10 @@ class WebSocketServer:
         client = f"ws-{next(self._ids)}"
         pump: asyncio.Task[None] | None = None
         try:
+            sock = ws.transport.get_extra_info("socket")
+            if self.config.socket_send_buffer is not None and sock is not None:
+                sock.setsockopt(socket.SOL_SOCKET, socket.SO_SNDBUF,
+                                self.config.socket_send_buffer)
             await ws.send(self._hello)
             self._clients.add(ws)
             if self.config.strategy == "tasks":

@@ -1,0 +1,251 @@
+"""WebSocket/HTTP server over real loopback sockets: frames at rate, text -> face, bad input,
+origins, static files, slow and vanished clients."""
+
+from __future__ import annotations
+
+import asyncio
+import json
+import socket
+import time
+import urllib.error
+import urllib.request
+from collections.abc import AsyncIterator
+from contextlib import asynccontextmanager
+from typing import Any
+
+import pytest
+from websockets.asyncio.client import ClientConnection, connect
+from websockets.exceptions import ConnectionClosed, InvalidStatus
+
+from adapters.ws_server import WebSocketServer, WsConfig
+from streamer.animation import AnimationConfig
+from streamer.engine import Engine
+from streamer.pipeline import Pipeline
+
+
+@asynccontextmanager
+async def running(pipeline: Pipeline, **ws: Any) -> AsyncIterator[tuple[Engine, WebSocketServer]]:
+    engine = Engine(pipeline, fps=60, animation=AnimationConfig(seed=1))
+    server = WebSocketServer(WsConfig(host="127.0.0.1", port=0, **ws), control=engine)
+    await server.start(engine.info)
+    engine.outputs.append(server)
+    task = asyncio.create_task(engine.run())
+    try:
+        yield engine, server
+    finally:
+        engine.stop()
+        await task
+        await server.close()
+
+
+async def _frames(ws: ClientConnection, seconds: float) -> list[dict[str, Any]]:
+    out: list[dict[str, Any]] = []
+    end = time.monotonic() + seconds
+    while (left := end - time.monotonic()) > 0:
+        try:
+            msg = json.loads(await asyncio.wait_for(ws.recv(), left))
+        except TimeoutError:
+            break
+        out.append(msg)
+    return out
+
+
+def _of(msgs: list[dict[str, Any]], kind: str) -> list[dict[str, Any]]:
+    return [m for m in msgs if m["type"] == kind]
+
+
+@pytest.mark.parametrize("strategy", ["broadcast", "tasks"])
+async def test_client_gets_hello_then_frames_at_the_configured_rate(
+    paper_pipeline: Pipeline, strategy: str
+) -> None:
+    async with running(paper_pipeline, strategy=strategy) as (_, server), \
+            connect(server.ws_url) as ws:
+        hello = json.loads(await ws.recv())
+        assert hello["type"] == "hello" and hello["fps"] == 60
+        assert "AU12" in hello["au_names"] and hello["params"]["k"] == 10.0
+        frames = _of(await _frames(ws, 1.0), "frame")
+    # Generous bounds: other test runs share these two cores.
+    assert 45 <= len(frames) <= 66
+    seqs = [f["seq"] for f in frames]
+    assert seqs == sorted(seqs) and len(set(seqs)) == len(seqs)
+    assert seqs[-1] - seqs[0] - (len(seqs) - 1) <= 10, "few skipped frames"
+    assert set(frames[0]["au"]) >= {"AU01", "AU12", "AU45"}
+    assert set(frames[0]["emotions"]) == {"happiness", "surprise", "fear", "anger", "disgust",
+                                          "sadness"}
+
+
+async def test_text_changes_the_face_and_is_analysed(paper_pipeline: Pipeline) -> None:
+    async with running(paper_pipeline) as (_, server), connect(server.ws_url) as ws:
+        await ws.recv()
+        await ws.send(json.dumps({"type": "text", "text": "so happy"}))
+        msgs = await _frames(ws, 0.8)
+    [analysis] = _of(msgs, "analysis")
+    assert analysis["text"] == "so happy" and "happy" in analysis["words"]
+    assert analysis["intensity"]["AU12"] > 0.3
+    frames = _of(msgs, "frame")
+    reacting = [f for f in frames if f["event"] == analysis["id"]]
+    assert reacting, "frames carry the event id"
+    assert reacting[-1]["au"]["AU12"] > 0.3
+    share = analysis["em"]["happiness"] / 100.0
+    assert share > 0.1
+    assert reacting[-1]["emotions"]["happiness"] == pytest.approx(share, abs=0.01)
+
+
+async def test_unknown_words_are_analysed_without_a_face_change(paper_pipeline: Pipeline) -> None:
+    async with running(paper_pipeline) as (_, server), connect(server.ws_url) as ws:
+        await ws.recv()
+        await ws.send(json.dumps({"type": "text", "text": "qwxz zzyzx"}))
+        msgs = await _frames(ws, 0.5)
+    [analysis] = _of(msgs, "analysis")
+    assert analysis["words"] == [] and analysis["unknown"]
+    assert max(_of(msgs, "frame")[-1]["au"][a] for a in ("AU06", "AU12", "AU15")) <= 0.05
+
+
+async def test_garbage_gets_errors_and_the_clock_keeps_ticking(paper_pipeline: Pipeline) -> None:
+    garbage: list[str | bytes] = [
+        "{not json", "[]", '{"type": "dance"}', '{"type": "text", "text": 42}',
+        '{"type": "text", "text": "hi", "intensity": -3}', b"\x00\x01binary",
+        '{"type": "params", "k": -1}', '{"type": "params", "beta": 2}', "x" * 10_000,
+        json.dumps({"type": "text", "text": "word " * 3000}),
+    ]
+    async with running(paper_pipeline, max_message_bytes=32_768) as (engine, server), \
+            connect(server.ws_url) as watcher, connect(server.ws_url) as sender:
+        await watcher.recv()
+        await sender.recv()
+        watch = asyncio.create_task(_frames(watcher, 1.2))
+        for _ in range(5):
+            for item in garbage:
+                await sender.send(item)
+        replies = _of(await _frames(sender, 1.0), "error")
+        frames = _of(await watch, "frame")
+    codes = {r["error"] for r in replies}
+    assert {"bad_json", "bad_message", "unknown_type", "bad_params", "bad_text"} <= codes
+    assert len(replies) == 5 * len(garbage)
+    seqs = [f["seq"] for f in frames]
+    assert len(frames) >= 55
+    assert seqs[-1] - seqs[0] - (len(seqs) - 1) <= 10, "the clock kept its rate"
+
+
+async def test_oversized_and_invalid_utf8_messages_close_only_that_client(
+    paper_pipeline: Pipeline,
+) -> None:
+    async with running(paper_pipeline, max_message_bytes=1024) as (_, server), \
+            connect(server.ws_url) as other:
+        await other.recv()
+        async with connect(server.ws_url) as big:
+            await big.recv()
+            await big.send("y" * 5000)
+            with pytest.raises(ConnectionClosed) as info:
+                while True:
+                    await big.recv()
+        assert info.value.rcvd is not None and info.value.rcvd.code == 1009
+        async with connect(server.ws_url) as bad:
+            await bad.recv()
+            await bad.send(b'{"type":"text","text":"\xff\xfe"}', text=True)
+            with pytest.raises(ConnectionClosed) as info:
+                while True:
+                    await bad.recv()
+        assert info.value.rcvd is not None and info.value.rcvd.code == 1007
+        assert len(_of(await _frames(other, 0.3), "frame")) >= 12
+
+
+async def test_flood_is_coalesced_per_client(paper_pipeline: Pipeline) -> None:
+    async with running(paper_pipeline) as (engine, server), connect(server.ws_url) as ws:
+        await ws.recv()
+        for i in range(200):
+            await ws.send(json.dumps({"type": "text", "text": f"happy {i}"}))
+        analyses = _of(await _frames(ws, 0.7), "analysis")
+    assert 10 <= len(analyses) <= 16, "burst of 10, then about 5/s"
+    assert analyses[-1]["text"] == "happy 199", "the newest text wins"
+
+
+async def test_params_message_changes_later_analyses(paper_pipeline: Pipeline) -> None:
+    async with running(paper_pipeline) as (_, server), connect(server.ws_url) as ws:
+        await ws.recv()
+        await ws.send(json.dumps({"type": "params", "k": 4, "removal": "none"}))
+        [params] = _of(await _frames(ws, 0.3), "params")
+        assert params["params"]["k"] == 4 and params["params"]["removal"] == "none"
+        await ws.send(json.dumps({"type": "text", "text": "happy"}))
+        [analysis] = _of(await _frames(ws, 0.3), "analysis")
+        assert analysis["params"]["k"] == 4
+        async with connect(server.ws_url) as late:
+            assert json.loads(await late.recv())["params"]["k"] == 4
+
+
+async def test_foreign_origins_are_refused_own_and_allowed_ones_accepted(
+    paper_pipeline: Pipeline,
+) -> None:
+    async with running(paper_pipeline, allow_origins=("https://studio.example",)) as (_, s):
+        with pytest.raises(InvalidStatus) as info:
+            async with connect(s.ws_url, origin="https://evil.example"):  # type: ignore[arg-type]
+                pass
+        assert info.value.response.status_code == 403
+        for origin in (f"http://127.0.0.1:{s.port}", f"http://localhost:{s.port}",
+                       "https://studio.example", None):
+            async with connect(s.ws_url, origin=origin) as ws:  # type: ignore[arg-type]
+                assert json.loads(await ws.recv())["type"] == "hello"
+
+
+def _get(url: str) -> tuple[int, str, bytes]:
+    try:
+        with urllib.request.urlopen(url, timeout=5) as resp:
+            return resp.status, resp.headers["Content-Type"], resp.read()
+    except urllib.error.HTTPError as exc:
+        return exc.code, exc.headers["Content-Type"], exc.read()
+
+
+def _raw_get(port: int, path: str) -> bytes:
+    with socket.create_connection(("127.0.0.1", port), timeout=5) as sock:
+        sock.sendall(f"GET {path} HTTP/1.1\r\nHost: 127.0.0.1\r\n\r\n".encode())
+        return sock.recv(200)
+
+
+async def test_http_serves_the_viewer_files_and_nothing_else(paper_pipeline: Pipeline) -> None:
+    async with running(paper_pipeline) as (_, server):
+        status, kind, body = await asyncio.to_thread(_get, server.http_url)
+        assert status == 200 and kind.startswith("text/html") and b"<" in body
+        status, kind, _ = await asyncio.to_thread(_get, server.http_url + "viewer.js")
+        assert status == 200 and kind.startswith("text/javascript")
+        status, kind, _ = await asyncio.to_thread(_get, server.http_url + "face_model.json")
+        assert status == 200 and kind == "application/json"
+        for path in ("nope.html", "__init__.py", "../pyproject.toml"):
+            status, _, _ = await asyncio.to_thread(_get, server.http_url + path)
+            assert status == 404, path
+        for path in ("/../pyproject.toml", "/%2e%2e/pyproject.toml", "/..%2fpyproject.toml"):
+            head = await asyncio.to_thread(_raw_get, server.port, path)
+            assert head.startswith(b"HTTP/1.1 404"), (path, head)
+
+
+async def test_a_stalled_client_does_not_slow_the_others(paper_pipeline: Pipeline) -> None:
+    async with running(paper_pipeline, max_buffer_bytes=4096,
+                       socket_send_buffer=4096) as (engine, server), \
+            connect(server.ws_url) as fast:
+        await fast.recv()
+        sock = socket.socket()
+        sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4096)
+        sock.connect(("127.0.0.1", server.port))
+        async with connect(server.ws_url, sock=sock, max_queue=1) as stalled:
+            await stalled.recv()  # then never read again
+            before = engine.frame_count
+            frames = _of(await _frames(fast, 2.0), "frame")
+            ticks = engine.frame_count - before
+            assert server.frames_skipped > 0, "the stalled client's frames were dropped"
+            assert stalled.state.name == "OPEN"
+            stalled.transport.abort()  # no closing handshake through a full pipe
+    assert len(frames) >= 100, "fast client kept ~60 fps"
+    assert ticks >= 100 and engine.skipped <= 10
+
+
+async def test_vanished_clients_are_cleaned_up(paper_pipeline: Pipeline) -> None:
+    async with running(paper_pipeline) as (_, server):
+        clients = [await connect(server.ws_url) for _ in range(5)]
+        for ws in clients:
+            await ws.recv()
+        assert server.clients == 5
+        for ws in clients:
+            ws.transport.abort()  # gone without a closing handshake
+        for _ in range(100):
+            if server.clients == 0:
+                break
+            await asyncio.sleep(0.02)
+        assert server.clients == 0
