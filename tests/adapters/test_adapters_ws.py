@@ -108,7 +108,7 @@ async def test_garbage_gets_errors_and_the_clock_keeps_ticking(paper_pipeline: P
         '{"type": "params", "k": -1}', '{"type": "params", "beta": 2}', "x" * 10_000,
         json.dumps({"type": "text", "text": "word " * 3000}),
     ]
-    async with running(paper_pipeline, max_message_bytes=32_768) as (engine, server), \
+    async with running(paper_pipeline, max_message_bytes=32_768) as (_engine, server), \
             connect(server.ws_url) as watcher, connect(server.ws_url) as sender:
         await watcher.recv()
         await sender.recv()
@@ -150,7 +150,7 @@ async def test_oversized_and_invalid_utf8_messages_close_only_that_client(
 
 
 async def test_flood_is_coalesced_per_client(paper_pipeline: Pipeline) -> None:
-    async with running(paper_pipeline) as (engine, server), connect(server.ws_url) as ws:
+    async with running(paper_pipeline) as (_engine, server), connect(server.ws_url) as ws:
         await ws.recv()
         for i in range(200):
             await ws.send(json.dumps({"type": "text", "text": f"happy {i}"}))
