@@ -14,9 +14,12 @@ Building (reusable by any row construction, see :func:`build_space`):
 Operators (pure functions of arrays; tests check them against hand-computed values):
 
 * :func:`fourier` — ``ŵ_j = ⟨w, q_j⟩`` (mapping an item into the space);
-* :func:`sensation` — eq. 17, ``g(x)_j = k·log_α|x_j| + 1`` for ``x_j > 0`` else 0;
+* :func:`sensation` — eq. 17, ``g(x)_j = k·log_α|x_j| + 1`` for ``x_j > 0`` else 0. This is
+  the one implementation in :mod:`streamer.expression.synthesis` (re-exported here), which
+  also clamps negative results (stimuli below ``α^(−1/k)``) to 0;
 * :func:`composite_item` — §2.3: per feature, the sum over the item's words is the stimulus
-  strength; ``g`` turns it into the feature value;
+  strength; ``g`` turns it into the feature value. Feed it raw ±1 rows (word counts), not
+  the column-normalised ones: with k = 10, α = 18 any stimulus below ~0.75 gives 0;
 * :func:`semantic_centre` — ``G⁺(s) = Σᵢ wᵢ ûᵢ / ‖Σᵢ wᵢ ûᵢ‖_∞`` (``wᵢ`` the term weight:
   1 plain, >1 intensified, <0 negated);
 * :func:`select_subspace` — ``Λ = { j : G⁺_j > ε_s }``;
@@ -36,6 +39,7 @@ import numpy.typing as npt
 from scipy import sparse
 
 from streamer.errors import InputError
+from streamer.expression.synthesis import sensation
 
 __all__ = [
     "DEFAULT_EPSILON_S",
@@ -172,17 +176,6 @@ def fourier(features: FloatArray, basis: FloatArray) -> FloatArray:
     """ŵ_j = ⟨w, q_j⟩ for every basis vector q_j (the columns of ``basis``)."""
     result: FloatArray = np.asarray(features, dtype=np.float64) @ basis
     return result
-
-
-def sensation(x: npt.ArrayLike, k: float = 10.0, alpha: float = 18.0) -> FloatArray:
-    """Eq. 17: ``k·log_α|x| + 1`` where ``x > 0``, else 0 (Fechner's law)."""
-    if alpha <= 0.0 or alpha == 1.0:
-        raise InputError(f"the log base alpha must be positive and not 1, got {alpha}")
-    values = np.asarray(x, dtype=np.float64)
-    out = np.zeros_like(values)
-    positive = values > 0.0
-    out[positive] = k * np.log(values[positive]) / np.log(alpha) + 1.0
-    return out
 
 
 def composite_item(features: npt.ArrayLike, k: float = 10.0, alpha: float = 18.0) -> FloatArray:
