@@ -1,0 +1,93 @@
+"""``kansei bench pipeline`` (to be registered by the lead): text -> Expression costs.
+
+Figures (measured, never asserted in tests), per line over a fixed set of chat lines:
+
+``text_us``
+    The text step only (:meth:`streamer.pipeline.Pipeline.read`: tokenising, tables,
+    lemmas), warm lemma cache; median over lines of the per-line mean.
+``synthesis_us``
+    Eq. 8-17 and the scaling (:func:`streamer.expression.synthesis.synthesise`).
+``analyse_us``
+    The whole :meth:`~streamer.pipeline.Pipeline.analyse`, model scoring included.
+``cold_text_us``
+    The text step for lines of unseen made-up words (cold lemma cache: every token goes to
+    the dictionary and through the elongation search).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import random
+import statistics
+import string
+import time
+from collections.abc import Callable
+from functools import partial
+from typing import Any
+
+from streamer.expression.synthesis import synthesise
+from streamer.pipeline import Pipeline, load_pipeline
+
+__all__ = ["CHAT_LINES", "report"]
+
+CHAT_LINES: tuple[str, ...] = (
+    "sooo happyyy 😂",
+    "that was TERRIFYING!!!",
+    "not happy at all",
+    "lol i'm so sad",
+    "joy merry",
+    "omg the ending made me cry :( ugh",
+    "i really dont like mondays but the coffee is great",
+    "@streamer GG that clutch was insane!!! #hype 🔥🔥",
+)
+
+
+def _per_call_us(fn: Callable[[], object], repeat: int) -> float:
+    start = time.perf_counter()
+    for _ in range(repeat):
+        fn()
+    return (time.perf_counter() - start) / repeat * 1e6
+
+
+def _junk_lines(count: int, seed: int = 2003) -> list[str]:
+    rng = random.Random(seed)
+
+    def word() -> str:
+        return "".join(rng.choice(string.ascii_lowercase) * rng.choice((1, 1, 3)) for _ in
+                       range(rng.randint(3, 9)))
+
+    return [" ".join(word() for _ in range(12)) for _ in range(count)]
+
+
+def measure(pipeline: Pipeline, quick: bool = False) -> dict[str, Any]:
+    repeat = 50 if quick else 500
+    for line in CHAT_LINES:  # warm the lemma cache
+        pipeline.analyse(line)
+    text = [_per_call_us(partial(pipeline.read, line), repeat) for line in CHAT_LINES]
+    full = [_per_call_us(partial(pipeline.analyse, line), repeat) for line in CHAT_LINES]
+    correlations = [pipeline.analyse(line).correlations for line in CHAT_LINES]
+    synth = [_per_call_us(partial(synthesise, c, pipeline.params), repeat) for c in correlations]
+    junk = _junk_lines(20 if quick else 200)
+    start = time.perf_counter()
+    for line in junk:
+        pipeline.read(line)
+    cold = (time.perf_counter() - start) / len(junk) * 1e6
+    return {
+        "model": pipeline.model.name,
+        "lines": len(CHAT_LINES),
+        "repeat": repeat,
+        "text_us": round(statistics.median(text), 1),
+        "text_us_max": round(max(text), 1),
+        "synthesis_us": round(statistics.median(synth), 1),
+        "analyse_us": round(statistics.median(full), 1),
+        "analyse_us_max": round(max(full), 1),
+        "cold_text_us": round(cold, 1),
+        "cold_lines": len(junk),
+        "load_average": list(os.getloadavg()),
+    }
+
+
+def report(args: argparse.Namespace) -> dict[str, Any]:
+    """The JSON-ready figures for the default model."""
+    return measure(load_pipeline("default", progress=False), quick=bool(args.quick))

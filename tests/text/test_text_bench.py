@@ -1,0 +1,17 @@
+"""The pipeline benchmark runs and reports figures (their values are not asserted)."""
+
+from __future__ import annotations
+
+import json
+
+from streamer.pipeline import Pipeline
+from streamer.text.bench import CHAT_LINES, measure
+
+
+def test_bench_reports_positive_figures(paper_pipeline: Pipeline) -> None:
+    figures = measure(paper_pipeline, quick=True)
+    json.dumps(figures)
+    assert figures["model"] == "paper" and figures["lines"] == len(CHAT_LINES)
+    for key in ("text_us", "synthesis_us", "analyse_us", "cold_text_us"):
+        assert figures[key] > 0, key
+    assert figures["analyse_us"] >= figures["text_us"]  # analyse includes the text step
