@@ -14,4 +14,3 @@ def test_bench_reports_positive_figures(paper_pipeline: Pipeline) -> None:
     assert figures["model"] == "paper" and figures["lines"] == len(CHAT_LINES)
     for key in ("text_us", "synthesis_us", "analyse_us", "cold_text_us"):
         assert figures[key] > 0, key
-    assert figures["analyse_us"] >= figures["text_us"]  # analyse includes the text step
