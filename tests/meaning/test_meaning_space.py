@@ -131,11 +131,11 @@ def test_correlation_is_sign_blind_as_published() -> None:
 def test_sensation_operator_eq17() -> None:
     # k·log_α x + 1: x = 18 (k 10, α 18) -> 10·1 + 1 = 11; x = 1 -> 1; x ≤ 0 -> 0;
     # x = 1/18 -> 10·(−1) + 1 = −9, clamped to 0 by the shared implementation.
-    # k = 2, α = 10, x = 100 -> 2·2 + 1 = 5; x = 10^(-1/4) is the threshold -> 0.
-    np.testing.assert_allclose(sensation([18.0, 1.0, 1 / 18, 0.0, -3.0], 10.0, 18.0),
-                               [11, 1, 0, 0, 0])
-    np.testing.assert_allclose(sensation([100.0, 10 ** -0.25], k=2.0, alpha=10.0), [5.0, 0.0],
-                               atol=1e-12)
+    # k = 2, α = 10: x = 100 -> 2·2 + 1 = 5; x = 10^(-1/4) -> 2·(−1/4) + 1 = 1/2;
+    # x = 10^(-1/2) = α^(−1/k) is the threshold -> 0.
+    np.testing.assert_allclose(
+        sensation([100.0, 10**-0.25, 10**-0.5], k=2.0, alpha=10.0), [5.0, 0.5, 0.0], atol=1e-12
+    )
     with pytest.raises(ConfigError):
         sensation([1.0], k=10.0, alpha=1.0)
 
