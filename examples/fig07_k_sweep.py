@@ -1,0 +1,29 @@
+"""Paper Fig. 7: the sensation volume k swept at α = 10 for the context "joy merry"."""
+
+from __future__ import annotations
+
+from figure_grid import Cell, figure_parser, load, save_grid
+
+K_VALUES = (4, 8, 10, 12, 16, 18)
+ALPHA = 10.0
+CONTEXT = "joy merry"
+
+
+def main() -> None:
+    args = figure_parser(__doc__ or "").parse_args()
+    pipeline = load(args)
+    cells = [
+        Cell(f"k = {k}", pipeline.with_params(k=float(k), alpha=ALPHA).analyse(CONTEXT))
+        for k in K_VALUES
+    ]
+    save_grid(
+        cells,
+        f'Fig. 7  k sweep, alpha = {ALPHA:g}, "{CONTEXT}" ({args.mode} model)',
+        args.output_dir / "fig07_k_sweep.png",
+        args.size,
+        args.scale,
+    )
+
+
+if __name__ == "__main__":
+    main()
