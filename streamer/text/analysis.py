@@ -33,6 +33,7 @@ import re
 import unicodedata
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
+from enum import StrEnum
 from typing import Final
 
 from streamer.errors import InputError
@@ -105,9 +106,20 @@ def check_text(text: str, max_chars: int = DEFAULT_MAX_CHARS) -> None:
         )
 
 
+class _Kind(StrEnum):
+    """What a word form turned out to be."""
+
+    NEGATOR = "negator"
+    CONTRAST = "contrast"
+    MODIFIER = "modifier"
+    STOP = "stop"
+    SLANG = "slang"
+    LEMMA = "lemma"
+
+
 @dataclass(frozen=True, slots=True)
 class _Lookup:
-    kind: str  # negator | contrast | modifier | stop | slang | lemma
+    kind: _Kind
     lemmas: tuple[str, ...] = ()
     multiplier: float = 1.0  # modifier factor, or the slang item's weight
 
@@ -168,14 +180,14 @@ class TextAnalyzer:
     def _classify(self, form: str, unknown: list[str]) -> _Lookup | None:
         rules = self.rules
         if form in rules.negators:
-            return _Lookup("negator")
+            return _Lookup(_Kind.NEGATOR)
         if form in rules.contrast:
-            return _Lookup("contrast")
+            return _Lookup(_Kind.CONTRAST)
         factor = rules.intensifiers.get(form)
         if factor is not None:
-            return _Lookup("modifier", multiplier=factor)
+            return _Lookup(_Kind.MODIFIER, multiplier=factor)
         if form in rules.stopwords:
-            return _Lookup("stop")
+            return _Lookup(_Kind.STOP)
         slang = rules.slang.get(form)
         if slang is None:
             for pattern, key in _LAUGHTER:
@@ -183,15 +195,15 @@ class TextAnalyzer:
                     slang = rules.slang.get(key)
                     break
         if slang is not None:
-            return _Lookup("slang", self._lemmas(slang.words, unknown), slang.weight)
+            return _Lookup(_Kind.SLANG, self._lemmas(slang.words, unknown), slang.weight)
         lemma = self._lemmatize(form)
         if lemma is not None:
-            return _Lookup("lemma", (lemma,))
+            return _Lookup(_Kind.LEMMA, (lemma,))
         if "-" in form:
             parts = tuple(p for p in form.split("-") if p and p not in rules.stopwords)
             lemmas = [self._lemmatize(p) for p in parts]
             if parts and all(lemmas):
-                return _Lookup("lemma", tuple(lem for lem in lemmas if lem))
+                return _Lookup(_Kind.LEMMA, tuple(lem for lem in lemmas if lem))
         if not form.isascii():
             plain = _strip_accents(form)
             if plain != form:
@@ -286,19 +298,19 @@ class TextAnalyzer:
                 negation_left = max(negation_left - 1, 0)
                 continue
             stretch = ELONGATION if elongated else 1.0
-            if found.kind == "negator":
+            if found.kind == _Kind.NEGATOR:
                 negation_left = rules.negation_window
-            elif found.kind == "contrast":
+            elif found.kind == _Kind.CONTRAST:
                 pending, negation_left = 1.0, 0
-            elif found.kind == "modifier":
+            elif found.kind == _Kind.MODIFIER:
                 pending *= found.multiplier * stretch
-            elif found.kind == "stop":
+            elif found.kind == _Kind.STOP:
                 pending = 1.0
             else:
                 letters = sum(ch.isalpha() for ch in raw)
-                shout = found.kind == "lemma" and raw.isupper() and letters >= 3
+                shout = found.kind == _Kind.LEMMA and raw.isupper() and letters >= 3
                 emphasis = pending * stretch * (SHOUT if shout else 1.0)
-                share = found.multiplier if found.kind == "slang" else 1.0
+                share = found.multiplier if found.kind == _Kind.SLANG else 1.0
                 negated = negation_left > 0
                 add(found.lemmas, emphasis, share, negated)
                 negation_left = max(negation_left - 1, 0)
