@@ -1,0 +1,202 @@
+"""Denser rows for the data matrix M: definitions spread along WordNet's relation graph.
+
+WordNet definitions are short (≈ 6 content words, ≈ 3-4 of them basic words), so two
+emotion words often share no basic word at all and the space cannot relate them
+(METHOD.md §4). The default model therefore builds each synset's features from its own
+definition *and* the definitions of the synsets it points to:
+
+``F = S + R·S``
+
+* ``S`` (synsets × basic words): the paper's row rule per synset definition
+  (:func:`streamer.meaning.paper.gloss_row`: +1 used, −1 used in a negated sense), plus +1
+  for each of the synset's own lemmas that is a basic word;
+* ``R`` (synsets × synsets): one weighted step along the pointers in
+  :attr:`DensifyParams.relations` — similar-to, derivation, pertainym, also-see and verb
+  group pull in a neighbour's whole definition (weight 1 or 0.5), hypernyms half of it, and
+  **antonyms subtract it** (weight −1): "sad" gets −(features of "happy").
+
+A headword's row is the sum of the ``F`` rows of all its synsets, all parts of speech (the
+WordNet reader keeps no sense ranks, so senses weigh the same). Rows are cut to their
+:attr:`DensifyParams.top_k` largest entries by magnitude to bound memory.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from scipy import sparse
+from tqdm import tqdm
+
+from streamer.meaning.paper import gloss_row
+from streamer.meaning.vocabulary import Vocabulary, canonical_lemma, gloss_tokens
+from streamer.meaning.wordnet import WordNet
+
+__all__ = [
+    "DensifyParams",
+    "densified_matrix",
+    "relation_matrix",
+    "synset_matrix",
+    "top_k_rows",
+]
+
+
+@dataclass(frozen=True, slots=True)
+class DensifyParams:
+    """How rows are densified (part of the space's cache key)."""
+
+    #: (pointer symbol, weight): ``&`` similar to, ``+`` derivation, ``\\`` pertainym,
+    #: ``@``/``@i`` hypernym, ``^`` also see, ``$`` verb group, ``!`` antonym.
+    relations: tuple[tuple[str, float], ...] = (
+        ("&", 1.0),
+        ("+", 1.0),
+        ("\\", 1.0),
+        ("@", 0.5),
+        ("@i", 0.5),
+        ("^", 0.5),
+        ("$", 0.5),
+        ("!", -1.0),
+    )
+    #: Each headword keeps at most this many basic words (largest |value|).
+    top_k: int = 64
+    #: Definition expansion: weight of the second level, where every basic word of a row is
+    #: replaced by that basic word's own (unit, top-``expand_k``) row. 0 turns it off.
+    expand: float = 0.0
+    expand_k: int = 16
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "relations": [list(r) for r in self.relations],
+            "top_k": self.top_k,
+            "expand": self.expand,
+            "expand_k": self.expand_k,
+        }
+
+
+def synset_matrix(
+    wordnet: WordNet, vocabulary: Vocabulary, synset_ids: Sequence[str], *, progress: bool = False
+) -> sparse.csr_matrix:
+    """``S``: each synset's definition row (paper rule) plus its own basic-word lemmas."""
+    memo: dict[str, str | None] = {}
+
+    def lemma_of(token: str) -> str | None:
+        if token not in memo:
+            memo[token] = canonical_lemma(wordnet, token)
+        return memo[token]
+
+    indptr = [0]
+    indices: list[int] = []
+    data: list[float] = []
+    for synset_id in tqdm(synset_ids, desc="definitions", unit="synset", disable=not progress,
+                          leave=False):
+        synset = wordnet.synsets[synset_id]
+        row = gloss_row(gloss_tokens(synset.definition), vocabulary, lemma_of)
+        for lemma in synset.lemmas:
+            column = vocabulary.get(lemma)
+            if column is not None:
+                row[column] = 1.0
+        for column in sorted(row):
+            indices.append(column)
+            data.append(row[column])
+        indptr.append(len(indices))
+    return sparse.csr_matrix(
+        (np.asarray(data), np.asarray(indices, dtype=np.int32), np.asarray(indptr)),
+        shape=(len(synset_ids), len(vocabulary)),
+    )
+
+
+def relation_matrix(
+    wordnet: WordNet, synset_ids: Sequence[str], relations: Sequence[tuple[str, float]]
+) -> sparse.csr_matrix:
+    """``R``: weight of the pointer from synset i to synset j (summed over pointers)."""
+    position = {synset_id: i for i, synset_id in enumerate(synset_ids)}
+    weights = dict(relations)
+    rows: list[int] = []
+    cols: list[int] = []
+    vals: list[float] = []
+    for i, synset_id in enumerate(synset_ids):
+        for pointer in wordnet.synsets[synset_id].pointers:
+            weight = weights.get(pointer.symbol)
+            j = position.get(pointer.target)
+            if weight and j is not None and j != i:
+                rows.append(i)
+                cols.append(j)
+                vals.append(weight)
+    n = len(synset_ids)
+    return sparse.csr_matrix((vals, (rows, cols)), shape=(n, n))
+
+
+def top_k_rows(matrix: sparse.csr_matrix, k: int) -> sparse.csr_matrix:
+    """Keep the ``k`` entries of largest magnitude in every row."""
+    matrix = sparse.csr_matrix(matrix)
+    matrix.sum_duplicates()
+    matrix.eliminate_zeros()
+    counts = np.diff(matrix.indptr)
+    if counts.max(initial=0) <= k:
+        return matrix
+    keep = np.ones(matrix.nnz, dtype=bool)
+    for i in np.flatnonzero(counts > k):
+        start, stop = matrix.indptr[i], matrix.indptr[i + 1]
+        values = np.abs(matrix.data[start:stop])
+        order = np.argsort(-values, kind="stable")
+        keep[start + order[k:]] = False
+    rows = np.repeat(np.arange(matrix.shape[0]), counts)[keep]
+    return sparse.csr_matrix(
+        (matrix.data[keep], (rows, matrix.indices[keep])), shape=matrix.shape
+    )
+
+
+def densified_matrix(
+    wordnet: WordNet,
+    vocabulary: Vocabulary,
+    headwords: Sequence[str],
+    params: DensifyParams,
+    *,
+    progress: bool = False,
+    tick: Callable[[str], None] | None = None,
+) -> sparse.csr_matrix:
+    """The raw (not yet column-normalised) densified M for ``headwords``."""
+    synset_ids = list(wordnet.synsets)
+    position = {synset_id: i for i, synset_id in enumerate(synset_ids)}
+    own = synset_matrix(wordnet, vocabulary, synset_ids, progress=progress)
+    if tick:
+        tick("relations")
+    related = relation_matrix(wordnet, synset_ids, params.relations)
+    features = sparse.csr_matrix(own + related @ own)
+    rows: list[int] = []
+    cols: list[int] = []
+    for i, headword in enumerate(headwords):
+        for synset in wordnet.synsets_of(headword):
+            rows.append(i)
+            cols.append(position[synset.id])
+    senses = sparse.csr_matrix(
+        (np.ones(len(rows)), (rows, cols)), shape=(len(headwords), len(synset_ids))
+    )
+    matrix = sparse.csr_matrix(senses @ features)
+    if params.expand:
+        matrix = _expand(matrix, headwords, vocabulary, params)
+    return top_k_rows(matrix, params.top_k)
+
+
+def _unit(matrix: sparse.csr_matrix) -> sparse.csr_matrix:
+    norms = np.sqrt(np.asarray(matrix.multiply(matrix).sum(axis=1)).ravel())
+    norms[norms == 0] = 1.0
+    return sparse.csr_matrix(sparse.diags(1.0 / norms) @ matrix)
+
+
+def _expand(
+    matrix: sparse.csr_matrix,
+    headwords: Sequence[str],
+    vocabulary: Vocabulary,
+    params: DensifyParams,
+) -> sparse.csr_matrix:
+    position = {word: i for i, word in enumerate(headwords)}
+    own = [position.get(word, -1) for word in vocabulary.words]
+    present = [i for i in own if i >= 0]
+    basic = sparse.lil_matrix((len(vocabulary), matrix.shape[1]))
+    rows = _unit(top_k_rows(sparse.csr_matrix(matrix[present]), params.expand_k))
+    basic[[j for j, i in enumerate(own) if i >= 0]] = rows
+    unit = _unit(top_k_rows(matrix, params.top_k))
+    return sparse.csr_matrix(unit + params.expand * (unit @ sparse.csr_matrix(basic)))
