@@ -175,7 +175,7 @@ def run_batch(pipeline: Pipeline, stream: IO[bytes], out: IO[str], what: str) ->
             record.setdefault("text", None)
             record["error"] = str(exc)
         out.write(dump_record(record) + "\n")
-    out.flush()
+        out.flush()  # a live feed (`tail -f chat | kansei au --batch -`) sees each line now
     return total, failed
 
 
