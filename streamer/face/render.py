@@ -33,6 +33,8 @@ CIRCLE_SEGMENTS: Final[int] = 48
 _SHIFT: Final[int] = 4
 MAX_SIZE: Final[int] = 4096
 _LABEL_ROWS: Final[int] = 3
+#: Blurs wider than this (pixels) run on a downscaled mask.
+_BLUR_SIGMA_AT_FULL_RES: Final[float] = 3.0
 
 
 def hex_to_bgr(colour: str) -> tuple[int, int, int]:
@@ -180,10 +182,22 @@ def _composite(
     alpha: float,
 ) -> None:
     if blur_px > 0.5:
-        mask = np.asarray(cv2.GaussianBlur(mask, (0, 0), blur_px), dtype=np.uint8)
+        mask = _soften(mask, blur_px)
     if clip is not None:
         mask = np.minimum(mask, clip)
     _blend(region, mask, bgr, alpha)
+
+
+def _soften(mask: npt.NDArray[np.uint8], sigma: float) -> npt.NDArray[np.uint8]:
+    """Gaussian blur; wide ones on a downscaled copy (same look, a fraction of the cost)."""
+    factor = max(1.0, sigma / _BLUR_SIGMA_AT_FULL_RES)
+    if factor <= 1.0:
+        return np.asarray(cv2.GaussianBlur(mask, (0, 0), sigma), dtype=np.uint8)
+    h, w = mask.shape
+    small_size = (max(1, round(w / factor)), max(1, round(h / factor)))
+    small = cv2.resize(mask, small_size, interpolation=cv2.INTER_AREA)
+    small = cv2.GaussianBlur(small, (0, 0), sigma / factor)
+    return np.asarray(cv2.resize(small, (w, h), interpolation=cv2.INTER_LINEAR), dtype=np.uint8)
 
 
 def _blend(
@@ -207,6 +221,11 @@ def _draw_labels(canvas: Image, labels: Mapping[str, float]) -> None:
     font_scale = max(0.3, height / 900)
     line = max(12, round(height * 0.045))
     thickness = max(1, round(height / 500))
+    if rows:
+        # a translucent band keeps the captions readable over the neck and any background
+        top = height - line * len(rows) - line // 2
+        band = canvas[top:]
+        band[:] = (band.astype(np.float32) * 0.45).astype(np.uint8)
     for i, (share, name) in enumerate(rows):
         y = height - line * (len(rows) - i) + line // 4
         bar = round(share * width * 0.35)
