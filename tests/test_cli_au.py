@@ -5,6 +5,7 @@ from __future__ import annotations
 import io
 import json
 import math
+import select
 import subprocess
 import sys
 from pathlib import Path
@@ -158,3 +159,25 @@ def test_binary_input_is_refused_before_any_output(
     monkeypatch.setattr(sys, "stdin", io.TextIOWrapper(io.BufferedReader(io.BytesIO(b"a\x00b"))))
     assert main(["au", "--batch", "-"]) == 1
     assert "standard input looks binary" in capsys.readouterr().err
+
+
+def test_batch_answers_each_line_while_input_stays_open() -> None:
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "streamer", "au", "--batch", "-"],
+        cwd=ROOT, stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+    )
+    assert proc.stdin is not None and proc.stdout is not None
+    try:
+        for number, text in enumerate(["joy merry", "sorrow dark"], start=1):
+            proc.stdin.write(text.encode() + b"\n")
+            proc.stdin.flush()
+            ready, _, _ = select.select([proc.stdout], [], [], 120)
+            assert ready, "no answer while stdin is still open"
+            record = json.loads(proc.stdout.readline())
+            assert record["line"] == number and record["text"] == text
+        proc.stdin.close()
+        assert proc.wait(timeout=60) == 0
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
