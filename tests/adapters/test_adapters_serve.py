@@ -1,0 +1,213 @@
+"""``kansei serve`` / ``kansei replay`` as real processes: listening line, text in over
+WebSocket, stdin and OSC, recording survives SIGKILL, clean SIGTERM, replay is identical."""
+
+from __future__ import annotations
+
+import asyncio
+import json
+import os
+import re
+import signal
+import socket
+import sys
+from collections.abc import AsyncIterator
+from contextlib import asynccontextmanager
+from pathlib import Path
+from typing import Any
+
+import jsonschema
+import pytest
+from conftest import ROOT
+from pythonosc.osc_message_builder import OscMessageBuilder
+from websockets.asyncio.client import connect
+
+from streamer.engine.settings import ServeSettings, load_toml
+from streamer.errors import ConfigError
+from streamer.pipeline import Pipeline
+from streamer.wire.recording import SCHEMA_PATH, read_recording
+
+KANSEI = [sys.executable, "-m", "streamer"]
+
+
+@pytest.fixture(scope="module")
+def _space_cached(paper_pipeline: Pipeline) -> None:
+    """The paper model's space is in KANSEI_CACHE_DIR before a subprocess needs it."""
+
+
+@asynccontextmanager
+async def kansei_serve(*args: str) -> AsyncIterator[tuple[asyncio.subprocess.Process,
+                                                          dict[str, str]]]:
+    proc = await asyncio.create_subprocess_exec(
+        *KANSEI, "serve", "--mode", "paper", "--ws", "127.0.0.1:0", *args,
+        cwd=ROOT, stdin=asyncio.subprocess.PIPE, stderr=asyncio.subprocess.PIPE,
+        env={**os.environ, "PYTHONUNBUFFERED": "1"},
+    )
+    assert proc.stderr is not None
+    said: dict[str, str] = {}
+    try:
+        while "listening" not in said:
+            line = (await asyncio.wait_for(proc.stderr.readline(), 60)).decode()
+            assert line, "serve exited before listening"
+            key, _, rest = line.removeprefix("kansei: ").partition(": ")
+            said[key] = rest.strip()
+        # Read the remaining start-up lines (osc in, recording...) without blocking on them.
+        while True:
+            try:
+                line = (await asyncio.wait_for(proc.stderr.readline(), 0.3)).decode()
+            except TimeoutError:
+                break
+            key, _, rest = line.removeprefix("kansei: ").partition(": ")
+            said[key] = rest.strip()
+        yield proc, said
+    finally:
+        if proc.returncode is None:
+            proc.kill()
+            await proc.wait()
+
+
+def _ws_url(said: dict[str, str]) -> str:
+    pattern = r"(ws://127\.0\.0\.1:(\d+)/ws)\s+http://127\.0\.0\.1:(\d+)/"
+    match = re.match(pattern, said["listening"])
+    assert match and match.group(2) == match.group(3) and match.group(2) != "0"
+    return match.group(1)
+
+
+async def _frames_for(ws: Any, seconds: float) -> list[dict[str, Any]]:
+    out: list[dict[str, Any]] = []
+    loop = asyncio.get_running_loop()
+    end = loop.time() + seconds
+    while (left := end - loop.time()) > 0:
+        try:
+            out.append(json.loads(await asyncio.wait_for(ws.recv(), left)))
+        except TimeoutError:
+            break
+    return out
+
+
+@pytest.mark.usefixtures("_space_cached")
+async def test_serve_reacts_to_all_inputs_and_stops_cleanly_on_sigterm(tmp_path: Path) -> None:
+    record = tmp_path / "session.jsonl"
+    async with kansei_serve("--record", str(record), "--stdin", "--osc-in", "127.0.0.1:0",
+                            "--fps", "50") as (proc, said):
+        url = _ws_url(said)
+        osc_port = int(said["osc in"].split()[0].rsplit(":", 1)[1])
+        async with connect(url) as ws:
+            hello = json.loads(await ws.recv())
+            assert hello["fps"] == 50
+            await ws.send(json.dumps({"type": "text", "text": "so happy"}))
+            assert proc.stdin is not None
+            proc.stdin.write(b"very sad and gloomy\n")
+            await proc.stdin.drain()
+            msg = OscMessageBuilder("/kansei/text")
+            msg.add_arg("angry")
+            with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as tx:
+                tx.sendto(msg.build().dgram, ("127.0.0.1", osc_port))
+            msgs = await _frames_for(ws, 1.0)
+        proc.send_signal(signal.SIGTERM)
+        assert await asyncio.wait_for(proc.wait(), 10) == 0
+    frames = [m for m in msgs if m["type"] == "frame"]
+    assert 40 <= len(frames) <= 52, "50 fps"
+    texts = sorted(m["text"] for m in msgs if m["type"] == "analysis")
+    assert texts == ["angry", "so happy", "very sad and gloomy"]
+    rec = read_recording(record)
+    assert rec.complete and not rec.torn
+    assert sorted(e.event.source for e in rec.events) == ["osc", "stdin", "ws"]
+    assert rec.info.fps == 50
+
+
+@pytest.mark.usefixtures("_space_cached")
+async def test_recording_survives_sigkill(tmp_path: Path) -> None:
+    record = tmp_path / "killed.jsonl"
+    async with kansei_serve("--record", str(record)) as (proc, said):
+        async with connect(_ws_url(said)) as ws:
+            await ws.recv()
+            await ws.send(json.dumps({"type": "text", "text": "happy"}))
+            frames = [m for m in await _frames_for(ws, 2.5) if m["type"] == "frame"]
+        proc.kill()  # SIGKILL: no chance to flush
+        await proc.wait()
+    rec = read_recording(record)
+    assert not rec.complete
+    assert rec.events and rec.events[0].event.text == "happy"
+    last_seen = frames[-1]["seq"]
+    # At most the last second (60 frames) may be lost.
+    assert rec.frames[-1].seq >= last_seen - 60
+    assert [f.seq for f in rec.frames] == list(range(rec.frames[0].seq,
+                                                     rec.frames[-1].seq + 1))[: len(rec.frames)]
+    schema = json.loads(SCHEMA_PATH.read_text(encoding="utf-8"))
+    for line in rec.lines:
+        jsonschema.validate(line, schema)
+
+
+@pytest.mark.usefixtures("_space_cached")
+async def test_replay_rerecorded_is_identical_and_reaches_websocket(tmp_path: Path) -> None:
+    original = tmp_path / "a.jsonl"
+    async with kansei_serve("--record", str(original)) as (proc, said):
+        async with connect(_ws_url(said)) as ws:
+            await ws.recv()
+            await ws.send(json.dumps({"type": "text", "text": "so happy"}))
+            await _frames_for(ws, 0.5)
+            await ws.send(json.dumps({"type": "text", "text": "surprised"}))
+            await _frames_for(ws, 0.5)
+        proc.send_signal(signal.SIGINT)
+        assert await asyncio.wait_for(proc.wait(), 10) == 0
+    again = tmp_path / "b.jsonl"
+    replay = await asyncio.create_subprocess_exec(
+        *KANSEI, "replay", str(original), "--record", str(again), "--speed", "4",
+        "--ws", "127.0.0.1:0", cwd=ROOT, stderr=asyncio.subprocess.PIPE)
+    assert replay.stderr is not None
+    line = (await asyncio.wait_for(replay.stderr.readline(), 30)).decode()
+    url = re.search(r"ws://\S+", line)
+    assert url, line
+    async with connect(url.group(0)) as ws:
+        assert json.loads(await ws.recv())["type"] == "hello"
+        seen = [m for m in await _frames_for(ws, 0.3) if m["type"] == "frame"]
+    assert seen, "replay streams frames over WebSocket"
+    assert await asyncio.wait_for(replay.wait(), 30) == 0
+    a, b = read_recording(original), read_recording(again)
+    assert len(a.frames) > 30
+    assert b.frames == a.frames
+    assert b.events == a.events
+    assert b.header == a.header
+    assert any(f.au["AU12"] > 0.3 for f in a.frames)
+
+
+def test_remote_bind_needs_allow_remote_and_config_typos_fail() -> None:
+    import subprocess
+
+    result = subprocess.run([*KANSEI, "serve", "--ws", "0.0.0.0:0"], cwd=ROOT,
+                            capture_output=True, text=True, timeout=60)
+    assert result.returncode == 1
+    assert "--allow-remote" in result.stderr and "Traceback" not in result.stderr
+    assert len(result.stderr.strip().splitlines()) == 1
+
+
+def test_example_config_loads_and_unknown_keys_are_errors(tmp_path: Path) -> None:
+    values = load_toml(ROOT / "examples" / "serve.toml")
+    settings = ServeSettings(**values).check()
+    assert settings.ws.port == 8765 and settings.fps == 60 and settings.rate == 5.0
+    assert settings.animation.attack == 0.25 and settings.synthesis["k"] == 10.0
+    bad = tmp_path / "bad.toml"
+    bad.write_text('[ws]\nlisten = "127.0.0.1:1"\nlissen = 2\n', encoding="utf-8")
+    with pytest.raises(ConfigError, match=r"unknown key ws\.lissen"):
+        load_toml(bad)
+    bad.write_text("[animation]\natack = 1\n", encoding="utf-8")
+    with pytest.raises(ConfigError, match="atack"):
+        load_toml(bad)
+    bad.write_text("fps = 'fast'\n", encoding="utf-8")
+    with pytest.raises(ConfigError, match="fps"):
+        load_toml(bad)
+
+
+def test_flags_override_the_config_file(tmp_path: Path) -> None:
+    from streamer.cli import build_parser
+    from streamer.cli.serve_cmd import settings_from_args
+
+    config = tmp_path / "c.toml"
+    config.write_text('fps = 30\n[ws]\nlisten = "127.0.0.1:9999"\nallow_origins = ["http://a"]\n'
+                      "[synthesis]\nk = 5.0\n", encoding="utf-8")
+    args = build_parser().parse_args(["serve", "--config", str(config), "--fps", "24",
+                                      "--allow-origin", "http://b", "--alpha", "20"])
+    settings, params = settings_from_args(args)
+    assert settings.fps == 24 and settings.ws.port == 9999
+    assert settings.allow_origins == ("http://a", "http://b")
+    assert params.k == 5.0 and params.alpha == 20.0
