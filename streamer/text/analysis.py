@@ -227,7 +227,7 @@ class TextAnalyzer:
             return override
         words = re.split(r"[_\s]+", name.lower())
         return tuple(
-            w for w in words if w and w not in rules.emoji_filler and w not in rules.stopwords
+            w for w in words if w and w not in rules.emoji_filler and not rules.is_function_word(w)
         )
 
     # -- the scan --------------------------------------------------------------------------

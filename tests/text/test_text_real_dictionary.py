@@ -55,3 +55,21 @@ def test_realistic_chat_lines(analyzer: TextAnalyzer) -> None:
 def test_unknown_words_with_real_dictionary(analyzer: TextAnalyzer) -> None:
     r = analyzer.analyse("xyzzy qwrt")
     assert r.empty and r.unknown == ("xyzzy", "qwrt")
+
+
+#: The face emoji most used in chat; each must say something the model can score.
+CHAT_EMOJI = (
+    "😀😃😄😁😆😅🤣😂🙂🙃😉😊😇🥰😍🤩😘😋😜🤪🤗🤭🤔😐😏😒🙄😬😌😔😴🤢🤮🤯🥳😎😕😟🙁"
+    "😮😲😳🥺😨😰😢😭😱😞😩😫😤😡😠🤬💀💩💔💕💯🙏👏🔥🎉👍👎❤️"
+)
+
+
+def test_common_chat_emoji_all_carry_known_words(analyzer: TextAnalyzer) -> None:
+    silent = []
+    for glyph in CHAT_EMOJI:
+        if glyph == "\ufe0f":  # the variation selector that follows ❤
+            continue
+        result = analyzer.analyse(glyph)
+        if result.empty or result.unknown:
+            silent.append((glyph, result.words, result.unknown))
+    assert silent == []
