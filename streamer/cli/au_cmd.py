@@ -61,6 +61,14 @@ def explain_empty(expr: Expression) -> str:
     return f"no impression word in '{_quote(expr.text)}' (only function words or neutral slang)"
 
 
+def _weighted_words(expr: Expression) -> str:
+    # The sign is already in the word ("not happy"); show only weights that differ from 1.
+    return ", ".join(
+        word if abs(w) == 1.0 else f"{word} ×{abs(w):.2f}"
+        for word, w in zip(expr.words, expr.weights, strict=True)
+    )
+
+
 def format_table(expr: Expression) -> str:
     """The readable form: emotions, AUs, words understood / unknown."""
     table = default_table()
@@ -69,7 +77,7 @@ def format_table(expr: Expression) -> str:
     lines = [
         f"text:    {expr.text}",
         f"model:   {expr.model}   k={p.k:g}  alpha={p.alpha:g}  removal={p.removal}{eps}",
-        f"words:   {', '.join(expr.words) or '-'}   (strength {expr.strength:.2f})",
+        f"words:   {_weighted_words(expr) or '-'}   (strength {expr.strength:.2f})",
         f"unknown: {', '.join(expr.unknown) or '-'}",
         "",
         f"{'emotion':<10} {'correlation':>11} {'mix %':>7} {'em':>7} {'g':>7}",
