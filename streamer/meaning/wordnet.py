@@ -58,6 +58,7 @@ __all__ = [
     "apply_morphy",
     "find_wordnet_dir",
     "load_exceptions",
+    "load_sense_order",
     "load_wordnet",
     "parse_data_line",
     "source_fingerprint",
@@ -356,6 +357,9 @@ class WordNet:
     directory: Path | None
     synsets: dict[str, Synset]
     exceptions: dict[str, dict[str, tuple[str, ...]]]
+    #: lemma -> synset ids in WordNet's sense order (most frequent sense first per part of
+    #: speech, nouns, verbs, adjectives, adverbs), from the ``index.*`` files.
+    sense_order: dict[str, list[str]] = field(default_factory=dict, repr=False)
     _index: dict[str, list[str]] = field(default_factory=dict, repr=False)
     _lemma_pos: dict[str, set[str]] = field(default_factory=dict, repr=False)
 
@@ -365,6 +369,11 @@ class WordNet:
             for lemma in synset.lemmas:
                 self._index.setdefault(lemma, []).append(synset.id)
                 self._lemma_pos.setdefault(lemma, set()).add(pos)
+        for lemma, ids in self._index.items():
+            ranked = self.sense_order.get(lemma)
+            if ranked:
+                rank = {synset_id: i for i, synset_id in enumerate(ranked)}
+                ids.sort(key=lambda synset_id: rank.get(synset_id, len(rank)))
 
     @classmethod
     def from_synsets(
@@ -401,13 +410,24 @@ class WordNet:
         return pos is None or ("a" if pos == _SATELLITE else pos) in found
 
     def synsets_of(self, lemma: str, pos: str | None = None) -> list[Synset]:
-        """The synsets containing ``lemma`` (all parts of speech unless ``pos``)."""
+        """The synsets containing ``lemma`` (all parts of speech unless ``pos``), in WordNet's
+        sense order when the index files were read (nouns first, most frequent sense first)."""
         ids = self._index.get(self._key(lemma), [])
         found = [self.synsets[i] for i in ids]
         if pos is None:
             return found
         wanted = {"a", _SATELLITE} if pos in ("a", _SATELLITE) else {pos}
         return [s for s in found if s.pos in wanted]
+
+    def sense_number(self, lemma: str, synset_id: str) -> int | None:
+        """1-based sense number of ``synset_id`` among ``lemma``'s senses of its part of
+        speech (1 = most frequent), or None when unknown or no index files were read."""
+        ranked = self.sense_order.get(self._key(lemma))
+        if not ranked or synset_id not in ranked:
+            return None
+        pos = synset_id.rsplit("-", 1)[-1]
+        same_pos = [i for i in ranked if i.endswith(f"-{pos}")]
+        return same_pos.index(synset_id) + 1
 
     def synset(self, synset_id: str) -> Synset:
         try:
@@ -493,4 +513,36 @@ def load_wordnet(source: Path | str | None = None) -> WordNet:
         raise DictionaryError(f"cannot read the WordNet database in {directory}: {exc}") from exc
     if not synsets:
         raise DictionaryError(f"the WordNet database in {directory} holds no synsets")
-    return WordNet(directory=directory, synsets=synsets, exceptions=load_exceptions(directory))
+    return WordNet(
+        directory=directory,
+        synsets=synsets,
+        exceptions=load_exceptions(directory),
+        sense_order=load_sense_order(directory),
+    )
+
+
+def load_sense_order(directory: Path) -> dict[str, list[str]]:
+    """lemma -> synset ids in sense order, from ``index.noun/verb/adj/adv`` (if present).
+
+    An index line is ``lemma pos synset_cnt p_cnt [ptr_symbol…] sense_cnt tagsense_cnt
+    synset_offset…`` with the offsets in sense order (WordNet orders senses by frequency).
+    """
+    order: dict[str, list[str]] = {}
+    for pos, name in POS_NAMES.items():
+        path = directory / f"index.{name}"
+        if not path.is_file():
+            continue
+        with path.open(encoding="utf-8", errors="replace") as handle:
+            for line in handle:
+                if line.startswith(" "):
+                    continue  # licence header
+                fields = line.split()
+                try:
+                    count = int(fields[2])
+                except (IndexError, ValueError) as exc:
+                    raise DictionaryError(f"malformed WordNet index line in {path}") from exc
+                offsets = fields[len(fields) - count :] if count else []
+                order.setdefault(fields[0].lower(), []).extend(
+                    _synset_id(offset, pos) for offset in offsets
+                )
+    return order

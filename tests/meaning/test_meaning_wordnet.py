@@ -154,3 +154,22 @@ def test_tiny_database_loads(tiny_wordnet_dir: Path) -> None:
     assert wn.synsets_of("joyousness")[0].id == "00000007-n"
     assert wn.morphy("joyousnesses") == ["joyousness"]  # the tiny noun.exc
     assert wn.related("happiness", "!") == ["sadness"]
+
+
+def test_sense_order_from_the_index_files(wordnet) -> None:
+    # index.noun lists "dog"'s senses most frequent first: 02084071 is the domestic dog.
+    first = wordnet.synsets_of("dog", "n")[0]
+    assert first.id == "02084071-n"
+    assert first.definition.startswith("a member of the genus Canis")
+    assert wordnet.sense_number("dog", "02084071-n") == 1
+    assert wordnet.sense_number("dog", "10114209-n") == 2
+    assert wordnet.sense_number("dog", "99999999-n") is None
+    assert wordnet.synsets_of("happy")[0].id == "01148283-a"
+    # nouns come before verbs in the all-parts-of-speech order
+    assert [s.pos for s in wordnet.synsets_of("run")][:1] == ["n"]
+
+
+def test_tiny_database_without_index_files_keeps_file_order(tiny_wordnet_dir) -> None:
+    wn = load_wordnet(tiny_wordnet_dir)
+    assert wn.sense_order == {}
+    assert wn.sense_number("joy", "00000007-n") is None
