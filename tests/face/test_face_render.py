@@ -94,13 +94,13 @@ def test_each_au_changes_its_own_region_most(au: str, neutral: np.ndarray) -> No
     ] = True
     assert d[inside].mean() > 5 * max(d[~inside].mean(), 0.01)
     # and, independently of the model's own bookkeeping, upper-face AUs act above the nose
-    # tip and lower-face AUs below it
+    # tip and lower-face AUs below the lower lids (AU12 and AU10 lift the cheeks, too)
     nose_y = round(to_px("nose_tip")[1])
-    above, below = d[:nose_y].sum(), d[nose_y:].sum()
+    lid_y = round(to_px("bag_l_mid")[1])
     if au in UPPER_FACE:
-        assert above > 3 * below
+        assert d[:nose_y].sum() > 3 * d[nose_y:].sum()
     elif au in LOWER_FACE:
-        assert below > 3 * above
+        assert d[lid_y:].sum() > 3 * d[:lid_y].sum()
 
 
 def test_bad_values_are_clamped_or_ignored(neutral: np.ndarray) -> None:
