@@ -157,3 +157,23 @@ def test_shipped_file_round_trips(raw: dict) -> None:
     model = parse_face_model(json.dumps(raw))
     assert len(model.shapes) == len(raw["shapes"])
     assert model.point_names == tuple(raw["points"])
+
+
+def test_json_schema_accepts_the_shipped_model_and_rejects_broken_ones(raw: dict) -> None:
+    jsonschema = pytest.importorskip("jsonschema")
+    schema = json.loads((ROOT / "web_viewer" / "face_model.schema.json").read_text("utf-8"))
+    jsonschema.Draft202012Validator.check_schema(schema)
+    validator = jsonschema.Draft202012Validator(schema)
+    assert list(validator.iter_errors(raw)) == []
+    for mutate in (
+        lambda d: d["aus"].pop("AU12"),
+        lambda d: d["shapes"][0].__setitem__("fill", "red"),
+        lambda d: d["aus"]["AU01"]["moves"].__setitem__("brow_l_in", [0, "up"]),
+        lambda d: d["shapes"][3].__setitem__("kind", "blob"),
+        lambda d: d.__setitem__("version", 7),
+    ):
+        doc = json.loads(json.dumps(raw))
+        mutate(doc)
+        assert list(validator.iter_errors(doc)), mutate
+        with pytest.raises(FaceModelError):
+            parse_face_model(json.dumps(doc))
