@@ -2,8 +2,13 @@
 
 ::
 
-    kansei space build [--force] [--source DIR] [--vocabulary NAME|FILE] [--size N]
-    kansei space info [--json] [--source DIR]
+    kansei space build [--mode default|paper] [--force] [--source DIR] [--vocabulary NAME|FILE]
+                       [--size N]
+    kansei space info [--json] [--mode default|paper] [--source DIR]
+
+``--mode default`` (the default) is the space ``kansei emotions`` uses by default: the
+default model's, through ``streamer.meaning.default.load_default_space(source, *, progress,
+force) -> LoadedSpace`` once that exists, else the paper space.
 
 ``build`` loads the cached paper space or builds it (progress bar on stderr) and says which;
 ``--force`` rebuilds even when a valid cache entry exists. ``info`` reports the dictionary
@@ -14,11 +19,14 @@ size), the build parameters and the recorded build time (building first if neede
 from __future__ import annotations
 
 import argparse
+import importlib
 import json
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 from streamer.meaning.cache import LoadedSpace, entry_size
+from streamer.meaning.model import MODES
 from streamer.meaning.paper import load_paper_space
 from streamer.meaning.vocabulary import DEFAULT_SIZE, DEFAULT_VOCABULARY, VOCABULARIES
 
@@ -38,6 +46,11 @@ def _common(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--size", type=int, default=DEFAULT_SIZE, metavar="N",
         help=f"basic vocabulary size (default {DEFAULT_SIZE})",
+    )
+    parser.add_argument(
+        "--mode", choices=MODES, default="default",
+        help="whose space: the default model's (the paper space until it has its own) or "
+        "the paper model's (--vocabulary/--size apply to the paper space)",
     )
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
 
@@ -85,7 +98,23 @@ def space_summary(loaded: LoadedSpace) -> dict[str, Any]:
     }
 
 
+def _default_space_loader() -> Callable[..., LoadedSpace] | None:
+    """``streamer.meaning.default.load_default_space`` once the default model provides it."""
+    try:
+        module = importlib.import_module("streamer.meaning.default")
+    except ModuleNotFoundError as exc:
+        if exc.name != "streamer.meaning.default":
+            raise
+        return None
+    loader: Callable[..., LoadedSpace] | None = getattr(module, "load_default_space", None)
+    return loader
+
+
 def _load(args: argparse.Namespace, force: bool) -> LoadedSpace:
+    if args.mode == "default":
+        loader = _default_space_loader()
+        if loader is not None:
+            return loader(args.source, progress=not args.no_progress, force=force)
     return load_paper_space(
         args.source,
         progress=not args.no_progress,
