@@ -100,6 +100,11 @@ class SynthesisParams:
             raise ConfigError(
                 f"epsilon only applies to removal 'fixed' (removal is {self.removal!r})"
             )
+        # JSON and TOML hand over ints ("k": 12); keep one type on the wire and in repr.
+        object.__setattr__(self, "k", float(self.k))
+        object.__setattr__(self, "alpha", float(self.alpha))
+        if self.epsilon is not None:
+            object.__setattr__(self, "epsilon", float(self.epsilon))
 
     def with_changes(self, **changes: Any) -> SynthesisParams:
         """A copy with ``changes``; switching away from ``fixed`` drops ``epsilon``, and an

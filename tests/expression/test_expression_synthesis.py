@@ -141,6 +141,9 @@ def test_params_with_changes_drops_epsilon_when_leaving_fixed() -> None:
     with pytest.raises(ConfigError, match="unknown synthesis parameter"):
         fixed.with_changes(beta=1)
     assert fixed.to_dict() == {"k": 10.0, "alpha": 18.0, "removal": "fixed", "epsilon": 20}
+    # ints from JSON/TOML are stored as floats
+    assert all(type(v) is float for v in (fixed.k, fixed.alpha, fixed.epsilon))
+    assert SynthesisParams(k=12, alpha=16).to_dict()["k"].__class__ is float
 
 
 def test_eq13_and_scaling_by_hand() -> None:
