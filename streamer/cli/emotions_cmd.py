@@ -19,13 +19,16 @@ least one line succeeded (or the input was empty), 1 when every line failed. Out
 mode an empty or all-unknown context is an error (exit 1).
 
 ``--k/--alpha/--removal/--epsilon`` are accepted for symmetry with ``kansei au``: eq. 7's
-correlations do not depend on them; they are echoed under ``"params"``.
+correlations do not depend on them; they are echoed under ``"params"``. ``--epsilon-s``
+(``--mode paper`` only) sets the paper model's subspace threshold ε_s and is echoed as
+``"epsilon_s"``.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -33,9 +36,11 @@ from functools import lru_cache
 from pathlib import Path
 from typing import IO, Any, Final
 
-from streamer.errors import InputError
+from streamer.errors import ConfigError, InputError
 from streamer.expression.params import add_synthesis_flags, params_from_args
 from streamer.meaning.model import MODES, EmotionModel, load_model
+from streamer.meaning.paper import load_paper_model
+from streamer.meaning.space import DEFAULT_EPSILON_S
 from streamer.text import TextAnalyzer, decode_utf8
 from streamer.vocab import EMOTIONS
 
@@ -218,6 +223,11 @@ def register(subparsers: Any) -> None:
     parser.add_argument(
         "--no-progress", action="store_true", help="no progress bar while the space is built"
     )
+    parser.add_argument(
+        "--epsilon-s", type=float, default=None, metavar="EPS",
+        help=f"subspace threshold ε_s of the paper model (--mode paper; default "
+        f"{DEFAULT_EPSILON_S:g}): axes with G⁺_j > ε_s form the context's subspace",
+    )
     add_synthesis_flags(parser)
     parser.set_defaults(func=run)
 
@@ -240,6 +250,16 @@ def _open_batch(name: str) -> IO[bytes]:
         raise InputError(f"cannot read batch file {name}: {exc.strerror}") from exc
 
 
+def _load(args: argparse.Namespace) -> EmotionModel:
+    if args.epsilon_s is None:
+        return load_model(args.mode, source=args.source, progress=not args.no_progress)
+    if args.mode != "paper":
+        raise ConfigError("--epsilon-s applies to the paper model only; add --mode paper")
+    if not math.isfinite(args.epsilon_s):
+        raise ConfigError(f"--epsilon-s must be a finite number, not {args.epsilon_s}")
+    return load_paper_model(args.source, not args.no_progress, epsilon=args.epsilon_s)
+
+
 def run(args: argparse.Namespace) -> int:
     params = params_from_args(args)
     if args.batch is not None and args.words:
@@ -247,8 +267,10 @@ def run(args: argparse.Namespace) -> int:
     text = None if args.batch is not None else _check_argv(args.words)
     if text is not None and not text.strip():
         raise InputError("no words given; try `kansei emotions joy merry`")
-    model = load_model(args.mode, source=args.source, progress=not args.no_progress)
+    model = _load(args)
     scorer = ContextScorer(model, params.to_dict())
+    if args.epsilon_s is not None:
+        scorer.extra["epsilon_s"] = args.epsilon_s
     if args.batch is not None:
         stream = _open_batch(args.batch)
         try:

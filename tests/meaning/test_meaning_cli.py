@@ -158,3 +158,21 @@ def test_non_utf8_arguments_fail_cleanly(paper_model) -> None:
 def test_batch_and_words_together_is_an_error(paper_model, capsys) -> None:
     assert main(["emotions", "--mode", "paper", "--batch", "-", "joy"]) == 1
     assert "either --batch" in capsys.readouterr().err
+
+
+def test_epsilon_s_flag_selects_a_smaller_subspace(paper_model, capsys) -> None:
+    argv = ["emotions", "--json", "--mode", "paper", "--epsilon-s", "0.2", "joy", "merry"]
+    assert main(argv) == 0
+    record = json.loads(capsys.readouterr().out)
+    assert record["epsilon_s"] == 0.2
+    terms = [Term("joy"), Term("merry")]
+    plain = paper_model.score(terms)
+    # with ε_s = 0.2 only the axes where G⁺ > 0.2 stay: recompute η over them by hand
+    keep = plain.centre > 0.2
+    assert 0 < keep.sum() < plain.subspace
+    for i, emotion in enumerate(EMOTIONS):
+        x = paper_model.candidates[i]
+        expected = float(((plain.centre[keep] * x[keep]) ** 2).sum() ** 0.5 / (x @ x) ** 0.5)
+        assert record["correlations"][emotion] == pytest.approx(expected)
+    assert main(["emotions", "--epsilon-s", "0.2", "joy"]) == 1
+    assert "--mode paper" in capsys.readouterr().err
