@@ -369,11 +369,12 @@ class WordNet:
             for lemma in synset.lemmas:
                 self._index.setdefault(lemma, []).append(synset.id)
                 self._lemma_pos.setdefault(lemma, set()).add(pos)
+        order = self.sense_order
         for lemma, ids in self._index.items():
-            ranked = self.sense_order.get(lemma)
-            if ranked:
+            if len(ids) > 1 and lemma in order:
+                ranked = order[lemma]
                 rank = {synset_id: i for i, synset_id in enumerate(ranked)}
-                ids.sort(key=lambda synset_id: rank.get(synset_id, len(rank)))
+                ids.sort(key=lambda synset_id: rank.get(synset_id, len(ranked)))
 
     @classmethod
     def from_synsets(
