@@ -95,6 +95,47 @@
     if (closed) ctx.closePath();
   }
 
+  // A soft-edged shape, blurred on a small offscreen canvas and scaled up: a CSS blur filter
+  // on the full canvas costs tens of milliseconds per frame in software rendering. Same idea
+  // as render._soften in Python (blurs wider than BLUR_SIGMA_AT_FULL_RES px are downscaled).
+  const BLUR_SIGMA_AT_FULL_RES = 3;
+  let softCanvas = null;
+
+  function drawSoft(ctx, shape, poly, closed, tf) {
+    const sigma = shape.blur * tf.scale;
+    const factor = Math.max(1, sigma / BLUR_SIGMA_AT_FULL_RES);
+    const margin = 3 * sigma + (shape.width || 0) * tf.scale + 2;
+    let x0 = Infinity, y0 = Infinity, x1 = -Infinity, y1 = -Infinity;
+    for (const [x, y] of poly) {
+      const px = x * tf.scale + tf.dx, py = y * tf.scale + tf.dy;
+      x0 = Math.min(x0, px); y0 = Math.min(y0, py); x1 = Math.max(x1, px); y1 = Math.max(y1, py);
+    }
+    x0 = Math.floor(x0 - margin); y0 = Math.floor(y0 - margin);
+    x1 = Math.ceil(x1 + margin); y1 = Math.ceil(y1 + margin);
+    const w = Math.max(1, Math.ceil((x1 - x0) / factor));
+    const h = Math.max(1, Math.ceil((y1 - y0) / factor));
+    if (!softCanvas) softCanvas = document.createElement("canvas");
+    if (softCanvas.width < w || softCanvas.height < h) {
+      softCanvas.width = Math.max(softCanvas.width, w);
+      softCanvas.height = Math.max(softCanvas.height, h);
+    }
+    const off = softCanvas.getContext("2d");
+    off.setTransform(1, 0, 0, 1, 0, 0);
+    off.filter = "none";
+    off.clearRect(0, 0, softCanvas.width, softCanvas.height);
+    off.filter = `blur(${sigma / factor}px)`;
+    const k = tf.scale / factor;
+    off.setTransform(k, 0, 0, k, (tf.dx - x0) / factor, (tf.dy - y0) / factor);
+    off.lineCap = "round";
+    off.lineJoin = "round";
+    tracePath(off, poly, closed);
+    if (shape.fill) { off.fillStyle = shape.fill; off.fill(); }
+    if (shape.stroke) { off.strokeStyle = shape.stroke; off.lineWidth = shape.width; off.stroke(); }
+    ctx.setTransform(1, 0, 0, 1, 0, 0);
+    ctx.imageSmoothingEnabled = true;
+    ctx.drawImage(softCanvas, 0, 0, w, h, x0, y0, w * factor, h * factor);
+  }
+
   // Draw the face for `au` into the whole canvas (device pixels). `background` null = transparent.
   function drawFace(ctx, model, au, background) {
     const W = ctx.canvas.width, H = ctx.canvas.height;
@@ -126,7 +167,11 @@
         ctx.clip();
       }
       ctx.globalAlpha = alpha;
-      if (shape.blur) ctx.filter = `blur(${shape.blur * scale}px)`;
+      if (shape.blur) {
+        drawSoft(ctx, shape, poly, closed, { scale, dx, dy });
+        ctx.restore();
+        continue;
+      }
       tracePath(ctx, poly, closed);
       if (shape.fill) {
         ctx.fillStyle = shape.fill;

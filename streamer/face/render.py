@@ -59,7 +59,8 @@ class Transform:
         )
 
     def apply(self, pts: FloatArray) -> FloatArray:
-        out: FloatArray = pts * self.scale + np.array([self.dx, self.dy])
+        # cv2 puts pixel centres on integers, a canvas at +0.5: shift so both agree.
+        out: FloatArray = pts * self.scale + np.array([self.dx - 0.5, self.dy - 0.5])
         return out
 
 
@@ -117,6 +118,17 @@ def render_face(
     return canvas
 
 
+def _thickness(width_px: float) -> int:
+    """cv2 thickness whose anti-aliased line is closest to ``width_px`` wide.
+
+    Measured: a LINE_AA line of thickness 1 covers ~1.4 px, and thickness t >= 2 covers
+    ~2*floor(t/2) + 1.4 px, so the canvas viewer's lineWidth is matched by this rule.
+    """
+    if width_px < 2.4:
+        return 1
+    return max(2, 2 * round((width_px - 1.4) / 2))
+
+
 def _fixed(px: FloatArray) -> npt.NDArray[np.int32]:
     return np.round(px * (1 << _SHIFT)).astype(np.int32).reshape(-1, 1, 2)
 
@@ -133,7 +145,7 @@ def _paint_face(
         if alpha < 1.0 / 255.0:
             continue
         closed = shape.closed or shape.kind == "circle"
-        thickness = max(1, round(shape.width * tf.scale))
+        thickness = _thickness(shape.width * tf.scale)
         simple = alpha >= 0.999 and shape.clip is None and shape.blur <= 0.0
         if simple:
             if shape.fill is not None:

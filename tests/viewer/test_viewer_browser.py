@@ -321,3 +321,33 @@ def test_viewer_reconnects_after_a_server_restart(browser: Any) -> None:
     finally:
         page.close()
         first.stop()
+
+
+@pytest.mark.parametrize(
+    "au",
+    [
+        {},
+        {"AU06": 1.0, "AU12": 1.0},
+        {"AU01": 1.0, "AU04": 1.0, "AU15": 1.0},
+        {"AU09": 1.0, "AU25": 0.6, "AU45": 1.0},
+    ],
+)
+def test_canvas_and_opencv_draw_the_same_face(viewer: Page, au: dict[str, float]) -> None:
+    from streamer.face.render import render_face
+
+    url = viewer.page.evaluate(
+        "au => { const c = document.createElement('canvas'); c.width = 256; c.height = 256;"
+        " const s = window.kanseiViewer.state;"
+        " window.KanseiFace.drawFace(c.getContext('2d'), s.model, au, s.model.background);"
+        " return c.toDataURL('image/png'); }",
+        au,
+    )
+    js = cv2.imdecode(
+        np.frombuffer(base64.b64decode(url.split(",", 1)[1]), np.uint8), cv2.IMREAD_COLOR
+    )
+    py = render_face(au, (256, 256))
+    d = np.abs(js.astype(np.int16) - py.astype(np.int16)).sum(axis=2)
+    assert d.mean() < 4.0  # anti-aliasing differs by a fraction of a pixel, nothing more
+    assert (d > 100).mean() < 0.01
+    other = render_face({"AU12": 1.0, "AU26": 1.0}, (256, 256))  # the check can fail
+    assert np.abs(js.astype(np.int16) - other.astype(np.int16)).sum(axis=2).mean() > d.mean()
