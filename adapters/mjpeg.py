@@ -25,7 +25,7 @@ from websockets.streams import StreamReader
 
 from streamer.engine.fanout import Fanout, FanoutClosed, Subscription
 from streamer.engine.frame import Frame
-from streamer.errors import ConfigError, RecordingError
+from streamer.errors import ConfigError, KanseiError, RecordingError
 from streamer.face.model import FaceModel
 from streamer.face.render import render_face
 
@@ -41,6 +41,8 @@ MAX_REQUEST_BYTES: Final[int] = 8192
 REQUEST_TIMEOUT: Final[float] = 10.0
 MAX_CLIENTS: Final[int] = 32
 JPEG_QUALITY: Final[int] = 85
+#: Engine time going back by more than this (seconds) resets the pacing grid.
+_TIME_JUMP: Final[float] = 1.0
 
 
 def encode_jpeg(
@@ -152,14 +154,21 @@ class PreviewServer:
                 return
             if not self._clients and self.jpegs.latest is not None:
                 continue  # nobody watching: render nothing
+            if next_t is not None and frame.t < next_t - _TIME_JUMP:
+                next_t = None  # the clock went back (engine restarted, replay): start over
             if next_t is not None and frame.t < next_t:
                 continue
             # Step on the grid of engine time so a late frame doesn't shift later ones.
             next_t = frame.t + period if next_t is None else max(next_t + period, frame.t)
             labels = frame.emotions if self.labels else None
-            jpeg = await asyncio.to_thread(
-                encode_jpeg, frame.au, self.size, model=self.model, labels=labels
-            )
+            try:
+                jpeg = await asyncio.to_thread(
+                    encode_jpeg, frame.au, self.size, model=self.model, labels=labels
+                )
+            except (KanseiError, cv2.error) as exc:
+                # One bad frame must not end the preview; the next frame gets a fresh try.
+                log.warning("MJPEG preview: cannot render frame %d: %s", frame.seq, exc)
+                continue
             self.rendered += 1
             self.jpegs.publish(jpeg)
 
@@ -198,7 +207,10 @@ class PreviewServer:
                 writer.write(_response(400, "Bad Request", "text/plain", b"bad request\n"))
                 return
             path = request.path.split("?", 1)[0]
-            if path == STILL_PATH:
+            if request.method != "GET":
+                body = b"only GET is supported\n"
+                writer.write(_response(405, "Method Not Allowed", "text/plain", body))
+            elif path == STILL_PATH:
                 await self._send_still(writer)
             elif path == PREVIEW_PATH:
                 await self._stream(writer)

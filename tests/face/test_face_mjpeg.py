@@ -142,6 +142,7 @@ async def test_a_stalled_reader_does_not_hold_up_others(
         (b"GET /nowhere HTTP/1.1\r\nHost: x\r\n\r\n", b"404"),
         (b"BREW /preview.mjpg HTCPCP/1.0\r\n\r\n", b"400"),
         (b"garbage\r\n\r\n", b"400"),
+        (b"POST /preview.mjpg HTTP/1.1\r\nHost: x\r\n\r\n", b"405"),
     ],
 )
 async def test_bad_requests_get_clear_statuses(
@@ -178,3 +179,29 @@ async def test_still_endpoint_and_vanishing_clients(
 def test_binds_loopback_by_default() -> None:
     server = PreviewServer(Fanout())
     assert server.host == "127.0.0.1"
+
+
+async def wait_for(condition, timeout: float = 10.0) -> None:
+    async with asyncio.timeout(timeout):
+        while not condition():
+            await asyncio.sleep(0.01)
+
+
+async def test_pacing_follows_engine_time_and_survives_a_clock_reset() -> None:
+    frames: Fanout[Frame] = Fanout()
+    server = PreviewServer(frames, "127.0.0.1", 0, fps=10.0, size=(48, 48))
+    await server.start()
+    try:
+        _reader, writer = await asyncio.open_connection("127.0.0.1", server.port)
+        writer.write(f"GET {PREVIEW_PATH} HTTP/1.1\r\nHost: x\r\n\r\n".encode())
+        await writer.drain()
+        await wait_for(lambda: server.clients == 1)
+        frames.publish(Frame(1, 10.0, HAPPY, {}))
+        await wait_for(lambda: server.rendered == 1)
+        frames.publish(Frame(3, 0.0, HAPPY, {}))  # engine restarted: rendering resumes
+        await wait_for(lambda: server.rendered == 2)
+        frames.publish(Frame(4, 0.2, HAPPY, {}))
+        await wait_for(lambda: server.rendered == 3)
+        writer.close()
+    finally:
+        await server.close()
