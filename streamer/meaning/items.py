@@ -16,8 +16,8 @@ words. The words come from the dictionary itself:
    and hyphenated lemmas are left out.
 
 :func:`emotion_lexicon` returns the words with their emotion; :func:`split_of` puts each
-word in a fixed ``train``/``dev``/``test`` split from a SHA-256 of its *group* (the first of
-its labelled synsets), so that words sharing a definition never straddle two splits. The
+word in a fixed ``train``/``dev``/``test`` split from a SHA-256 of its *group* (the smallest
+id of its labelled synsets), so that words sharing a definition never straddle two splits. The
 bundled ``data/wordnet_emotions_*.tsv`` files are the output of :func:`write_splits`.
 """
 
@@ -133,10 +133,9 @@ def emotion_lexicon(wordnet: WordNet) -> dict[str, str]:
 
 
 def _group(wordnet: WordNet, word: str, labelled: set[str]) -> str:
-    for synset in wordnet.synsets_of(word):
-        if synset.id in labelled:
-            return synset.id
-    return word
+    # The smallest labelled synset id: independent of the order senses are listed in.
+    ids = sorted(s.id for s in wordnet.synsets_of(word) if s.id in labelled)
+    return ids[0] if ids else word
 
 
 def split_of(group: str) -> str:
@@ -175,10 +174,10 @@ def write_splits(wordnet: WordNet, directory: Path) -> dict[str, int]:
 
 #: A handful of plain words per emotion: the §2.3 composite item each emotion starts from.
 SEED_WORDS: Final[Mapping[str, tuple[str, ...]]] = {
-    "happiness": ("happiness", "joy", "glad", "cheerful", "delight"),
+    "happiness": ("happiness", "joy", "glad", "cheerful", "delight", "laugh", "smile", "love"),
     "surprise": ("surprise", "astonishment", "amazement", "startle", "wonder"),
     "fear": ("fear", "afraid", "fright", "terror", "dread"),
     "anger": ("anger", "angry", "rage", "fury", "annoy"),
     "disgust": ("disgust", "revulsion", "loathing", "repulsive", "nausea"),
-    "sadness": ("sadness", "sad", "sorrow", "grief", "unhappy"),
+    "sadness": ("sadness", "sad", "sorrow", "grief", "unhappy", "cry", "weep"),
 }

@@ -23,7 +23,7 @@ from streamer.meaning.lexicon import LexiconEntry
 from streamer.meaning.space import FloatArray, SemanticSpace
 from streamer.vocab import EMOTIONS
 
-__all__ = ["centroid_items", "composite_items", "learned_items", "unit_rows"]
+__all__ = ["centroid_items", "composite_items", "learned_items", "ridge_items", "unit_rows"]
 
 
 def unit_rows(x: FloatArray) -> FloatArray:
@@ -63,6 +63,32 @@ def centroid_items(
     return sums / divisor, counts
 
 
+def ridge_items(
+    space: SemanticSpace,
+    entries: Iterable[LexiconEntry],
+    lemmatize: Callable[[str], str | None],
+    lam: float = 0.1,
+) -> FloatArray:
+    """A ridge map from unit space vectors to centred one-hot emotions; its six columns
+    are items (6 × ν): ``W = (XᵀX + λI)⁻¹ Xᵀ (Y − Ȳ)``."""
+    rows: list[FloatArray] = []
+    labels: list[int] = []
+    for entry in entries:
+        vector = _mapped(space, lemmatize(entry.word))
+        if vector is None or not np.any(vector):
+            continue
+        rows.append(vector / np.linalg.norm(vector))
+        labels.append(EMOTIONS.index(entry.emotion))
+    if not rows:
+        return np.zeros((len(EMOTIONS), space.rank))
+    x = np.stack(rows)
+    y = np.eye(len(EMOTIONS))[labels]
+    y -= y.mean(axis=0, keepdims=True)
+    weights = np.linalg.solve(x.T @ x + lam * np.eye(x.shape[1]), x.T @ y)
+    out: FloatArray = weights.T
+    return out
+
+
 def composite_items(
     space: SemanticSpace,
     seeds: Mapping[str, Iterable[str]],
@@ -86,12 +112,18 @@ def learned_items(
     *,
     seed_weight: float = 1.0,
     centroid_weight: float = 1.0,
+    ridge_weight: float = 0.0,
+    ridge_lambda: float = 0.1,
     centre: bool = True,
 ) -> tuple[FloatArray, dict[str, int]]:
     """The default model's six emotion items (see the module docstring)."""
+    entries = list(entries)
     centroids, counts = centroid_items(space, entries, lemmatize)
     seeded = unit_rows(composite_items(space, seeds, lemmatize))
     items = centroid_weight * unit_rows(centroids) + seed_weight * seeded
+    if ridge_weight:
+        ridge = ridge_items(space, entries, lemmatize, ridge_lambda)
+        items = items + ridge_weight * unit_rows(ridge)
     if centre:
         items = items - items.mean(axis=0, keepdims=True)
     return unit_rows(items), counts

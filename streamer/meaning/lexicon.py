@@ -32,6 +32,7 @@ __all__ = [
     "Lexicon",
     "LexiconEntry",
     "bundled_lexicon",
+    "data_lexicon",
     "format_lexicon",
     "parse_lexicon",
     "read_lexicon",
@@ -125,9 +126,15 @@ def bundled_lexicon(split: str) -> Lexicon:
     """One of the bundled WordNet-derived splits: ``train``, ``dev`` or ``test``."""
     if split not in BUNDLED_SPLITS:
         raise LexiconError(f"unknown bundled split {split!r}; choose {', '.join(BUNDLED_SPLITS)}")
-    filename = f"wordnet_emotions_{split}.tsv"
-    text = resources.files("streamer.meaning.data").joinpath(filename).read_text("utf-8")
-    return parse_lexicon(text, filename)
+    return data_lexicon(f"wordnet_emotions_{split}.tsv")
+
+
+def data_lexicon(filename: str) -> Lexicon:
+    """A lexicon file shipped in ``streamer/meaning/data`` (e.g. ``empath_train.tsv``)."""
+    data = resources.files("streamer.meaning.data").joinpath(filename)
+    if not data.is_file():
+        raise LexiconError(f"no bundled lexicon file {filename!r}")
+    return parse_lexicon(data.read_text("utf-8"), filename)
 
 
 def format_lexicon(entries: Iterable[LexiconEntry], header: str = "") -> str:
