@@ -85,7 +85,7 @@ def ridge_items(
     y = np.eye(len(EMOTIONS))[labels]
     y -= y.mean(axis=0, keepdims=True)
     weights = np.linalg.solve(x.T @ x + lam * np.eye(x.shape[1]), x.T @ y)
-    out: FloatArray = weights.T
+    out: FloatArray = np.asarray(weights.T, dtype=np.float64)
     return out
 
 
