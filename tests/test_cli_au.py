@@ -82,7 +82,7 @@ def test_flags_change_the_record(capsys: pytest.CaptureFixture[str]) -> None:
 def test_readable_table(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["au", "not", "happy", "xyzzy"]) == 0
     out = capsys.readouterr().out
-    assert "words:   not happy   (strength 1.00)" in out
+    assert "words:   not happy (unhappy)   (strength 1.00)" in out
     assert "unknown: xyzzy" in out
     for name in (*EMOTIONS, *AU_NAMES, "lip corner puller", "correlation", "FACS"):
         assert name in out

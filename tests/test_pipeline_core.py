@@ -65,7 +65,12 @@ def test_limits(paper_pipeline: Pipeline) -> None:
 
 def test_negation_and_emphasis_reach_the_model(paper_pipeline: Pipeline) -> None:
     expr = paper_pipeline.analyse("not happy")
-    assert expr.words == ("not happy",) and expr.weights == (-1.0,)
+    assert expr.words == ("not happy (unhappy)",) and expr.weights == (1.0,)
+    # the negation moves the face away from happiness
+    assert expr.mix["happiness"] < paper_pipeline.analyse("happy").mix["happiness"]
+    # no usable antonym ("unangry" is defined as "not angry"): a negative weight instead
+    expr = paper_pipeline.analyse("not angry")
+    assert expr.words == ("not angry",) and expr.weights == (-1.0,)
     assert paper_pipeline.analyse("that was TERRIFYING!!!").strength == 2.0
     assert paper_pipeline.analyse("slightly sad").strength == pytest.approx(0.5)
 

@@ -3,10 +3,13 @@
 Per word token, in order (tables in ``streamer/text/data/``):
 
 1. two-word modifier phrases (``a bit``, ``kind of``) multiply the next content word;
-2. ``...n't`` and the negators open a negation scope: the next ``negation_window`` (3)
-   content words (unknown words count, stop words don't) get weight x ``negation_factor``
-   (-1) and display as ``not <word>``; the scope ends early at punctuation, an
-   emoji/emoticon, a contrast word (``but``) or a new negator (which restarts it);
+2. ``...n't`` and the negators open a negation scope over the next ``negation_window`` (3)
+   content words (unknown words count, stop words don't); the scope ends early at
+   punctuation, an emoji/emoticon, a contrast word (``but``) or a new negator (which
+   restarts it). A negated dictionary word is replaced by its WordNet antonym when the model
+   knows one (``not happy`` -> ``unhappy``, displayed ``not happy (unhappy)``, rule
+   ``antonym``); otherwise it gets weight x ``negation_factor`` (-1), displayed
+   ``not <word>``;
 3. clitics are cut (``i'm`` -> ``i``, ``mom's`` -> ``mom``);
 4. the form is looked up as: negator, contrast word, intensifier/diminisher (multiplies the
    next content word; dropped if a stop word follows), stop word (ignored), chat slang
@@ -220,6 +223,16 @@ class TextAnalyzer:
                 return found, True
         return None, False
 
+    def _antonym(self, found: _Lookup) -> str | None:
+        """The headword replacing a negated single dictionary word, or None."""
+        rules = self.rules
+        if rules.negation_rule != "antonym" or found.kind != _Kind.LEMMA:
+            return None
+        if len(found.lemmas) != 1:
+            return None
+        opposite = rules.antonyms.get(found.lemmas[0])
+        return None if opposite is None else self._lemmatize(opposite)
+
     def _emoji_words(self, name: str) -> tuple[str, ...]:
         rules = self.rules
         override = rules.emoji_overrides.get(name)
@@ -312,7 +325,13 @@ class TextAnalyzer:
                 emphasis = pending * stretch * (SHOUT if shout else 1.0)
                 share = found.multiplier if found.kind == _Kind.SLANG else 1.0
                 negated = negation_left > 0
-                add(found.lemmas, emphasis, share, negated)
+                opposite = self._antonym(found) if negated else None
+                if opposite is not None:
+                    terms.append(Term(opposite, emphasis))
+                    words.append(f"not {found.lemmas[0]} ({opposite})")
+                    emphases.append(emphasis)
+                else:
+                    add(found.lemmas, emphasis, share, negated)
                 negation_left = max(negation_left - 1, 0)
                 pending = 1.0
 

@@ -1,10 +1,10 @@
 """The data tables text processing reads, loaded and validated once.
 
-Files (``streamer/text/data/``): ``stopwords.txt``, ``modifiers.toml`` (negators,
-intensifiers, diminishers, two-word phrases, contrast words), ``slang.toml``,
-``emoticons.toml`` and ``emoji.toml`` (name scaffolding to drop, misleading names to
-override). Each file documents its own rules; a malformed file is a
-:class:`~streamer.errors.ConfigError`.
+Files (``streamer/text/data/``): ``stopwords.txt``, ``modifiers.toml`` (negators and the
+negation rule, intensifiers, diminishers, two-word phrases, contrast words), ``slang.toml``,
+``emoticons.toml``, ``emoji.toml`` (name scaffolding to drop, misleading names to override)
+and ``antonyms.tsv`` (generated from WordNet, see :mod:`streamer.text.antonyms`). Each file
+documents its own rules; a malformed file is a :class:`~streamer.errors.ConfigError`.
 """
 
 from __future__ import annotations
@@ -19,10 +19,12 @@ from types import MappingProxyType
 from typing import Any
 
 from streamer.errors import ConfigError
+from streamer.text.antonyms import read_antonyms
 
-__all__ = ["DATA_DIR", "Slang", "TextRules", "default_rules", "load_rules"]
+__all__ = ["DATA_DIR", "NEGATION_RULES", "Slang", "TextRules", "default_rules", "load_rules"]
 
 DATA_DIR = Path(__file__).with_name("data")
+NEGATION_RULES = ("antonym", "weight")
 
 
 @dataclass(frozen=True, slots=True)
@@ -40,6 +42,8 @@ class TextRules:
     contrast: frozenset[str]
     negation_window: int
     negation_factor: float
+    negation_rule: str  # "antonym" (substitute, else weight) or "weight"
+    antonyms: Mapping[str, str]
     intensifiers: Mapping[str, float]  # intensifiers and diminishers: word -> multiplier
     phrases: Mapping[tuple[str, str], float]
     slang: Mapping[str, Slang]
@@ -101,6 +105,9 @@ def load_rules(directory: Path = DATA_DIR) -> TextRules:
     factor = mods.get("negation_factor")
     if isinstance(factor, bool) or not isinstance(factor, int | float) or factor > 0:
         raise ConfigError(f"{where}: negation_factor must be a number <= 0")
+    rule = mods.get("negation_rule", "antonym")
+    if rule not in NEGATION_RULES:
+        raise ConfigError(f"{where}: negation_rule must be one of {', '.join(NEGATION_RULES)}")
     intensifiers: dict[str, float] = {}
     for table in ("intensifiers", "diminishers"):
         for word, value in dict(mods.get(table, {})).items():
@@ -143,6 +150,8 @@ def load_rules(directory: Path = DATA_DIR) -> TextRules:
         contrast=frozenset(_words(mods.get("contrast"), f"{where} contrast")),
         negation_window=window,
         negation_factor=float(factor),
+        negation_rule=rule,
+        antonyms=MappingProxyType(read_antonyms(directory / "antonyms.tsv")),
         intensifiers=MappingProxyType(intensifiers),
         phrases=MappingProxyType(phrases),
         slang=MappingProxyType(slang),

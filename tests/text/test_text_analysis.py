@@ -6,6 +6,8 @@ tests/text/test_text_real_dictionary.py runs the same rules against WordNet.
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import pytest
 
 from streamer.errors import InputError
@@ -18,6 +20,7 @@ from streamer.text.analysis import (
     TextAnalyzer,
     check_text,
 )
+from streamer.text.rules import default_rules
 
 _HEADWORDS = (
     "happy", "sad", "terrifying", "laugh", "amused", "joy", "like", "cool", "good", "surprise",
@@ -72,6 +75,23 @@ def test_negation_scope() -> None:
     # punctuation and contrast words end it
     assert pairs("not happy, sad") == [("happy", -1.0), ("sad", 1.0)]
     assert pairs("not sad but happy") == [("sad", -1.0), ("happy", 1.0)]
+
+
+def test_negation_by_antonym_when_the_dictionary_knows_it() -> None:
+    # the shipped antonym table has happy -> unhappy, like -> dislike; "angry" has none
+    # usable. This dictionary knows unhappy and dislike.
+    known = {"unhappy": "unhappy", "dislike": "dislike"} | LEXICON
+    analyzer = TextAnalyzer(known.get)
+    r = analyzer.analyse("not happy")
+    assert r.words == ("not happy (unhappy)",)
+    assert [(t.lemma, t.weight) for t in r.terms] == [("unhappy", 1.0)]
+    r = analyzer.analyse("really don't like it")
+    assert [(t.lemma, t.weight) for t in r.terms] == [("dislike", 1.5)]
+    assert analyzer.analyse("not angry").words == ("not angry",)
+    # the weight rule keeps every negated word and flips its sign
+    weight_rule = replace(default_rules(), negation_rule="weight")
+    r = TextAnalyzer(known.get, rules=weight_rule).analyse("not happy")
+    assert [(t.lemma, t.weight) for t in r.terms] == [("happy", -1.0)]
 
 
 def test_intensifiers_and_diminishers() -> None:

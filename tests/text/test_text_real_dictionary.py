@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from streamer.meaning.model import EmotionModel
+from streamer.meaning.model import EmotionModel, Term
 from streamer.text.analysis import TextAnalyzer
 from streamer.text.rules import default_rules
 
@@ -38,7 +38,9 @@ def test_realistic_chat_lines(analyzer: TextAnalyzer) -> None:
     assert r.strength == 2.0
 
     r = analyzer.analyse("not happy at all")
-    assert r.words == ("not happy",) and r.terms[0].weight == -1.0
+    assert r.words == ("not happy (unhappy)",) and r.terms == (Term("unhappy", 1.0),)
+    r = analyzer.analyse("i don't like mondays")
+    assert r.words[0] == "not like (dislike)"
 
     r = analyzer.analyse("lol i'm so sad")
     weights = {t.lemma: t.weight for t in r.terms}
