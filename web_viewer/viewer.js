@@ -28,6 +28,7 @@
     backoff: BACKOFF_MIN_MS,
     reconnectTimer: null,
     lastAnalysis: null,
+    rate: 0,
   };
 
   const $ = (id) => document.getElementById(id);
@@ -49,6 +50,21 @@
     state.emotions = emotions;
     state.frames++;
     state.dirty = true;
+    countRate();
+  }
+
+  // Frames received per second, shown in the status badge (a UI figure, not engine time).
+  let rateStart = null, rateFrames = 0;
+  function countRate() {
+    const now = performance.now();
+    if (rateStart === null) rateStart = now;
+    rateFrames++;
+    if (now - rateStart >= 1000) {
+      state.rate = Math.round((rateFrames * 1000) / (now - rateStart));
+      rateStart = now;
+      rateFrames = 0;
+      if (state.connected) setStatus("connected", `live · ${state.rate} fps`);
+    }
   }
 
   function onHello(msg) {

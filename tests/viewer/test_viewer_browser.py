@@ -153,6 +153,11 @@ def changed_pixels(a: np.ndarray, b: np.ndarray) -> int:
 
 def test_typing_words_changes_the_face(viewer: Page) -> None:
     assert viewer.page.locator("#status").get_attribute("class") == "status connected"
+    viewer.page.wait_for_function(
+        "() => /live · \\d+ fps/.test(document.getElementById('status').textContent)",
+        timeout=15000,
+    )
+    assert viewer.state("rate") > 5  # the server runs at 30 fps
     before = viewer.canvas()
     viewer.say("joy merry")
     viewer.page.wait_for_function("() => window.kanseiViewer.state.au.AU12 > 0.3", timeout=15000)
