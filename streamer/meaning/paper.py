@@ -54,6 +54,7 @@ from streamer.meaning.vocabulary import (
     DEFAULT_VOCABULARY,
     NEGATION_CUES,
     STOPWORDS,
+    VOCABULARY_VERSION,
     Vocabulary,
     canonical_lemma,
     gloss_tokens,
@@ -86,7 +87,7 @@ __all__ = [
 
 PAPER_SPACE: Final = "paper"
 #: Bump when the row construction changes (part of the cache key).
-SPACE_VERSION: Final = 1
+SPACE_VERSION: Final = 2
 NEGATION_WINDOW: Final = 3
 NEGATION_BREAKS: Final[frozenset[str]] = frozenset({",", ";", ":", ".", "(", ")", "but"})
 
@@ -201,6 +202,7 @@ def paper_space_params(
         "files": source_fingerprint(directory),
         "vocabulary": vocab_key,
         "vocabulary_size": size,
+        "vocabulary_version": VOCABULARY_VERSION,
         "negation": {
             "cues": sorted(NEGATION_CUES),
             "window": NEGATION_WINDOW,

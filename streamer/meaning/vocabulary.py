@@ -30,7 +30,7 @@ from pathlib import Path
 from typing import Final
 
 from streamer.errors import ConfigError
-from streamer.meaning.wordnet import WordNet
+from streamer.meaning.wordnet import DETACHMENT_RULES, POS_ORDER, WordNet
 from streamer.vocab import EMOTIONS
 
 __all__ = [
@@ -40,6 +40,7 @@ __all__ = [
     "NEGATION_CUES",
     "STOPWORDS",
     "VOCABULARIES",
+    "VOCABULARY_VERSION",
     "Vocabulary",
     "canonical_lemma",
     "gloss_frequency_vocabulary",
@@ -95,17 +96,72 @@ STOPWORDS: Final[frozenset[str]] = frozenset(
     }
 )
 
-_TOKEN: Final = re.compile(r"[a-z]+(?:-[a-z]+)*|[^\sa-z]")
+#: Bump when tokenising, lemmatising or selection changes (part of every space's cache key).
+VOCABULARY_VERSION: Final = 2
+
+_TOKEN: Final = re.compile(r"[a-z]+(?:-[a-z]+)*(?:'[a-z]*)?|[^\sa-z]")
 
 
 def gloss_tokens(text: str) -> list[str]:
-    """Lower-case word tokens (hyphenated words kept whole) and one-character punctuation."""
-    return _TOKEN.findall(text.lower())
+    """Lower-case word tokens (hyphenated words kept whole) and one-character punctuation.
+
+    Clitics are cut (``man's`` -> ``man``) and a contracted negation becomes ``not``
+    (``doesn't`` -> ``not``: the auxiliary is a function word anyway).
+    """
+    out: list[str] = []
+    for token in _TOKEN.findall(text.lower()):
+        base, apostrophe, suffix = token.partition("'")
+        if not apostrophe or not base:
+            out.append(token)
+        elif suffix == "t" and base.endswith("n"):
+            out.append("not")
+        else:
+            out.append(base)
+    return out
+
+
+_INFLECTIONS: Final[tuple[str, ...]] = ("s", "ed", "ing", "er", "est")
+# Plural-looking words that are not plurals: "boss", "bus", "thesis", "physics", "species".
+_NOT_PLURAL: Final[tuple[str, ...]] = ("ss", "us", "is", "ics", "ies")
+
+
+def _regular_base(wordnet: WordNet, token: str) -> str | None:
+    """The base form of an inflected ``token`` (``-s -ed -ing -er -est``): from the
+    exception lists (``running`` -> ``run``) or a detachment rule, never shorter than 3."""
+    if not token.endswith(_INFLECTIONS):
+        return None
+    for pos in POS_ORDER:
+        listed = wordnet.exceptions.get(pos, {}).get(token)
+        if listed is not None:
+            if token in listed:  # "feed feed fee": the form is a base form itself
+                continue
+            for base in listed:
+                if base != token and len(base) >= 3 and wordnet.has_lemma(base, pos):
+                    return base
+            continue
+        for suffix, replacement in DETACHMENT_RULES[pos]:
+            if not token.endswith(suffix) or (suffix == "s" and token.endswith(_NOT_PLURAL)):
+                continue
+            if suffix == "ed" and token.endswith("eed"):  # "feed", "seed" are not past tenses
+                continue
+            base = token[: len(token) - len(suffix)] + replacement
+            if len(base) >= 3 and wordnet.has_lemma(base, pos):
+                return base
+    return None
 
 
 def canonical_lemma(wordnet: WordNet, token: str) -> str | None:
-    """The one lemma a definition word counts as: itself if it is a lemma, else morphy's first
-    base form, else (for a hyphenated word) None."""
+    """The one lemma a definition word counts as, like a defining vocabulary's base forms.
+
+    An inflected form is reduced to its base even when it is a lemma of its own
+    (``showing`` -> ``show``, ``things`` -> ``thing``, ``expressed`` -> ``express``,
+    ``running`` -> ``run``); otherwise the token itself if it is a lemma (``born``, ``data``,
+    ``physics``, ``species`` stay), else morphy's first base form (``geese`` -> ``goose``),
+    else None.
+    """
+    regular = _regular_base(wordnet, token)
+    if regular is not None:
+        return regular
     if wordnet.has_lemma(token):
         return token
     forms = wordnet.morphy(token)
@@ -154,7 +210,10 @@ def _definition_lemma_counts(wordnet: WordNet) -> Counter[str]:
         seen: set[str] = set()
         for token in gloss_tokens(synset.definition):
             if token not in memo:
-                memo[token] = canonical_lemma(wordnet, token) if token[0].isalpha() else None
+                # Function words are skipped before lemmatising, as in the rows ("has" is
+                # not the noun "ha").
+                useful = token[0].isalpha() and token not in STOPWORDS
+                memo[token] = canonical_lemma(wordnet, token) if useful else None
             lemma = memo[token]
             if lemma is not None:
                 seen.add(lemma)

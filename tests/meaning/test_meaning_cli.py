@@ -12,6 +12,7 @@ from conftest import ROOT
 
 from streamer.cli import main
 from streamer.meaning.model import Term
+from streamer.text import TextAnalyzer
 from streamer.vocab import EMOTIONS
 
 
@@ -80,9 +81,12 @@ def test_batch_file_keeps_order_and_reports_errors(paper_model, tmp_path, capsys
     assert records[4]["correlations"] == pytest.approx(
         dict(paper_model.correlations([Term("sad")]))
     )
-    assert records[5]["words"] == ["not happy"]
+    # the same text step as `kansei au`: negation handled by streamer.text
+    reading = TextAnalyzer(paper_model.lemmatize).analyse("not happy")
+    assert records[5]["words"] == list(reading.words)
+    assert records[5]["words"][0].startswith("not happy")
     assert records[5]["correlations"] == pytest.approx(
-        dict(paper_model.correlations([Term("happy", -1.0)]))
+        dict(paper_model.correlations(reading.terms))
     )
 
 
@@ -111,7 +115,7 @@ def test_batch_stdin_binary_and_huge_line(paper_model) -> None:
 
 
 def test_space_info_json(paper_model, capsys) -> None:
-    assert main(["space", "info", "--json", "--no-progress"]) == 0
+    assert main(["space", "info", "--json", "--no-progress", "--mode", "paper"]) == 0
     info = json.loads(capsys.readouterr().out)
     assert info["headwords"] == len(paper_model.space.headwords)
     assert info["basic_words"] == 2000

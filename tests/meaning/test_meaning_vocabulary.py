@@ -10,6 +10,7 @@ from streamer.meaning.vocabulary import (
     NEGATION_CUES,
     STOPWORDS,
     Vocabulary,
+    canonical_lemma,
     gloss_frequency_vocabulary,
     gloss_tokens,
     make_vocabulary,
@@ -39,9 +40,42 @@ def test_frequency_fills_the_rest(default_vocabulary) -> None:
 
 
 def test_gloss_tokens() -> None:
-    assert gloss_tokens("A well-known (usually) man's hat; not red") == [
-        "a", "well-known", "(", "usually", ")", "man", "'", "s", "hat", ";", "not", "red",
+    assert gloss_tokens("A well-known (usually) man's hat; doesn't fit") == [
+        "a", "well-known", "(", "usually", ")", "man", "hat", ";", "not", "fit",
     ]
+
+
+@pytest.mark.parametrize(
+    ("token", "lemma"),
+    [
+        ("showing", "show"),  # inflected form reduced although "showing" is a noun lemma
+        ("things", "thing"),
+        ("running", "run"),  # exception list
+        ("feelings", "feeling"),
+        ("geese", "goose"),
+        ("larger", "large"),
+        ("feed", "feed"),  # not "fee" + -ed
+        ("seed", "seed"),
+        ("physics", "physics"),  # not a plural
+        ("species", "species"),
+        ("boss", "boss"),
+        ("born", "born"),  # not a regular inflection: the lemma itself
+        ("cheerful", "cheerful"),
+        ("xyzzyish", None),
+    ],
+)
+def test_canonical_lemma(wordnet, token, lemma) -> None:
+    assert canonical_lemma(wordnet, token) == lemma
+
+
+def test_default_vocabulary_holds_base_forms(default_vocabulary, wordnet) -> None:
+    inflected = {w for w in default_vocabulary if canonical_lemma(wordnet, w) != w}
+    # one reduction step: a plural of an -ing noun stays ("buildings" -> "building"); the
+    # forced affect words may be inflected ("tears", "feeling"); nothing else
+    assert len(inflected - set(AFFECT_WORDS)) <= 5
+    assert {"showing", "things", "expressed", "marked"}.isdisjoint(default_vocabulary)
+    assert {"show", "thing", "express", "mark"} <= set(default_vocabulary)
+    assert {"ha", "wa", "doe"}.isdisjoint(default_vocabulary)  # not from has/was/does
 
 
 def test_vocabulary_from_file(tmp_path, wordnet) -> None:
