@@ -191,13 +191,18 @@
   $("say").addEventListener("submit", (ev) => {
     ev.preventDefault();
     const text = $("text").value.trim();
-    if (text) send({ type: "text", text });
+    if (!text) return;
+    const intensity = Number($("intensity").value);
+    send(intensity === 1 ? { type: "text", text } : { type: "text", text, intensity });
   });
   for (const id of ["k", "alpha"]) {
     $(id).addEventListener("input", () => { $(`${id}-out`).textContent = $(id).value; });
     $(id).addEventListener("change", sendParams);
   }
   $("removal").addEventListener("change", sendParams);
+  $("intensity").addEventListener("input", () => {
+    $("intensity-out").textContent = Number($("intensity").value).toFixed(1);
+  });
   $("k-out").textContent = $("k").value;
   $("alpha-out").textContent = $("alpha").value;
 

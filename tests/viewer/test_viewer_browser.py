@@ -202,6 +202,39 @@ def test_params_controls_reach_the_engine(viewer: Page) -> None:
     assert viewer.errors == []
 
 
+def test_intensity_slider_scales_the_expression(viewer: Page) -> None:
+    def peak_au12(text: str) -> float:
+        viewer.page.wait_for_function(
+            "() => Object.entries(window.kanseiViewer.state.au)"
+            ".every(([k, v]) => k === 'AU45' || v < 0.05)",
+            timeout=30000,
+        )
+        viewer.say(text)
+        viewer.page.wait_for_function(
+            f"() => (window.kanseiViewer.state.lastAnalysis || {{}}).text === {text!r}"
+        )
+        return float(
+            viewer.page.evaluate(
+                """() => new Promise(resolve => {
+                    let top = 0; const start = performance.now();
+                    (function poll() {
+                        top = Math.max(top, window.kanseiViewer.state.au.AU12);
+                        if (performance.now() - start > 1500) resolve(top);
+                        else requestAnimationFrame(poll);
+                    })();
+                })"""
+            )
+        )
+
+    full = peak_au12("joy")
+    viewer.page.locator("#intensity").evaluate(
+        "e => { e.value = '0.3'; e.dispatchEvent(new Event('input')); }"
+    )
+    assert viewer.page.locator("#intensity-out").inner_text() == "0.3"
+    soft = peak_au12("joy joy")
+    assert 0 < soft < 0.6 * full
+
+
 def test_bad_frames_never_freeze_the_viewer(viewer: Page) -> None:
     bad = [
         "not json at all",
