@@ -1,0 +1,316 @@
+"""The default emotion model: the MMM over a densified WordNet space with learned items.
+
+Still the Mathematical Model of Meaning — a data matrix over a basic vocabulary, the
+eigen-basis of MᵀM, a semantic centre per context, a context-selected subspace and a
+correlation per candidate — with four changes, each measured (see the docs):
+
+1. **Rows**: definitions spread along WordNet's relation graph, antonyms as −1
+   (:mod:`streamer.meaning.densify`); the basic vocabulary is A's gloss-frequency one, which
+   always contains the core affect words.
+2. **Candidates**: each emotion is a composite item of seed words plus the centroid of the
+   emotion words learned from the licence-clean WordNet-derived training split, minus what
+   all six share (:mod:`streamer.meaning.learn`).
+3. **Correlation**: signed, ``s_k = Σ_{j∈Λ} G_j ê_kj / (‖G_Λ‖ ‖ê_k‖)`` with
+   ``Λ = {j : |G_j| > ε}``. The published η squares the terms and so cannot tell "happy" from
+   its opposite; the signed sum can. Dividing by ``‖G_Λ‖`` (the same for all six candidates,
+   so rankings are unchanged) puts every ``s_k`` in [−1, 1].
+4. **Non-negative output** (eq. 8 divides by the sum): ``c_k = T·ln(1 + exp(s_k / T))``
+   (softplus, temperature ``T`` = :data:`TEMPERATURE`). It keeps the order of the ``s_k``
+   (so every scorable word gets a ranking), is ≈ ``s_k`` for clearly related emotions and
+   ≈ 0 for opposed ones, and gives a word unrelated to every emotion six small, nearly equal
+   values (≈ T·ln 2) — a calm, low face rather than a spurious winner. A negated term
+   (weight < 0) flips its vector in the centre, so "not happy" makes happiness ≈ 0.
+
+The space is built once (≈ 30 s) and cached on disk like the paper's space.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Final
+
+import numpy as np
+from tqdm import tqdm
+
+from streamer.errors import InputError, SpaceCacheError
+from streamer.meaning.cache import BuiltSpace, LoadedSpace, load_or_build
+from streamer.meaning.densify import DensifyParams, densified_matrix
+from streamer.meaning.items import SEED_WORDS
+from streamer.meaning.learn import learned_items
+from streamer.meaning.lexicon import LexiconEntry, data_lexicon
+from streamer.meaning.model import EmotionModel, Term
+from streamer.meaning.space import FloatArray, SemanticSpace, build_space, semantic_centre
+from streamer.meaning.vocabulary import DEFAULT_VOCABULARY, VOCABULARY_VERSION, make_vocabulary
+from streamer.meaning.wordnet import (
+    POS_ORDER,
+    apply_morphy,
+    find_wordnet_dir,
+    load_wordnet,
+    source_fingerprint,
+)
+from streamer.vocab import EMOTIONS
+
+__all__ = [
+    "DEFAULT_SPACE",
+    "EPSILON",
+    "RELATIONS",
+    "SPACE_VERSION",
+    "TEMPERATURE",
+    "TRAINING",
+    "VOCABULARY_SIZE",
+    "DefaultModel",
+    "DefaultParams",
+    "DefaultScore",
+    "load_default",
+    "load_default_model",
+    "load_default_space",
+    "signed_correlation",
+    "softplus",
+]
+
+DEFAULT_SPACE: Final = "default"
+#: Bump when rows, items or their inputs change (part of the cache key).
+SPACE_VERSION: Final = 1
+#: Axes kept for a context: |G_j| > EPSILON (G is scaled to max |G_j| = 1).
+EPSILON: Final = 0.0
+#: Softplus temperature of the non-negative mapping (item 4 of the module docstring).
+TEMPERATURE: Final = 0.05
+#: What the emotion items learn from (files in streamer/meaning/data; licences in their
+#: headers): the WordNet-derived train split and the train split of Empath's categories.
+TRAINING: Final[tuple[str, ...]] = ("wordnet_emotions_train.tsv", "empath_train.tsv")
+#: One step along these pointers densifies a row (see streamer.meaning.densify).
+RELATIONS: Final[tuple[tuple[str, float], ...]] = (
+    ("&", 1.0),
+    ("+", 1.0),
+    ("\\", 1.0),
+    ("@", 0.5),
+    ("@i", 0.5),
+    ("~", 0.2),
+    ("^", 0.5),
+    ("$", 0.5),
+    ("!", -1.0),
+)
+#: Basic words (columns of M), as many as the paper used (3,000 measured the same on dev
+#: and needs 40 MB more).
+VOCABULARY_SIZE: Final = 2000
+
+logger = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True, slots=True)
+class DefaultParams:
+    """Everything the default space and items depend on."""
+
+    densify: DensifyParams = field(default_factory=lambda: DensifyParams(relations=RELATIONS))
+    vocabulary: str = DEFAULT_VOCABULARY
+    vocabulary_size: int = VOCABULARY_SIZE
+    training: tuple[str, ...] = TRAINING
+    seed_weight: float = 1.0
+    centroid_weight: float = 1.0
+    ridge_weight: float = 0.0
+    ridge_lambda: float = 0.1
+    centre_items: bool = True
+
+    def training_entries(self) -> list[LexiconEntry]:
+        entries: list[LexiconEntry] = []
+        for name in self.training:
+            entries.extend(data_lexicon(name).entries)
+        return entries
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "densify": self.densify.to_dict(),
+            "vocabulary": self.vocabulary,
+            "vocabulary_size": self.vocabulary_size,
+            "seed_weight": self.seed_weight,
+            "centroid_weight": self.centroid_weight,
+            "ridge": [self.ridge_weight, self.ridge_lambda],
+            "centre_items": self.centre_items,
+            "training": list(self.training),
+            "seeds": {k: list(v) for k, v in SEED_WORDS.items()},
+        }
+
+
+def softplus(s: FloatArray, temperature: float = TEMPERATURE) -> FloatArray:
+    """``T·ln(1 + exp(s/T))``, computed without overflow."""
+    out: FloatArray = temperature * np.logaddexp(0.0, np.asarray(s) / temperature)
+    return out
+
+
+def signed_correlation(
+    items: FloatArray, centre: FloatArray, epsilon: float = EPSILON
+) -> tuple[FloatArray, int]:
+    """``s_k = Σ_{j∈Λ} G_j ê_kj / (‖G_Λ‖ ‖ê_k‖)``, Λ = {j : |G_j| > ε}; and |Λ|."""
+    subspace = np.abs(centre) > epsilon
+    g = centre[subspace]
+    g_norm = float(np.linalg.norm(g))
+    x = items[:, subspace]
+    norms = np.linalg.norm(items, axis=1)
+    out = np.zeros(items.shape[0])
+    if g_norm == 0.0:
+        return out, int(subspace.sum())
+    valid = norms > 0
+    out[valid] = (x[valid] @ g) / (norms[valid] * g_norm)
+    return out, int(subspace.sum())
+
+
+def _lemmatizer(
+    space: SemanticSpace, exceptions: Mapping[str, Mapping[str, Sequence[str]]]
+) -> Callable[[str], str | None]:
+    def is_headword(form: str, _pos: str) -> bool:
+        return space.has_meaning(form)
+
+    def lemmatize(token: str) -> str | None:
+        token = token.strip().lower().replace(" ", "_")
+        if not token:
+            return None
+        for pos in POS_ORDER:
+            forms = apply_morphy(token, pos, exceptions, is_headword)
+            if forms:
+                return forms[0]
+        return None
+
+    return lemmatize
+
+
+def load_default_space(
+    source: Path | str | None = None,
+    *,
+    progress: bool = True,
+    force: bool = False,
+    params: DefaultParams | None = None,
+) -> LoadedSpace:
+    """The cached default space; extras hold the six learned items and morphy's exceptions."""
+    params = params or DefaultParams()
+    directory = find_wordnet_dir(source)
+    key = {
+        "space": DEFAULT_SPACE,
+        "version": SPACE_VERSION,
+        "vocabulary_version": VOCABULARY_VERSION,
+        "source": str(directory),
+        "files": source_fingerprint(directory),
+        **params.to_dict(),
+    }
+
+    def builder() -> BuiltSpace:
+        with tqdm(total=4, desc="building the default space", unit="step",
+                  disable=not progress) as bar:
+            bar.set_postfix_str("parsing WordNet")
+            wordnet = load_wordnet(directory)
+            bar.update()
+            bar.set_postfix_str("basic vocabulary")
+            vocab = make_vocabulary(wordnet, params.vocabulary, params.vocabulary_size)
+            bar.update()
+            bar.set_postfix_str("densified rows")
+            headwords = wordnet.lemmas()
+            raw = densified_matrix(wordnet, vocab, headwords, params.densify)
+            bar.update()
+            bar.set_postfix_str("eigendecomposition and items")
+            space = build_space(raw, headwords, vocab.words)
+            lemmatize = _lemmatizer(space, wordnet.exceptions)
+            items, counts = learned_items(
+                space, params.training_entries(), SEED_WORDS, lemmatize,
+                seed_weight=params.seed_weight, centroid_weight=params.centroid_weight,
+                ridge_weight=params.ridge_weight, ridge_lambda=params.ridge_lambda,
+                centre=params.centre_items,
+            )
+            bar.update()
+        exceptions = json.dumps(wordnet.exceptions).encode("utf-8")
+        return BuiltSpace(
+            space=space,
+            extras={
+                "items": items,
+                "exceptions": np.frombuffer(exceptions, dtype=np.uint8),
+            },
+            info={"vocabulary_source": vocab.source, "training_counts": counts},
+        )
+
+    return load_or_build(DEFAULT_SPACE, key, builder, force=force)
+
+
+@dataclass(frozen=True, slots=True)
+class DefaultScore:
+    """One context's scores: signed correlations, their non-negative form, |Λ|."""
+
+    signed: Mapping[str, float]
+    correlations: Mapping[str, float]
+    subspace: int
+
+
+class DefaultModel:
+    """The default :class:`~streamer.meaning.model.EmotionModel` (name ``"default"``)."""
+
+    def __init__(
+        self,
+        space: SemanticSpace,
+        items: FloatArray,
+        exceptions: Mapping[str, Mapping[str, Sequence[str]]],
+        *,
+        epsilon: float = EPSILON,
+        temperature: float = TEMPERATURE,
+    ) -> None:
+        if items.shape != (len(EMOTIONS), space.rank):
+            raise SpaceCacheError(f"emotion items have shape {items.shape}, expected "
+                                  f"{(len(EMOTIONS), space.rank)}")
+        self.space = space
+        self.items = items
+        self.epsilon = epsilon
+        self.temperature = temperature
+        self._lemmatize = _lemmatizer(space, exceptions)
+
+    @property
+    def name(self) -> str:
+        return "default"
+
+    def lemmatize(self, token: str) -> str | None:
+        """The first morphy base form of ``token`` with a non-empty row."""
+        return self._lemmatize(token)
+
+    def score(self, terms: Sequence[Term]) -> DefaultScore:
+        if not terms:
+            raise InputError("a context needs at least one known word")
+        mapped = []
+        for term in terms:
+            index = self.space.index_of(term.lemma)
+            if index is None or self.space.row_size(index) == 0:
+                raise InputError(f"{term.lemma!r} is not a headword of the space")
+            mapped.append(self.space.map_index(index))
+        centre = semantic_centre(np.stack(mapped), [term.weight for term in terms])
+        signed, size = signed_correlation(self.items, centre, self.epsilon)
+        values = softplus(signed, self.temperature)
+        return DefaultScore(
+            signed=dict(zip(EMOTIONS, (float(v) for v in signed), strict=True)),
+            correlations=dict(zip(EMOTIONS, (float(v) for v in values), strict=True)),
+            subspace=size,
+        )
+
+    def correlations(self, terms: Sequence[Term]) -> Mapping[str, float]:
+        return self.score(terms).correlations
+
+
+def load_default(
+    source: Path | str | None = None,
+    progress: bool = True,
+    *,
+    force: bool = False,
+    params: DefaultParams | None = None,
+) -> DefaultModel:
+    """The default model over its (cached) densified space."""
+    loaded = load_default_space(source, progress=progress, force=force, params=params)
+    try:
+        items = np.asarray(loaded.extras["items"], dtype=np.float64)
+        exceptions = json.loads(loaded.extras["exceptions"].tobytes().decode("utf-8"))
+    except (KeyError, ValueError, UnicodeDecodeError) as exc:
+        raise SpaceCacheError(f"cached default items are unreadable: {exc}") from exc
+    model = DefaultModel(loaded.space, items, exceptions)
+    logger.info("default model loaded from %s in %.3f s", loaded.path, loaded.load_seconds)
+    return model
+
+
+#: The name :func:`streamer.meaning.model.load_model` imports. Typed as a plain loader of an
+#: EmotionModel because model.py falls back to the paper loader under the same name.
+load_default_model: Callable[..., EmotionModel] = load_default

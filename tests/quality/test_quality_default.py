@@ -1,0 +1,110 @@
+"""The shipped default model: the paper's contexts, negation, calm neutral words, coverage,
+and a regression guard on the bundled (licence-clean, held-out) WordNet test split."""
+
+from __future__ import annotations
+
+import random
+from collections.abc import Mapping
+
+import pytest
+
+from streamer.meaning.evaluate import evaluate_model
+from streamer.meaning.lexicon import bundled_lexicon
+from streamer.meaning.model import EmotionModel, Term
+from streamer.vocab import EMOTIONS
+
+
+def scores(model: EmotionModel, *words: str | tuple[str, float]) -> Mapping[str, float]:
+    terms = []
+    for word in words:
+        token, weight = (word, 1.0) if isinstance(word, str) else word
+        lemma = model.lemmatize(token)
+        assert lemma is not None, token
+        terms.append(Term(lemma, weight))
+    return model.correlations(terms)
+
+
+def top(values: Mapping[str, float]) -> str:
+    return max(EMOTIONS, key=lambda e: values[e])
+
+
+def test_is_the_default_mmm(default_model: EmotionModel) -> None:
+    assert default_model.name == "default"
+
+
+@pytest.mark.parametrize(
+    ("words", "expected"),
+    [
+        (("joy", "merry"), "happiness"),
+        (("cheerful", "exciting"), "happiness"),
+        (("sorrow", "dark"), "sadness"),
+        (("terrifying",), "fear"),
+        (("furious",), "anger"),
+        (("astonished",), "surprise"),
+        (("disgusting",), "disgust"),
+        (("laughed",), "happiness"),
+        (("weeping",), "sadness"),
+    ],
+)
+def test_contexts_read_as_a_person_would(
+    default_model: EmotionModel, words: tuple[str, ...], expected: str
+) -> None:
+    values = scores(default_model, *words)
+    assert set(values) == set(EMOTIONS)
+    assert all(v >= 0.0 for v in values.values())
+    assert top(values) == expected, values
+
+
+def test_negation_moves_the_face_away(default_model: EmotionModel) -> None:
+    happy = scores(default_model, "happy")
+    not_happy = scores(default_model, ("happy", -1.0))
+    assert top(not_happy) != "happiness"
+    assert not_happy["happiness"] < min(v for e, v in not_happy.items() if e != "happiness")
+    assert not_happy["happiness"] < 0.2 * happy["happiness"]
+    # "not sad" is not read as sad either
+    assert top(scores(default_model, ("sad", -1.0))) != "sadness"
+
+
+def test_intensity_weight_scales_nothing_but_the_centre(default_model: EmotionModel) -> None:
+    # The centre is scaled to max |G| = 1, so a lone word's weight does not change its scores.
+    plain = scores(default_model, "angry")
+    strong = scores(default_model, ("angry", 2.0))
+    assert strong == pytest.approx(plain)
+
+
+@pytest.mark.parametrize("word", ["table", "window", "number", "seven", "street"])
+def test_neutral_words_stay_calm(default_model: EmotionModel, word: str) -> None:
+    neutral = scores(default_model, word)
+    happy = scores(default_model, "happy")
+    # low everywhere compared with a clear emotion word, and nearly uniform
+    assert max(neutral.values()) < 0.5 * max(happy.values())
+    assert max(neutral.values()) - min(neutral.values()) < 0.1
+
+
+def test_scores_almost_every_single_word_lemma(
+    default_model: EmotionModel, wordnet: object
+) -> None:
+    lemmas = sorted(w for w in wordnet.lemmas() if w.isalpha())  # type: ignore[attr-defined]
+    sample = random.Random(20261213).sample(lemmas, 2000)
+    scored = 0
+    for word in sample:
+        lemma = default_model.lemmatize(word)
+        if lemma is None:
+            continue
+        values = default_model.correlations([Term(lemma)])
+        scored += max(values.values()) > min(values.values())
+    assert scored / len(sample) >= 0.98
+
+
+def test_held_out_wordnet_split_regression_guard(
+    default_model: EmotionModel, paper_model: EmotionModel
+) -> None:
+    # Measured when the model shipped: see the docs. The guard sits well below that level.
+    test = bundled_lexicon("test")
+    ours = evaluate_model(default_model, test)
+    paper = evaluate_model(paper_model, test)
+    assert ours.coverage >= 0.98
+    assert ours.top1_all >= 0.70
+    assert ours.balanced_all >= 0.65
+    assert ours.top1_all >= paper.top1_all + 0.25
+    assert ours.mean_rank_all < paper.mean_rank_all
