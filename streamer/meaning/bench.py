@@ -12,6 +12,9 @@ Figures (all measured here, never asserted in tests):
 ``memory_mb``
     Python-heap bytes allocated by loading the model, measured with :mod:`tracemalloc`
     (numpy reports its buffers to it): ``current`` after loading, ``peak`` during it.
+``default_model``
+    The same load/memory/throughput figures for the default model (``--mode default``), once
+    it is a model of its own.
 ``contexts_per_second``
     The real ``kansei emotions --batch`` code path (:func:`streamer.cli.emotions_cmd.run_batch`)
     in-process over two-word contexts (5,000; 1,000 with ``--quick``) drawn with a fixed seed
@@ -29,12 +32,15 @@ import statistics
 import tempfile
 import time
 import tracemalloc
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from streamer.cli.emotions_cmd import ContextScorer, run_batch
+from streamer.expression.synthesis import SynthesisParams
+from streamer.meaning.model import EmotionModel, load_model
 from streamer.meaning.paper import PaperModel, load_paper_model, load_paper_space
 
 __all__ = ["contexts_for", "report"]
@@ -63,30 +69,51 @@ def _build_seconds(quick: bool) -> tuple[float, bool]:
         return time.perf_counter() - start, True
 
 
-def report(args: argparse.Namespace) -> dict[str, Any]:
-    quick = bool(getattr(args, "quick", False))
-    build_seconds, measured = _build_seconds(quick)
-    load_paper_model(progress=False)  # warm the cache (and the OS page cache)
+def _measure(load: Callable[[], EmotionModel], contexts: list[str]) -> dict[str, Any]:
+    """Cached load time, tracemalloc memory and batch throughput of one model."""
+    load()  # warm the cache (and the OS page cache)
     loads = []
     for _ in range(3):
         start = time.perf_counter()
-        load_paper_model(progress=False)
+        load()
         loads.append(time.perf_counter() - start)
     tracemalloc.start()
-    model = load_paper_model(progress=False)
+    model = load()
     current, peak = tracemalloc.get_traced_memory()
     tracemalloc.stop()
-    count = 1000 if quick else 5000
-    text = "\n".join(contexts_for(model, count)) + "\n"
-    scorer = ContextScorer(model, {"k": 10.0, "alpha": 18.0, "removal": "mean", "epsilon": None})
+    text = "\n".join(contexts) + "\n"
+    scorer = ContextScorer(model, SynthesisParams().to_dict())
     passes = []
     for _ in range(2):  # first pass with a cold lemma memo, second warm
         start = time.perf_counter()
         summary = run_batch(scorer, io.BytesIO(text.encode("utf-8")), io.StringIO())
         passes.append(time.perf_counter() - start)
-    elapsed = passes[0]
-    space = model.space
     return {
+        "model": model.name,
+        "load_seconds": round(statistics.median(loads), 4),
+        "memory_mb": {
+            "method": "tracemalloc",
+            "current": round(current / 1e6, 1),
+            "peak": round(peak / 1e6, 1),
+        },
+        "batch": {
+            "contexts": len(contexts),
+            "ok": summary.ok,
+            "failed": summary.failed,
+            "seconds": round(passes[0], 3),
+            "warm_contexts_per_second": round(len(contexts) / passes[1], 1),
+        },
+        "contexts_per_second": round(len(contexts) / passes[0], 1),
+    }
+
+
+def report(args: argparse.Namespace) -> dict[str, Any]:
+    quick = bool(getattr(args, "quick", False))
+    build_seconds, measured = _build_seconds(quick)
+    paper = load_paper_model(progress=False)
+    contexts = contexts_for(paper, 1000 if quick else 5000)
+    space = paper.space
+    out: dict[str, Any] = {
         "space": {
             "headwords": len(space.headwords),
             "basic_words": len(space.basic_words),
@@ -95,20 +122,11 @@ def report(args: argparse.Namespace) -> dict[str, Any]:
         },
         "build_seconds": round(build_seconds, 3),
         "build_measured": measured,
-        "load_seconds": round(statistics.median(loads), 4),
-        "memory_mb": {
-            "method": "tracemalloc",
-            "current": round(current / 1e6, 1),
-            "peak": round(peak / 1e6, 1),
-        },
-        "batch": {
-            "contexts": count,
-            "ok": summary.ok,
-            "failed": summary.failed,
-            "seconds": round(elapsed, 3),
-            "warm_contexts_per_second": round(count / passes[1], 1),
-        },
-        "contexts_per_second": round(count / elapsed, 1),
-        "load_average": [round(x, 2) for x in os.getloadavg()],
-        "targets": {"load_seconds": 1.0, "contexts_per_second": 2000, "memory_mb": 150},
+        **_measure(lambda: load_paper_model(progress=False), contexts),
     }
+    default = load_model("default", progress=False)
+    if default.name != paper.name:  # the default model has landed: measure it too
+        out["default_model"] = _measure(lambda: load_model("default", progress=False), contexts)
+    out["load_average"] = [round(x, 2) for x in os.getloadavg()]
+    out["targets"] = {"load_seconds": 1.0, "contexts_per_second": 2000, "memory_mb": 150}
+    return out
