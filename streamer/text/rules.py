@@ -19,7 +19,6 @@ from types import MappingProxyType
 from typing import Any
 
 from streamer.errors import ConfigError
-from streamer.text.antonyms import read_antonyms
 
 __all__ = ["DATA_DIR", "NEGATION_RULES", "Slang", "TextRules", "default_rules", "load_rules"]
 
@@ -144,6 +143,10 @@ def load_rules(directory: Path = DATA_DIR) -> TextRules:
         name: _words(words, f"{emoji_path} {name!r}")
         for name, words in dict(emj.get("overrides", {})).items()
     }
+    # Imported here so that `python3 -m streamer.text.antonyms` (which regenerates the table)
+    # does not import itself through the package.
+    from streamer.text.antonyms import read_antonyms
+
     return TextRules(
         stopwords=stopwords,
         negators=frozenset(_words(mods.get("negators"), f"{where} negators")),
