@@ -35,6 +35,7 @@ from pathlib import Path
 from typing import Any, Final
 
 import numpy as np
+import numpy.typing as npt
 from scipy import sparse
 from tqdm import tqdm
 
@@ -47,7 +48,6 @@ from streamer.meaning.space import (
     SemanticSpace,
     build_space,
     select_subspace,
-    semantic_centre,
 )
 from streamer.meaning.vocabulary import (
     DEFAULT_SIZE,
@@ -284,6 +284,10 @@ class PaperModel:
         self.candidates: FloatArray = np.stack(
             [space.map_headword(word) for word in self.candidate_words]
         )
+        matrix = space.matrix
+        self._indptr: list[int] = matrix.indptr.tolist()
+        self._indices: npt.NDArray[np.int32] = matrix.indices
+        self._data: FloatArray = matrix.data
         # η's numerator is sqrt(Σ_Λ G_j² x̂_j²) = sqrt(x̂² · (G·1_Λ)²): one 6 × ν product.
         self._squares: FloatArray = self.candidates**2
         norms = np.linalg.norm(self.candidates, axis=1)
@@ -306,36 +310,48 @@ class PaperModel:
     def _is_headword(self, form: str, _pos: str) -> bool:
         return self.space.has_meaning(form)
 
-    def score(self, terms: Sequence[Term]) -> ContextScore:
-        """Eq. 7 for one context, with the centre and the subspace size."""
+    def _centre(self, terms: Sequence[Term]) -> FloatArray:
+        """G⁺ of the context. Mapping is linear, so Σ wᵢ ûᵢ = (Σ wᵢ xᵢ) Q: one gather and
+        one product over all the rows' entries (the hot path of every query)."""
         if not terms:
             raise InputError("a context needs at least one known word")
-        indices: list[int] = []
+        indptr, index_of = self._indptr, self.space.index_of
+        cols: list[npt.NDArray[np.int32]] = []
+        vals: list[FloatArray] = []
         for term in terms:
-            index = self.space.index_of(term.lemma)
-            if index is None or self.space.row_size(index) == 0:
+            index = index_of(term.lemma)
+            if index is None or indptr[index] == indptr[index + 1]:
                 raise InputError(f"{term.lemma!r} is not a headword of the space")
-            indices.append(index)
-        # Mapping is linear, so Σ wᵢ ûᵢ = (Σ wᵢ xᵢ) Q: one product over all the rows' entries.
-        matrix = self.space.matrix
-        cols = np.concatenate([matrix.indices[matrix.indptr[i] : matrix.indptr[i + 1]]
-                               for i in indices])
-        vals = np.concatenate([
-            matrix.data[matrix.indptr[i] : matrix.indptr[i + 1]] * term.weight
-            for i, term in zip(indices, terms, strict=True)
-        ])
-        centre = semantic_centre(vals @ self.space.basis[cols])
-        subspace = select_subspace(centre, self.epsilon)
-        selected = np.where(subspace, centre, 0.0)
+            start, stop = indptr[index], indptr[index + 1]
+            cols.append(self._indices[start:stop])
+            vals.append(self._data[start:stop] * term.weight)
+        if len(cols) == 1:
+            total: FloatArray = vals[0] @ self.space.basis[cols[0]]
+        else:
+            total = np.concatenate(vals) @ self.space.basis[np.concatenate(cols)]
+        peak = float(np.max(np.abs(total)))
+        if peak == 0.0:  # e.g. "happy" and "not happy": no direction, no correlation
+            return np.zeros_like(total)
+        centre: FloatArray = total / peak
+        return centre
+
+    def _eta(self, centre: FloatArray) -> dict[str, float]:
+        # η = sqrt(Σ_Λ (G⁺_j x̂_j)²)/‖x̂‖ = sqrt(x̂² · (G⁺ 1_Λ)²)/‖x̂‖ for all six at once.
+        selected = centre * (centre > self.epsilon)
         values = np.sqrt(self._squares @ (selected * selected)) * self._inverse_norms
+        return dict(zip(EMOTIONS, values.tolist(), strict=True))
+
+    def score(self, terms: Sequence[Term]) -> ContextScore:
+        """Eq. 7 for one context, with the centre G⁺ and the subspace size |Λ|."""
+        centre = self._centre(terms)
         return ContextScore(
-            correlations=dict(zip(EMOTIONS, (float(v) for v in values), strict=True)),
+            correlations=self._eta(centre),
             centre=centre,
-            subspace=int(subspace.sum()),
+            subspace=int(np.count_nonzero(select_subspace(centre, self.epsilon))),
         )
 
     def correlations(self, terms: Sequence[Term]) -> Mapping[str, float]:
-        return self.score(terms).correlations
+        return self._eta(self._centre(terms))
 
 
 def _exceptions_from(extras: Mapping[str, np.ndarray]) -> dict[str, dict[str, list[str]]]:
