@@ -18,14 +18,18 @@ def test_shipped_table_equals_a_fresh_build(wordnet: WordNet) -> None:
 def test_rules_on_real_words(wordnet: WordNet) -> None:
     assert antonym_of(wordnet, "happy") == "unhappy"
     assert antonym_of(wordnet, "sad") == "glad"
-    assert antonym_of(wordnet, "like") == "dislike"  # the verb comes before "unlike"
+    assert antonym_of(wordnet, "like") == "dislike"  # feeling verb before adjective "unlike"
+    # action and thinking verbs name no opposite feeling
+    assert antonym_of(wordnet, "know") is None  # not "ignore"
+    assert antonym_of(wordnet, "stop") is None  # not "start"
+    assert antonym_of(wordnet, "cool") == "warm"  # the adjective, not the verb "heat"
     assert antonym_of(wordnet, "love") == "hate"
     # satellite adjective -> its head's antonym (afraid -> unafraid)
     assert antonym_of(wordnet, "terrified") == "unafraid"
     # "unangry" is defined as "not angry": not a usable opposite
     assert antonym_of(wordnet, "angry") is None
     table = read_antonyms()
-    assert all("_" not in a and "_" not in b for a, b in table.items())
+    assert all(a.isascii() and a[0].isalpha() and "_" not in a + b for a, b in table.items())
 
 
 def test_malformed_table_is_refused(tmp_path: Path) -> None:
