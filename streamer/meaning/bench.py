@@ -20,7 +20,8 @@ Figures (all measured here, never asserted in tests):
     in-process over two-word contexts (5,000; 1,000 with ``--quick``) drawn with a fixed seed
     from the headwords that have a row, parsing and JSON included; the first pass (cold
     lemma memo) is the headline figure, the second is ``warm_contexts_per_second``. The
-    machine's load average is reported beside it (other work on the machine skews it).
+    machine's load average is reported beside it (other work on the machine skews it), and
+    ``cpu_contexts_per_second`` divides by this process's CPU time instead of wall time.
 """
 
 from __future__ import annotations
@@ -83,11 +84,12 @@ def _measure(load: Callable[[], EmotionModel], contexts: list[str]) -> dict[str,
     tracemalloc.stop()
     text = "\n".join(contexts) + "\n"
     scorer = ContextScorer(model, SynthesisParams().to_dict())
-    passes = []
+    passes, cpu = [], []
     for _ in range(2):  # first pass with a cold lemma memo, second warm
-        start = time.perf_counter()
+        start, start_cpu = time.perf_counter(), time.process_time()
         summary = run_batch(scorer, io.BytesIO(text.encode("utf-8")), io.StringIO())
         passes.append(time.perf_counter() - start)
+        cpu.append(time.process_time() - start_cpu)
     return {
         "model": model.name,
         "load_seconds": round(statistics.median(loads), 4),
@@ -102,7 +104,10 @@ def _measure(load: Callable[[], EmotionModel], contexts: list[str]) -> dict[str,
             "failed": summary.failed,
             "seconds": round(passes[0], 3),
             "warm_contexts_per_second": round(len(contexts) / passes[1], 1),
+            "cpu_seconds": round(cpu[0], 3),
         },
+        # per CPU-second of this process: what one free core would do on a busy machine
+        "cpu_contexts_per_second": round(len(contexts) / cpu[0], 1),
         "contexts_per_second": round(len(contexts) / passes[0], 1),
     }
 
