@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import json
 import logging
+from array import array
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -285,7 +286,8 @@ class PaperModel:
             [space.map_headword(word) for word in self.candidate_words]
         )
         matrix = space.matrix
-        self._indptr: list[int] = matrix.indptr.tolist()
+        # A machine-int array: Python-int indexing (fast) without 147k int objects (memory).
+        self._indptr = array("q", np.ascontiguousarray(matrix.indptr, dtype=np.int64).tobytes())
         self._indices: npt.NDArray[np.int32] = matrix.indices
         self._data: FloatArray = matrix.data
         # η's numerator is sqrt(Σ_Λ G_j² x̂_j²) = sqrt(x̂² · (G·1_Λ)²): one 6 × ν product.
