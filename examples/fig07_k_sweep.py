@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from figure_grid import Cell, figure_parser, load, save_grid
+from figure_grid import Cell, figure_parser, load, output_path, save_grid
 
 K_VALUES = (4, 8, 10, 12, 16, 18)
 ALPHA = 10.0
@@ -19,7 +19,7 @@ def main() -> None:
     save_grid(
         cells,
         f'Fig. 7  k sweep, alpha = {ALPHA:g}, "{CONTEXT}" ({args.mode} model)',
-        args.output_dir / "fig07_k_sweep.png",
+        output_path(args, "fig07_k_sweep"),
         args.size,
         args.scale,
     )

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from figure_grid import Cell, figure_parser, load, save_grid
+from figure_grid import Cell, figure_parser, load, output_path, save_grid
 
 ALPHA_VALUES = (4, 8, 10, 12, 16, 32)
 K = 10.0
@@ -19,7 +19,7 @@ def main() -> None:
     save_grid(
         cells,
         f'Fig. 9  alpha sweep, k = {K:g}, "{CONTEXT}" ({args.mode} model)',
-        args.output_dir / "fig09_alpha_sweep.png",
+        output_path(args, "fig09_alpha_sweep"),
         args.size,
         args.scale,
     )

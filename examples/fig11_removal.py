@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from figure_grid import Cell, figure_parser, load, save_grid
+from figure_grid import Cell, figure_parser, load, output_path, save_grid
 
 CONTEXTS = ("joy merry", "sorrow dark")
 RULES = (("none", "without removal"), ("mean", "with removal"))
@@ -19,7 +19,7 @@ def main() -> None:
     save_grid(
         cells,
         f"Fig. 11-12  weak-emotion removal, k = 10, alpha = 18 ({args.mode} model)",
-        args.output_dir / "fig11_removal.png",
+        output_path(args, "fig11_removal"),
         max(args.size, 220),
         args.scale,
     )

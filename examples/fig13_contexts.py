@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from figure_grid import Cell, figure_parser, load, save_grid
+from figure_grid import Cell, figure_parser, load, output_path, save_grid
 
 CONTEXTS = ("joy merry", "cheerful exciting", "sorrow dark", "serious quiet")
 
@@ -14,7 +14,7 @@ def main() -> None:
     save_grid(
         cells,
         f"Fig. 13-16  Experiment B, k = 10, alpha = 18 ({args.mode} model)",
-        args.output_dir / "fig13_contexts.png",
+        output_path(args, "fig13_contexts"),
         max(args.size, 220),
         args.scale,
     )

@@ -22,7 +22,7 @@ from streamer.face.render import render_face
 from streamer.pipeline import Expression, Pipeline, load_pipeline
 from streamer.vocab import EMOTIONS
 
-__all__ = ["Cell", "figure_parser", "load", "save_grid"]
+__all__ = ["Cell", "figure_parser", "load", "output_path", "save_grid"]
 
 DEFAULT_DIR = Path(__file__).resolve().parent / "figures"
 BACKGROUND = (255, 255, 255)
@@ -60,6 +60,12 @@ def figure_parser(description: str) -> argparse.ArgumentParser:
         help="AU scaling: one factor for the whole figure, or per expression",
     )
     return parser
+
+
+def output_path(args: argparse.Namespace, stem: str) -> Path:
+    """``DIR/stem.png`` for the paper model, ``DIR/stem_default.png`` for the shipped one."""
+    suffix = "" if args.mode == "paper" else f"_{args.mode}"
+    return args.output_dir / f"{stem}{suffix}.png"
 
 
 def load(args: argparse.Namespace) -> Pipeline:
