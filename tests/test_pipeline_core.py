@@ -120,3 +120,18 @@ def test_chat_lines_give_complete_expressions(paper_pipeline: Pipeline) -> None:
         assert sum(expr.mix.values()) == pytest.approx(100.0), text
         assert all(0.0 <= v <= 1.0 for v in expr.intensity.values()), text
         assert 0.0 <= expr.strength <= 2.0
+
+
+def _top(expr: Expression) -> str:
+    return max(EMOTIONS, key=lambda e: expr.mix[e])
+
+
+def test_default_pipeline_reads_chat_lines(pipeline: Pipeline) -> None:
+    # The shipped model end to end on the paper's contexts and on chat lines.
+    assert _top(pipeline.analyse("joy merry")) == "happiness"
+    assert _top(pipeline.analyse("sorrow dark")) == "sadness"
+    assert _top(pipeline.analyse("sooo happyyy 😂")) == "happiness"
+    assert _top(pipeline.analyse("lol i'm so sad")) == "sadness"
+    not_happy = pipeline.analyse("not happy at all")
+    assert not_happy.mix["happiness"] < pipeline.analyse("happy").mix["happiness"] / 2
+    assert _top(not_happy) != "happiness"
