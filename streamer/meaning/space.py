@@ -38,7 +38,7 @@ import numpy as np
 import numpy.typing as npt
 from scipy import sparse
 
-from streamer.errors import InputError
+from streamer.errors import DictionaryError, InputError
 from streamer.expression.synthesis import sensation
 
 __all__ = [
@@ -74,6 +74,8 @@ def normalise_columns(matrix: sparse.csr_matrix) -> sparse.csr_matrix:
 
 
 def _orient(vectors: FloatArray) -> FloatArray:
+    if vectors.size == 0:
+        return vectors
     rows = np.argmax(np.abs(vectors), axis=0)
     signs = np.sign(vectors[rows, np.arange(vectors.shape[1])])
     signs[signs == 0.0] = 1.0
@@ -155,6 +157,8 @@ def build_space(
     ``rows`` is the raw data matrix (headwords × basic words; +1, −1, 0 or any weights).
     """
     matrix = normalise_columns(sparse.csr_matrix(rows, dtype=np.float64))
+    if matrix.shape[1] == 0:
+        raise DictionaryError("no basic words: the data matrix has no columns")
     gram = np.asarray((matrix.T @ matrix).toarray(), dtype=np.float64)
     eigenvalues, vectors = np.linalg.eigh(gram)
     order = np.argsort(eigenvalues)[::-1]

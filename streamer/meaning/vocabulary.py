@@ -29,7 +29,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Final
 
-from streamer.errors import ConfigError
+from streamer.errors import ConfigError, DictionaryError
 from streamer.meaning.wordnet import DETACHMENT_RULES, POS_ORDER, WordNet
 from streamer.vocab import EMOTIONS
 
@@ -240,6 +240,8 @@ def gloss_frequency_vocabulary(
         if lemma in skip or len(lemma) < 2 or not lemma.isalpha():
             continue
         chosen[lemma] = None
+    if not chosen:
+        raise DictionaryError("the dictionary's definitions use none of its own lemmas")
     return Vocabulary(
         name=DEFAULT_VOCABULARY,
         words=tuple(sorted(chosen)),

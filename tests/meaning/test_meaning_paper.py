@@ -140,3 +140,32 @@ def test_fast_scoring_equals_the_reference_equations(paper_model) -> None:
         np.testing.assert_allclose(score.centre, centre, atol=1e-12)
         np.testing.assert_allclose(list(score.correlations.values()), expected, atol=1e-12)
         assert score.subspace == int((centre > 0).sum())
+
+
+def test_corrupt_real_layout_cache_is_rebuilt(tiny_wordnet_dir, tmp_path, caplog) -> None:
+    import logging
+
+    from streamer.meaning.paper import load_paper_space
+
+    root = tmp_path / "cache"
+    first = load_paper_model(tiny_wordnet_dir, progress=False, cache_root=root)
+    path = load_paper_space(tiny_wordnet_dir, progress=False, cache_root=root).path
+    (path / "m_data.npy").write_bytes((path / "m_data.npy").read_bytes()[:-8])  # truncated
+    with caplog.at_level(logging.WARNING):
+        again = load_paper_model(tiny_wordnet_dir, progress=False, cache_root=root)
+    assert "rebuilding" in caplog.text
+    np.testing.assert_allclose(again.candidates, first.candidates)
+
+
+def test_dictionary_without_emotion_words_is_a_clear_error(tmp_path) -> None:
+    from fixtures.meaning import write_wordnet
+
+    from streamer.errors import DictionaryError, SpaceCacheError
+
+    source = write_wordnet(tmp_path / "wn", ("00000001 03 n 01 cat 0 000 | a small cat",))
+    with pytest.raises(SpaceCacheError, match="no row for the emotion words"):
+        load_paper_model(source, progress=False, cache_root=tmp_path / "cache")
+    # definitions that use no lemma of the dictionary: no basic words at all
+    bare = write_wordnet(tmp_path / "bare", ("00000001 03 n 01 cat 0 000 | a small animal",))
+    with pytest.raises(DictionaryError, match="none of its own lemmas"):
+        load_paper_model(bare, progress=False, cache_root=tmp_path / "cache")

@@ -156,3 +156,13 @@ def test_space_end_to_end_on_example_a(space_a) -> None:
     subspace = select_subspace(centre, 0.0)
     candidates = np.stack([space_a.map_headword("h0"), space_a.map_headword("h2")])
     np.testing.assert_allclose(correlation(candidates, centre, subspace), [1.0, 1 / R2])
+
+
+def test_empty_data_matrix_is_a_dictionary_error() -> None:
+    from streamer.errors import DictionaryError
+
+    with pytest.raises(DictionaryError):
+        build_space(np.zeros((3, 0)), ["a", "b", "c"], [])
+    # all-zero rows: rank 0, an empty basis, no crash
+    space = build_space(np.zeros((2, 2)), ["a", "b"], ["x", "y"])
+    assert space.rank == 0
