@@ -246,8 +246,8 @@ def gloss_frequency_vocabulary(
         name=DEFAULT_VOCABULARY,
         words=tuple(sorted(chosen)),
         source=(
-            f"WordNet definitions: {size} lemmas by document frequency, function words "
-            "removed, affect words forced in (streamer.meaning.vocabulary)"
+            f"WordNet definitions: {size} base-form lemmas by document frequency, function "
+            "words removed, affect words forced in (streamer.meaning.vocabulary)"
         ),
     )
 
