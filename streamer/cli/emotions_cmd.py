@@ -181,7 +181,7 @@ def run_batch(scorer: ContextScorer, stream: IO[bytes], out: IO[str]) -> BatchSu
             failed += 1
         out.write(_dump(result.to_dict()))
         out.write("\n")
-    out.flush()
+        out.flush()  # answer each line as it comes (a pipe kept open by a chat bridge)
     return BatchSummary(ok=ok, failed=failed)
 
 

@@ -180,3 +180,25 @@ def test_epsilon_s_flag_selects_a_smaller_subspace(paper_model, capsys) -> None:
         assert record["correlations"][emotion] == pytest.approx(expected)
     assert main(["emotions", "--epsilon-s", "0.2", "joy"]) == 1
     assert "--mode paper" in capsys.readouterr().err
+
+
+def test_batch_answers_each_line_while_stdin_stays_open(paper_model) -> None:
+    import selectors
+
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    with subprocess.Popen(
+        [sys.executable, "-m", "streamer", "emotions", "--mode", "paper", "--batch", "-"],
+        stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL,
+        env=env, cwd=ROOT,
+    ) as proc:
+        assert proc.stdin is not None and proc.stdout is not None
+        selector = selectors.DefaultSelector()
+        selector.register(proc.stdout, selectors.EVENT_READ)
+        for word in ("joy", "sad"):
+            proc.stdin.write(f"{word}\n".encode())
+            proc.stdin.flush()
+            assert selector.select(timeout=120), "no answer while stdin is open"
+            record = json.loads(proc.stdout.readline())
+            assert record["words"] == [word]
+        proc.stdin.close()
+        assert proc.wait(timeout=60) == 0
