@@ -107,9 +107,16 @@ def antonym_of(wordnet: WordNet, lemma: str) -> str | None:
 
 def build_antonyms(wordnet: WordNet) -> dict[str, str]:
     """Every single-word lemma with an antonym, sorted."""
+    # Only lemmas of synsets with an antonym pointer or of satellites can have one.
+    candidates = {
+        lemma
+        for synset in wordnet.synsets.values()
+        if synset.pos == "s" or any(p.symbol == _ANTONYM for p in synset.pointers)
+        for lemma in synset.lemmas
+    }
     out: dict[str, str] = {}
     for lemma in wordnet.lemmas():
-        if not _single(lemma) or lemma in out:
+        if lemma not in candidates or not _single(lemma) or lemma in out:
             continue
         found = antonym_of(wordnet, lemma)
         if found is not None:
