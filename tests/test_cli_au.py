@@ -184,3 +184,15 @@ def test_batch_answers_each_line_while_input_stays_open() -> None:
         if proc.poll() is None:
             proc.kill()
             proc.wait()
+
+
+def test_one_text_from_stdin() -> None:
+    done = kansei("au", "--json", "-", stdin="sooo happyyy 😂\n".encode())
+    assert done.returncode == 0, done.stderr.decode()
+    record = json.loads(done.stdout)
+    assert record["text"] == "sooo happyyy 😂" and record["words"][0] == "happy"
+    assert_consistent(record)
+    done = kansei("au", "-", stdin=b"\xff\xfe")
+    assert done.returncode == 1
+    assert b"standard input is not UTF-8 text" in done.stderr and b"Traceback" not in done.stderr
+

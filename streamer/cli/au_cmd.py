@@ -3,6 +3,7 @@
 ::
 
     kansei au joy merry                        # readable tables
+    echo "sooo happyyy" | kansei au --json -   # one text from stdin
     kansei au --json sorrow dark               # one JSON record (Expression.to_dict)
     kansei au --k 14 --alpha 16 --removal none cheerful exciting
     kansei au --batch lines.txt                # one JSON record per input line, in order
@@ -106,7 +107,9 @@ def register(subparsers: Any) -> None:
         "correlations (eq. 7), mix (eq. 8), weak-emotion removal (eq. 9-10), "
         "sensation g (eq. 17), au = T g(em) (eq. 13), 0-1 intensity and FACS 0-5.",
     )
-    parser.add_argument("text", nargs="*", metavar="TEXT", help="impression words / a chat line")
+    parser.add_argument(
+        "text", nargs="*", metavar="TEXT", help="impression words / a chat line ('-' = stdin)"
+    )
     parser.add_argument("--json", action="store_true", help="print one JSON record")
     parser.add_argument(
         "--batch",
@@ -135,6 +138,18 @@ def _argv_text(words: Sequence[str], max_chars: int) -> str:
     check_text(text, max_chars)  # argv undecodable as UTF-8 arrives as lone surrogates
     if not text.strip():
         raise InputError("empty text: give impression words, e.g. `kansei au joy merry`")
+    return text
+
+
+def _stdin_text(max_chars: int) -> str:
+    """``kansei au -``: the whole of standard input is one text."""
+    data = sys.stdin.buffer.read(4 * max_chars + 1)
+    if len(data) > 4 * max_chars:
+        raise InputError(f"standard input is over the limit of {max_chars:,} characters")
+    text = decode_utf8(data, "standard input").strip()
+    check_text(text, max_chars)
+    if not text:
+        raise InputError("empty text on standard input")
     return text
 
 
@@ -223,7 +238,10 @@ def run(args: argparse.Namespace) -> int:
         if failed:
             print(f"kansei au: {failed} of {total} lines failed", file=sys.stderr)
         return 1 if total and failed == total else 0
-    text = _argv_text(args.text, args.max_chars)
+    if args.text == ["-"]:
+        text = _stdin_text(args.max_chars)
+    else:
+        text = _argv_text(args.text, args.max_chars)
     expr = _pipeline(args, params).analyse(text)
     if expr.empty:
         raise InputError(explain_empty(expr))
