@@ -12,7 +12,7 @@ def main() -> None:
     args = figure_parser(__doc__ or "").parse_args()
     pipeline = load(args)
     cells = [
-        Cell(f'"{text}" {label}', pipeline.with_params(removal=rule).analyse(text))
+        Cell(f'"{text}"\n{label}', pipeline.with_params(removal=rule).analyse(text))
         for text in CONTEXTS
         for rule, label in RULES
     ]

@@ -90,12 +90,20 @@ def _text(
     cv2.putText(img, text, org, FONT, scale, colour, bold, cv2.LINE_AA)
 
 
+def _fitted_scale(text: str, width: int, scale: float) -> float:
+    """The largest font scale <= ``scale`` at which ``text`` fits in ``width`` pixels."""
+    (w, _), _ = cv2.getTextSize(text, FONT, scale, 1)
+    return scale if w <= width else scale * width / w
+
+
 def _cell(cell: Cell, size: int, scale: str) -> np.ndarray:
     row_h = max(14, size // 12)
     table_h = row_h * (len(EMOTIONS) + 1) + 6
-    caption_h = row_h + 10
+    lines = cell.caption.split("\n")
+    caption_h = row_h * len(lines) + 10
     img = np.full((caption_h + size + table_h, size, 3), BACKGROUND, np.uint8)
-    _text(img, cell.caption, (6, row_h + 2), row_h / 26, 1)
+    for i, line in enumerate(lines):
+        _text(img, line, (6, row_h * (i + 1) + 2), _fitted_scale(line, size - 10, row_h / 26), 1)
     img[caption_h : caption_h + size] = render_face(
         face_levels(cell.expression, scale), (size, size), background=FACE_BG
     )
