@@ -36,6 +36,7 @@ from __future__ import annotations
 
 import os
 import re
+import weakref
 from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from importlib import metadata
@@ -346,9 +347,9 @@ def find_wordnet_dir(source: Path | str | None = None) -> Path:
     raise DictionaryError("WordNet dictionary not found; " + _INSTALL_HINT)
 
 
-@dataclass(slots=True)
+@dataclass(slots=True, weakref_slot=True)
 class WordNet:
-    """A parsed WordNet database.
+    """A parsed WordNet database (treat it as read-only: :func:`load_wordnet` shares it).
 
     Build it with :func:`load_wordnet` (or :meth:`from_synsets` for tests). Lemmas are
     lower-case with underscores; lookups accept spaces too.
@@ -501,9 +502,28 @@ class WordNet:
                             yield (a, pointer.symbol, b)
 
 
+#: Parses still in use, by directory and file fingerprint: building two spaces in one
+#: process (the paper and the default model, a test session) parses the files once.
+_PARSED: weakref.WeakValueDictionary[tuple[str, str], WordNet] = weakref.WeakValueDictionary()
+
+
 def load_wordnet(source: Path | str | None = None) -> WordNet:
-    """Find (see :func:`find_wordnet_dir`) and parse a WordNet database."""
+    """Find (see :func:`find_wordnet_dir`) and parse a WordNet database.
+
+    While a parse of the same unchanged files is alive somewhere in the process, that one
+    is returned instead of parsing again (~4 s, ~200 MB).
+    """
     directory = find_wordnet_dir(source)
+    key = (str(directory), repr(source_fingerprint(directory)))
+    alive = _PARSED.get(key)
+    if alive is not None:
+        return alive
+    wordnet = _parse(directory)
+    _PARSED[key] = wordnet
+    return wordnet
+
+
+def _parse(directory: Path) -> WordNet:
     synsets: dict[str, Synset] = {}
     try:
         for name in DATA_FILES:

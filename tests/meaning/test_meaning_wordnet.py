@@ -173,3 +173,17 @@ def test_tiny_database_without_index_files_keeps_file_order(tiny_wordnet_dir) ->
     wn = load_wordnet(tiny_wordnet_dir)
     assert wn.sense_order == {}
     assert wn.sense_number("joy", "00000007-n") is None
+
+
+def test_a_live_parse_is_shared_until_the_files_change(tiny_wordnet_dir) -> None:
+    import os
+
+    first = load_wordnet(tiny_wordnet_dir)
+    assert load_wordnet(tiny_wordnet_dir) is first
+    noun = tiny_wordnet_dir / "data.noun"
+    noun.write_text(noun.read_text() + "00000009 26 n 01 glee 0 000 | joy\n", encoding="utf-8")
+    stat = noun.stat()
+    os.utime(noun, ns=(stat.st_atime_ns, stat.st_mtime_ns + 10**9))
+    changed = load_wordnet(tiny_wordnet_dir)
+    assert changed is not first
+    assert len(changed.synsets) == 9
