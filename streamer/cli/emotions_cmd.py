@@ -46,6 +46,7 @@ from streamer.vocab import EMOTIONS
 
 __all__ = [
     "MAX_CONTEXT_CHARS",
+    "RECORD_SCHEMA",
     "BatchSummary",
     "ContextResult",
     "ContextScorer",
@@ -54,6 +55,34 @@ __all__ = [
     "run",
     "run_batch",
 ]
+
+#: JSON Schema of one ``--json`` / ``--batch`` record (documentation, checked in tests).
+RECORD_SCHEMA: Final[dict[str, Any]] = {
+    "$schema": "https://json-schema.org/draft/2020-12/schema",
+    "title": "kansei emotions record",
+    "type": "object",
+    "required": ["context", "words", "unknown"],
+    "properties": {
+        "line": {"type": "integer", "minimum": 1},
+        "context": {"type": "string"},
+        "error": {"type": "string"},
+        "correlations": {
+            "type": "object",
+            "required": list(EMOTIONS),
+            "additionalProperties": False,
+            "properties": {name: {"type": "number", "minimum": 0} for name in EMOTIONS},
+        },
+        "words": {"type": "array", "items": {"type": "string"}},
+        "unknown": {"type": "array", "items": {"type": "string"}},
+        "mode": {"enum": list(MODES)},
+        "params": {"type": "object"},
+        "epsilon_s": {"type": "number"},
+    },
+    "oneOf": [
+        {"required": ["correlations", "mode"], "not": {"required": ["error"]}},
+        {"required": ["error"], "not": {"required": ["correlations"]}},
+    ],
+}
 
 #: Longest context accepted (characters); longer input is refused with a clear error.
 MAX_CONTEXT_CHARS: Final = 10_000

@@ -7,10 +7,12 @@ import os
 import subprocess
 import sys
 
+import jsonschema
 import pytest
 from conftest import ROOT
 
 from streamer.cli import main
+from streamer.cli.emotions_cmd import RECORD_SCHEMA
 from streamer.meaning.model import Term
 from streamer.text import TextAnalyzer
 from streamer.vocab import EMOTIONS
@@ -27,6 +29,7 @@ def run_cli(*argv: str, stdin: bytes = b"") -> subprocess.CompletedProcess[bytes
 def test_emotions_json_matches_the_model(paper_model, capsys) -> None:
     assert main(["emotions", "--json", "--mode", "paper", "Joy", "merry"]) == 0
     record = json.loads(capsys.readouterr().out)
+    jsonschema.validate(record, RECORD_SCHEMA)
     assert record["context"] == "Joy merry"
     assert list(record["correlations"]) == list(EMOTIONS)
     expected = paper_model.correlations([Term("joy"), Term("merry")])
@@ -72,6 +75,8 @@ def test_batch_file_keeps_order_and_reports_errors(paper_model, tmp_path, capsys
     path.write_bytes("\n".join(lines).encode() + b"\n" + b"\xff\xfehappy\n")
     assert main(["emotions", "--mode", "paper", "--batch", str(path)]) == 0
     records = [json.loads(line) for line in capsys.readouterr().out.splitlines()]
+    for record in records:
+        jsonschema.validate(record, RECORD_SCHEMA)
     assert [r["line"] for r in records] == list(range(1, 8))
     assert [r["context"] for r in records[:6]] == lines
     assert [("error" in r) for r in records] == [False, True, False, True, False, False, True]
@@ -202,3 +207,15 @@ def test_batch_answers_each_line_while_stdin_stays_open(paper_model) -> None:
             assert record["words"] == [word]
         proc.stdin.close()
         assert proc.wait(timeout=60) == 0
+
+
+def test_record_schema_rejects_malformed_records() -> None:
+    good = {"context": "joy", "correlations": dict.fromkeys(EMOTIONS, 0.1), "words": ["joy"],
+            "unknown": [], "mode": "paper"}
+    jsonschema.validate(good, RECORD_SCHEMA)
+    missing = {**good, "correlations": {k: 0.1 for k in EMOTIONS if k != "fear"}}
+    both = {**good, "error": "no words"}
+    negative = {**good, "correlations": {**good["correlations"], "anger": -0.1}}
+    for bad in (missing, both, negative):
+        with pytest.raises(jsonschema.ValidationError):
+            jsonschema.validate(bad, RECORD_SCHEMA)
