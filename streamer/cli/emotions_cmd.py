@@ -21,7 +21,8 @@ mode an empty or all-unknown context is an error (exit 1).
 ``--k/--alpha/--removal/--epsilon`` are accepted for symmetry with ``kansei au``: eq. 7's
 correlations do not depend on them; they are echoed under ``"params"``. ``--epsilon-s``
 (``--mode paper`` only) sets the paper model's subspace threshold ε_s and is echoed as
-``"epsilon_s"``.
+``"epsilon_s"``; ``--vocabulary NAME|FILE`` (``--mode paper`` only) picks the basic
+vocabulary of the paper space (see ``kansei space build --vocabulary``).
 """
 
 from __future__ import annotations
@@ -41,6 +42,7 @@ from streamer.expression.params import add_synthesis_flags, params_from_args
 from streamer.meaning.model import MODES, EmotionModel, load_model
 from streamer.meaning.paper import load_paper_model
 from streamer.meaning.space import DEFAULT_EPSILON_S
+from streamer.meaning.vocabulary import DEFAULT_VOCABULARY
 from streamer.text import TextAnalyzer, decode_utf8
 from streamer.vocab import EMOTIONS
 
@@ -77,6 +79,7 @@ RECORD_SCHEMA: Final[dict[str, Any]] = {
         "mode": {"enum": list(MODES)},
         "params": {"type": "object"},
         "epsilon_s": {"type": "number"},
+        "vocabulary": {"type": "string"},
     },
     "oneOf": [
         {"required": ["correlations", "mode"], "not": {"required": ["error"]}},
@@ -257,6 +260,11 @@ def register(subparsers: Any) -> None:
         help=f"subspace threshold ε_s of the paper model (--mode paper; default "
         f"{DEFAULT_EPSILON_S:g}): axes with G⁺_j > ε_s form the context's subspace",
     )
+    parser.add_argument(
+        "--vocabulary", default=None, metavar="NAME|FILE",
+        help="basic vocabulary of the paper space (--mode paper; default "
+        f"{DEFAULT_VOCABULARY}; built and cached on first use)",
+    )
     add_synthesis_flags(parser)
     parser.set_defaults(func=run)
 
@@ -280,13 +288,21 @@ def _open_batch(name: str) -> IO[bytes]:
 
 
 def _load(args: argparse.Namespace) -> EmotionModel:
-    if args.epsilon_s is None:
+    paper_only = {"--epsilon-s": args.epsilon_s, "--vocabulary": args.vocabulary}
+    given = [flag for flag, value in paper_only.items() if value is not None]
+    if not given:
         return load_model(args.mode, source=args.source, progress=not args.no_progress)
     if args.mode != "paper":
-        raise ConfigError("--epsilon-s applies to the paper model only; add --mode paper")
-    if not math.isfinite(args.epsilon_s):
-        raise ConfigError(f"--epsilon-s must be a finite number, not {args.epsilon_s}")
-    return load_paper_model(args.source, not args.no_progress, epsilon=args.epsilon_s)
+        raise ConfigError(f"{given[0]} applies to the paper model only; add --mode paper")
+    epsilon = DEFAULT_EPSILON_S if args.epsilon_s is None else args.epsilon_s
+    if not math.isfinite(epsilon):
+        raise ConfigError(f"--epsilon-s must be a finite number, not {epsilon}")
+    return load_paper_model(
+        args.source,
+        not args.no_progress,
+        epsilon=epsilon,
+        vocabulary=args.vocabulary or DEFAULT_VOCABULARY,
+    )
 
 
 def run(args: argparse.Namespace) -> int:
@@ -300,6 +316,8 @@ def run(args: argparse.Namespace) -> int:
     scorer = ContextScorer(model, params.to_dict())
     if args.epsilon_s is not None:
         scorer.extra["epsilon_s"] = args.epsilon_s
+    if args.vocabulary is not None:
+        scorer.extra["vocabulary"] = args.vocabulary
     if args.batch is not None:
         stream = _open_batch(args.batch)
         try:

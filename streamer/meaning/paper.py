@@ -373,20 +373,26 @@ def load_paper_model(
     epsilon: float = DEFAULT_EPSILON_S,
     force: bool = False,
     cache_root: Path | None = None,
+    vocabulary: str = DEFAULT_VOCABULARY,
+    size: int = DEFAULT_SIZE,
 ) -> PaperModel:
     """The paper model over the (cached) WordNet-definition space.
 
     A cache entry that verifies but cannot make a model (no exception lists, no emotion
     rows) is rebuilt once, with a warning; a fresh build that still fails raises.
     """
-    loaded = load_paper_space(source, progress=progress, force=force, cache_root=cache_root)
+    def space(force: bool) -> LoadedSpace:
+        return load_paper_space(source, progress=progress, force=force,
+                                cache_root=cache_root, vocabulary=vocabulary, size=size)
+
+    loaded = space(force)
     try:
         model = PaperModel(loaded.space, _exceptions_from(loaded.extras), epsilon=epsilon)
     except SpaceCacheError as exc:
         if loaded.built:
             raise
         logger.warning("%s; rebuilding the space", exc)
-        loaded = load_paper_space(source, progress=progress, force=True, cache_root=cache_root)
+        loaded = space(True)
         model = PaperModel(loaded.space, _exceptions_from(loaded.extras), epsilon=epsilon)
     logger.info("paper model loaded from %s in %.3f s", loaded.path, loaded.load_seconds)
     return model

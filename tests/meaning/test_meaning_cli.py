@@ -146,6 +146,19 @@ def test_space_build_and_info_on_another_source(tiny_wordnet_dir, tmp_path, monk
     assert "headwords" in out and str(tiny_wordnet_dir) in out
     assert main(["emotions", "--json", "--source", source, "--mode", "paper", "joy"]) == 0
     assert json.loads(capsys.readouterr().out)["words"] == ["joy"]
+    # a word-list vocabulary: its own cached space
+    words = tmp_path / "basic.txt"
+    words.write_text("\n".join([*EMOTIONS, "joy", "pleasure", "feeling"]) + "\n", "utf-8")
+    argv = ["emotions", "--json", "--source", source, "--mode", "paper", "--no-progress",
+            "--vocabulary", str(words), "joy"]
+    assert main(argv) == 0
+    record = json.loads(capsys.readouterr().out)
+    assert record["vocabulary"] == str(words)
+    jsonschema.validate(record, RECORD_SCHEMA)
+    entries = [p.name for p in (tmp_path / "cache").iterdir() if p.name.startswith("paper-")]
+    assert len(entries) == 2
+    assert main(["emotions", "--source", source, "--vocabulary", str(words), "joy"]) == 1
+    assert "--mode paper" in capsys.readouterr().err
 
 
 def test_missing_dictionary_is_one_clear_line(tmp_path, capsys) -> None:
