@@ -177,15 +177,16 @@
     if (typeof p.k === "number") { $("k").value = p.k; $("k-out").textContent = p.k; }
     if (typeof p.alpha === "number") { $("alpha").value = p.alpha; $("alpha-out").textContent = p.alpha; }
     if (typeof p.removal === "string") $("removal").value = p.removal;
+    if (typeof p.epsilon === "number") $("epsilon").value = p.epsilon;
+    $("epsilon-row").hidden = $("removal").value !== "fixed";
   }
 
   function sendParams() {
-    send({
-      type: "params",
-      k: Number($("k").value),
-      alpha: Number($("alpha").value),
-      removal: $("removal").value,
-    });
+    const removal = $("removal").value;
+    $("epsilon-row").hidden = removal !== "fixed";
+    const params = { type: "params", k: Number($("k").value), alpha: Number($("alpha").value), removal };
+    if (removal === "fixed") params.epsilon = Number($("epsilon").value);
+    send(params);
   }
 
   $("say").addEventListener("submit", (ev) => {
@@ -200,6 +201,7 @@
     $(id).addEventListener("change", sendParams);
   }
   $("removal").addEventListener("change", sendParams);
+  $("epsilon").addEventListener("change", sendParams);
   $("intensity").addEventListener("input", () => {
     $("intensity-out").textContent = Number($("intensity").value).toFixed(1);
   });

@@ -196,10 +196,24 @@ def test_params_controls_reach_the_engine(viewer: Page) -> None:
         timeout=15000,
     )
     assert viewer.page.locator("#k-out").inner_text() == "4"
+    assert not viewer.page.locator("#epsilon").is_visible()
+    viewer.page.select_option("#removal", "fixed")
+    assert viewer.page.locator("#epsilon").is_visible()
+    viewer.page.fill("#epsilon", "30")
+    viewer.page.locator("#epsilon").dispatch_event("change")
+    viewer.page.wait_for_timeout(300)
+    viewer.say("joy merry")
+    viewer.page.wait_for_function(
+        "() => { const a = window.kanseiViewer.state.lastAnalysis; return a && a.params"
+        " && a.params.removal === 'fixed' && a.params.epsilon === 30; }",
+        timeout=15000,
+    )
     viewer.page.locator("#k").evaluate(
         "e => { e.value = '10'; e.dispatchEvent(new Event('change')); }"
     )
+    viewer.page.select_option("#removal", "mean")
     assert viewer.errors == []
+    assert viewer.page.locator("#message").inner_text() == ""  # no bad_params error
 
 
 def test_intensity_slider_scales_the_expression(viewer: Page) -> None:
