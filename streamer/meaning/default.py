@@ -26,6 +26,7 @@ The space is built once (≈ 30 s) and cached on disk like the paper's space.
 
 from __future__ import annotations
 
+import hashlib
 import json
 import logging
 from collections.abc import Callable, Mapping, Sequence
@@ -115,6 +116,12 @@ class DefaultParams:
     ridge_lambda: float = 0.1
     centre_items: bool = True
 
+    def training_digest(self) -> str:
+        """SHA-256 over the training files' entries and the seeds (part of the cache key)."""
+        text = "\n".join(f"{e.word}\t{e.emotion}" for e in self.training_entries())
+        seeds = "\n".join(f"{k}:{' '.join(v)}" for k, v in SEED_WORDS.items())
+        return hashlib.sha256(f"{text}\n{seeds}".encode()).hexdigest()[:16]
+
     def training_entries(self) -> list[LexiconEntry]:
         entries: list[LexiconEntry] = []
         for name in self.training:
@@ -131,6 +138,7 @@ class DefaultParams:
             "ridge": [self.ridge_weight, self.ridge_lambda],
             "centre_items": self.centre_items,
             "training": list(self.training),
+            "training_digest": self.training_digest(),
             "seeds": {k: list(v) for k, v in SEED_WORDS.items()},
         }
 

@@ -15,8 +15,8 @@ definition *and* the definitions of the synsets it points to:
   group pull in a neighbour's whole definition (weight 1 or 0.5), hypernyms half of it, and
   **antonyms subtract it** (weight −1): "sad" gets −(features of "happy").
 
-A headword's row is the sum of the ``F`` rows of all its synsets, all parts of speech (the
-WordNet reader keeps no sense ranks, so senses weigh the same). Rows are cut to their
+A headword's row is the sum of the ``F`` rows of all its synsets, all parts of speech
+(optionally weighted by sense rank, :attr:`DensifyParams.sense_decay`). Rows are cut to their
 :attr:`DensifyParams.top_k` largest entries by magnitude to bound memory.
 """
 
@@ -65,6 +65,9 @@ class DensifyParams:
     #: replaced by that basic word's own (unit, top-``expand_k``) row. 0 turns it off.
     expand: float = 0.0
     expand_k: int = 16
+    #: Sense weighting: a headword's n-th sense (per part of speech, WordNet's frequency
+    #: order) weighs ``n ** -sense_decay``; 0 weighs all senses alike.
+    sense_decay: float = 0.0
 
     def to_dict(self) -> dict[str, Any]:
         return {
@@ -72,6 +75,7 @@ class DensifyParams:
             "top_k": self.top_k,
             "expand": self.expand,
             "expand_k": self.expand_k,
+            "sense_decay": self.sense_decay,
         }
 
 
@@ -167,12 +171,18 @@ def densified_matrix(
     features = sparse.csr_matrix(own + related @ own)
     rows: list[int] = []
     cols: list[int] = []
+    weights: list[float] = []
     for i, headword in enumerate(headwords):
         for synset in wordnet.synsets_of(headword):
             rows.append(i)
             cols.append(position[synset.id])
+            if params.sense_decay:
+                number = wordnet.sense_number(headword, synset.id) or 1
+                weights.append(float(number) ** -params.sense_decay)
+            else:
+                weights.append(1.0)
     senses = sparse.csr_matrix(
-        (np.ones(len(rows)), (rows, cols)), shape=(len(headwords), len(synset_ids))
+        (weights, (rows, cols)), shape=(len(headwords), len(synset_ids))
     )
     matrix = sparse.csr_matrix(senses @ features)
     if params.expand:
