@@ -1,7 +1,7 @@
 """``kansei bench``: measured figures as JSON (never asserted in tests).
 
 Each report lives beside the code it measures and returns a JSON-ready dict:
-``streamer.meaning.bench.report(args)`` and ``streamer.engine.bench.report(args)``.
+``streamer.meaning.bench.report(args)``, ``streamer.text.bench.report(args)`` and ``streamer.engine.bench.report(args)``.
 """
 
 from __future__ import annotations
@@ -18,6 +18,7 @@ __all__ = ["register"]
 
 REPORTS: dict[str, str] = {
     "meaning": "streamer.meaning.bench",
+    "pipeline": "streamer.text.bench",
     "engine": "streamer.engine.bench",
 }
 
