@@ -269,6 +269,12 @@ class DefaultModel:
         self.epsilon = epsilon
         self.temperature = temperature
         self._lemmatize = _lemmatizer(space, exceptions)
+        # Fast path: with ε = 0 and a full-rank basis, Λ holds every non-zero axis and Q is
+        # orthogonal, so Σ_j G_j ê_kj = f·(Q ê_k) and ‖G‖ = ‖f‖ for the context's feature
+        # vector f. Scoring then needs only the few non-zero basic words of each row.
+        self._full_rank = space.rank == len(space.basic_words)
+        self._item_norms = np.linalg.norm(items, axis=1)
+        self._items_in_features: FloatArray = space.basis @ items.T  # n × 6
 
     @property
     def name(self) -> str:
@@ -278,17 +284,27 @@ class DefaultModel:
         """The first morphy base form of ``token`` with a non-empty row."""
         return self._lemmatize(token)
 
-    def score(self, terms: Sequence[Term]) -> DefaultScore:
+    def _indices(self, terms: Sequence[Term]) -> list[int]:
         if not terms:
             raise InputError("a context needs at least one known word")
-        mapped = []
+        indices = []
         for term in terms:
             index = self.space.index_of(term.lemma)
             if index is None or self.space.row_size(index) == 0:
                 raise InputError(f"{term.lemma!r} is not a headword of the space")
-            mapped.append(self.space.map_index(index))
-        centre = semantic_centre(np.stack(mapped), [term.weight for term in terms])
-        signed, size = signed_correlation(self.items, centre, self.epsilon)
+            indices.append(index)
+        return indices
+
+    def score(self, terms: Sequence[Term], *, fast: bool = True) -> DefaultScore:
+        """The context's scores; ``fast=False`` forces the literal MMM computation (the
+        semantic centre in the space, then the subspace) even where the fast path is exact."""
+        indices = self._indices(terms)
+        if fast and self.epsilon == 0.0 and self._full_rank:
+            signed, size = self._fast_signed(indices, [t.weight for t in terms])
+        else:
+            mapped = np.stack([self.space.map_index(i) for i in indices])
+            centre = semantic_centre(mapped, [term.weight for term in terms])
+            signed, size = signed_correlation(self.items, centre, self.epsilon)
         values = softplus(signed, self.temperature)
         return DefaultScore(
             signed=dict(zip(EMOTIONS, (float(v) for v in signed), strict=True)),
@@ -298,6 +314,27 @@ class DefaultModel:
 
     def correlations(self, terms: Sequence[Term]) -> Mapping[str, float]:
         return self.score(terms).correlations
+
+    def _fast_signed(
+        self, indices: Sequence[int], weights: Sequence[float]
+    ) -> tuple[FloatArray, int]:
+        matrix = self.space.matrix
+        features: dict[int, float] = {}
+        for index, weight in zip(indices, weights, strict=True):
+            start, stop = matrix.indptr[index], matrix.indptr[index + 1]
+            for column, value in zip(matrix.indices[start:stop], matrix.data[start:stop],
+                                     strict=True):
+                features[int(column)] = features.get(int(column), 0.0) + weight * float(value)
+        columns = np.fromiter(features, dtype=np.intp, count=len(features))
+        values = np.fromiter(features.values(), dtype=np.float64, count=len(features))
+        norm = float(np.linalg.norm(values))
+        out = np.zeros(len(EMOTIONS))
+        if norm == 0.0:
+            return out, 0
+        dots = values @ self._items_in_features[columns]
+        valid = self._item_norms > 0
+        out[valid] = dots[valid] / (norm * self._item_norms[valid])
+        return out, self.space.rank
 
 
 def load_default(

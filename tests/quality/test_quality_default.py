@@ -8,6 +8,7 @@ from collections.abc import Mapping
 
 import pytest
 
+from streamer.meaning.default import DefaultModel
 from streamer.meaning.evaluate import evaluate_model
 from streamer.meaning.lexicon import bundled_lexicon
 from streamer.meaning.model import EmotionModel, Term
@@ -108,3 +109,17 @@ def test_held_out_wordnet_split_regression_guard(
     assert ours.balanced_all >= 0.65
     assert ours.top1_all >= paper.top1_all + 0.25
     assert ours.mean_rank_all < paper.mean_rank_all
+
+
+def test_fast_path_equals_the_literal_mmm(default_model: EmotionModel) -> None:
+    # The sparse fast path must give exactly the subspace computation in the space.
+    assert isinstance(default_model, DefaultModel)
+    score = default_model.score
+    words = ["joy", "merry", "sorrow", "dark", "table", "terrifying", "kitchen", "laugh"]
+    rng = random.Random(7)
+    for _ in range(40):
+        chosen = rng.sample(words, rng.randint(1, 4))
+        terms = [Term(w, rng.choice([1.0, -1.0, 1.5, 0.5])) for w in chosen]
+        fast = score(terms).signed
+        literal = score(terms, fast=False).signed
+        assert fast == pytest.approx(literal, abs=1e-9)
