@@ -129,9 +129,13 @@ def report(args: argparse.Namespace) -> dict[str, Any]:
         "build_measured": measured,
         **_measure(lambda: load_paper_model(progress=False), contexts),
     }
-    default = load_model("default", progress=False)
-    if default.name != paper.name:  # the default model has landed: measure it too
-        out["default_model"] = _measure(lambda: load_model("default", progress=False), contexts)
+    # ``paper_only`` (not a command-line flag) lets tests skip building the default space.
+    if not getattr(args, "paper_only", False):
+        default = load_model("default", progress=False)
+        if default.name != paper.name:  # the default model has landed: measure it too
+            out["default_model"] = _measure(
+                lambda: load_model("default", progress=False), contexts
+            )
     out["load_average"] = [round(x, 2) for x in os.getloadavg()]
     out["targets"] = {"load_seconds": 1.0, "contexts_per_second": 2000, "memory_mb": 150}
     return out
