@@ -135,13 +135,14 @@ def test_space_build_and_info_on_another_source(tiny_wordnet_dir, tmp_path, monk
                                                 capsys) -> None:
     monkeypatch.setenv("KANSEI_CACHE_DIR", str(tmp_path / "cache"))
     source = str(tiny_wordnet_dir)
-    assert main(["space", "build", "--no-progress", "--source", source]) == 0
+    build = ["space", "build", "--no-progress", "--mode", "paper", "--source", source]
+    assert main(build) == 0
     assert "built in" in capsys.readouterr().out
-    assert main(["space", "build", "--no-progress", "--source", source]) == 0
+    assert main(build) == 0
     assert "already cached" in capsys.readouterr().out
-    assert main(["space", "build", "--no-progress", "--force", "--source", source]) == 0
+    assert main([*build, "--force"]) == 0
     assert "built in" in capsys.readouterr().out
-    assert main(["space", "info", "--source", source]) == 0
+    assert main(["space", "info", "--mode", "paper", "--source", source]) == 0
     out = capsys.readouterr().out
     assert "headwords" in out and str(tiny_wordnet_dir) in out
     assert main(["emotions", "--json", "--source", source, "--mode", "paper", "joy"]) == 0
