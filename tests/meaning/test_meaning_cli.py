@@ -233,3 +233,16 @@ def test_record_schema_rejects_malformed_records() -> None:
     for bad in (missing, both, negative):
         with pytest.raises(jsonschema.ValidationError):
             jsonschema.validate(bad, RECORD_SCHEMA)
+
+
+def test_batch_empty_input_crlf_and_bom(paper_model, tmp_path, capsys) -> None:
+    empty = tmp_path / "empty.txt"
+    empty.write_bytes(b"")
+    assert main(["emotions", "--mode", "paper", "--batch", str(empty)]) == 0
+    assert capsys.readouterr().out == ""
+    windows = tmp_path / "windows.txt"
+    windows.write_bytes(b"\xef\xbb\xbfjoy merry\r\nsad\r\n")
+    assert main(["emotions", "--mode", "paper", "--batch", str(windows)]) == 0
+    records = [json.loads(line) for line in capsys.readouterr().out.splitlines()]
+    assert [r["context"] for r in records] == ["joy merry", "sad"]
+    assert [r["words"] for r in records] == [["joy", "merry"], ["sad"]]
