@@ -68,6 +68,9 @@ class DensifyParams:
     #: Sense weighting: a headword's n-th sense (per part of speech, WordNet's frequency
     #: order) weighs ``n ** -sense_decay``; 0 weighs all senses alike.
     sense_decay: float = 0.0
+    #: Weight of the basic words of a synset's quoted usage examples (0: definitions only,
+    #: as the paper).
+    examples: float = 0.0
 
     def to_dict(self) -> dict[str, Any]:
         return {
@@ -76,11 +79,17 @@ class DensifyParams:
             "expand": self.expand,
             "expand_k": self.expand_k,
             "sense_decay": self.sense_decay,
+            "examples": self.examples,
         }
 
 
 def synset_matrix(
-    wordnet: WordNet, vocabulary: Vocabulary, synset_ids: Sequence[str], *, progress: bool = False
+    wordnet: WordNet,
+    vocabulary: Vocabulary,
+    synset_ids: Sequence[str],
+    *,
+    progress: bool = False,
+    examples: float = 0.0,
 ) -> sparse.csr_matrix:
     """``S``: each synset's definition row (paper rule) plus its own basic-word lemmas."""
     memo: dict[str, str | None] = {}
@@ -97,6 +106,11 @@ def synset_matrix(
                           leave=False):
         synset = wordnet.synsets[synset_id]
         row = gloss_row(gloss_tokens(synset.definition), vocabulary, lemma_of)
+        if examples and synset.examples:
+            used = gloss_row(gloss_tokens(" ; ".join(synset.examples)), vocabulary, lemma_of)
+            for column, value in used.items():
+                if column not in row:
+                    row[column] = examples * value
         for lemma in synset.lemmas:
             column = vocabulary.get(lemma)
             if column is not None:
@@ -164,7 +178,8 @@ def densified_matrix(
     """The raw (not yet column-normalised) densified M for ``headwords``."""
     synset_ids = list(wordnet.synsets)
     position = {synset_id: i for i, synset_id in enumerate(synset_ids)}
-    own = synset_matrix(wordnet, vocabulary, synset_ids, progress=progress)
+    own = synset_matrix(wordnet, vocabulary, synset_ids, progress=progress,
+                        examples=params.examples)
     if tick:
         tick("relations")
     related = relation_matrix(wordnet, synset_ids, params.relations)
