@@ -108,9 +108,9 @@ def synset_matrix(
         row = gloss_row(gloss_tokens(synset.definition), vocabulary, lemma_of)
         if examples and synset.examples:
             used = gloss_row(gloss_tokens(" ; ".join(synset.examples)), vocabulary, lemma_of)
-            for column, value in used.items():
-                if column not in row:
-                    row[column] = examples * value
+            for used_column, value in used.items():
+                if used_column not in row:
+                    row[used_column] = examples * value
         for lemma in synset.lemmas:
             column = vocabulary.get(lemma)
             if column is not None:
