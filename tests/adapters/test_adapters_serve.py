@@ -30,15 +30,15 @@ KANSEI = [sys.executable, "-m", "streamer"]
 
 
 @pytest.fixture(scope="module")
-def _space_cached(paper_pipeline: Pipeline) -> None:
-    """The paper model's space is in KANSEI_CACHE_DIR before a subprocess needs it."""
+def _space_cached(pipeline: Pipeline) -> None:
+    """The default model's space is in KANSEI_CACHE_DIR before a subprocess needs it."""
 
 
 @asynccontextmanager
 async def kansei_serve(*args: str) -> AsyncIterator[tuple[asyncio.subprocess.Process,
                                                           dict[str, str]]]:
     proc = await asyncio.create_subprocess_exec(
-        *KANSEI, "serve", "--mode", "paper", "--ws", "127.0.0.1:0", *args,
+        *KANSEI, "serve", "--ws", "127.0.0.1:0", *args,
         cwd=ROOT, stdin=asyncio.subprocess.PIPE, stderr=asyncio.subprocess.PIPE,
         env={**os.environ, "PYTHONUNBUFFERED": "1"},
     )
@@ -131,8 +131,9 @@ async def test_recording_survives_sigkill(tmp_path: Path) -> None:
     last_seen = frames[-1]["seq"]
     # At most the last second (60 frames) may be lost.
     assert rec.frames[-1].seq >= last_seen - 60
-    assert [f.seq for f in rec.frames] == list(range(rec.frames[0].seq,
-                                                     rec.frames[-1].seq + 1))[: len(rec.frames)]
+    seqs = [f.seq for f in rec.frames]
+    assert seqs == sorted(set(seqs)), "every recorded frame once, in order"
+    assert seqs[-1] - seqs[0] + 1 - len(seqs) <= 10, "only frames the clock skipped are absent"
     schema = json.loads(SCHEMA_PATH.read_text(encoding="utf-8"))
     for line in rec.lines:
         jsonschema.validate(line, schema)

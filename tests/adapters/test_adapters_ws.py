@@ -56,9 +56,9 @@ def _of(msgs: list[dict[str, Any]], kind: str) -> list[dict[str, Any]]:
 
 @pytest.mark.parametrize("strategy", ["broadcast", "tasks"])
 async def test_client_gets_hello_then_frames_at_the_configured_rate(
-    paper_pipeline: Pipeline, strategy: str
+    pipeline: Pipeline, strategy: str
 ) -> None:
-    async with running(paper_pipeline, strategy=strategy) as (_, server), \
+    async with running(pipeline, strategy=strategy) as (_, server), \
             connect(server.ws_url) as ws:
         hello = json.loads(await ws.recv())
         assert hello["type"] == "hello" and hello["fps"] == 60
@@ -74,8 +74,8 @@ async def test_client_gets_hello_then_frames_at_the_configured_rate(
                                           "sadness"}
 
 
-async def test_text_changes_the_face_and_is_analysed(paper_pipeline: Pipeline) -> None:
-    async with running(paper_pipeline) as (_, server), connect(server.ws_url) as ws:
+async def test_text_changes_the_face_and_is_analysed(pipeline: Pipeline) -> None:
+    async with running(pipeline) as (_, server), connect(server.ws_url) as ws:
         await ws.recv()
         await ws.send(json.dumps({"type": "text", "text": "so happy"}))
         msgs = await _frames(ws, 0.8)
@@ -91,8 +91,8 @@ async def test_text_changes_the_face_and_is_analysed(paper_pipeline: Pipeline) -
     assert reacting[-1]["emotions"]["happiness"] == pytest.approx(share, abs=0.01)
 
 
-async def test_unknown_words_are_analysed_without_a_face_change(paper_pipeline: Pipeline) -> None:
-    async with running(paper_pipeline) as (_, server), connect(server.ws_url) as ws:
+async def test_unknown_words_are_analysed_without_a_face_change(pipeline: Pipeline) -> None:
+    async with running(pipeline) as (_, server), connect(server.ws_url) as ws:
         await ws.recv()
         await ws.send(json.dumps({"type": "text", "text": "qwxz zzyzx"}))
         msgs = await _frames(ws, 0.5)
@@ -101,14 +101,14 @@ async def test_unknown_words_are_analysed_without_a_face_change(paper_pipeline: 
     assert max(_of(msgs, "frame")[-1]["au"][a] for a in ("AU06", "AU12", "AU15")) <= 0.05
 
 
-async def test_garbage_gets_errors_and_the_clock_keeps_ticking(paper_pipeline: Pipeline) -> None:
+async def test_garbage_gets_errors_and_the_clock_keeps_ticking(pipeline: Pipeline) -> None:
     garbage: list[str | bytes] = [
         "{not json", "[]", '{"type": "dance"}', '{"type": "text", "text": 42}',
         '{"type": "text", "text": "hi", "intensity": -3}', b"\x00\x01binary",
         '{"type": "params", "k": -1}', '{"type": "params", "beta": 2}', "x" * 10_000,
         json.dumps({"type": "text", "text": "word " * 3000}),
     ]
-    async with running(paper_pipeline, max_message_bytes=32_768) as (_engine, server), \
+    async with running(pipeline, max_message_bytes=32_768) as (_engine, server), \
             connect(server.ws_url) as watcher, connect(server.ws_url) as sender:
         await watcher.recv()
         await sender.recv()
@@ -127,9 +127,9 @@ async def test_garbage_gets_errors_and_the_clock_keeps_ticking(paper_pipeline: P
 
 
 async def test_oversized_and_invalid_utf8_messages_close_only_that_client(
-    paper_pipeline: Pipeline,
+    pipeline: Pipeline,
 ) -> None:
-    async with running(paper_pipeline, max_message_bytes=1024) as (_, server), \
+    async with running(pipeline, max_message_bytes=1024) as (_, server), \
             connect(server.ws_url) as other:
         await other.recv()
         async with connect(server.ws_url) as big:
@@ -149,8 +149,8 @@ async def test_oversized_and_invalid_utf8_messages_close_only_that_client(
         assert len(_of(await _frames(other, 0.3), "frame")) >= 12
 
 
-async def test_flood_is_coalesced_per_client(paper_pipeline: Pipeline) -> None:
-    async with running(paper_pipeline) as (_engine, server), connect(server.ws_url) as ws:
+async def test_flood_is_coalesced_per_client(pipeline: Pipeline) -> None:
+    async with running(pipeline) as (_engine, server), connect(server.ws_url) as ws:
         await ws.recv()
         for i in range(200):
             await ws.send(json.dumps({"type": "text", "text": f"happy {i}"}))
@@ -159,8 +159,8 @@ async def test_flood_is_coalesced_per_client(paper_pipeline: Pipeline) -> None:
     assert analyses[-1]["text"] == "happy 199", "the newest text wins"
 
 
-async def test_params_message_changes_later_analyses(paper_pipeline: Pipeline) -> None:
-    async with running(paper_pipeline) as (_, server), connect(server.ws_url) as ws:
+async def test_params_message_changes_later_analyses(pipeline: Pipeline) -> None:
+    async with running(pipeline) as (_, server), connect(server.ws_url) as ws:
         await ws.recv()
         await ws.send(json.dumps({"type": "params", "k": 4, "removal": "none"}))
         [params] = _of(await _frames(ws, 0.3), "params")
@@ -173,9 +173,9 @@ async def test_params_message_changes_later_analyses(paper_pipeline: Pipeline) -
 
 
 async def test_foreign_origins_are_refused_own_and_allowed_ones_accepted(
-    paper_pipeline: Pipeline,
+    pipeline: Pipeline,
 ) -> None:
-    async with running(paper_pipeline, allow_origins=("https://studio.example",)) as (_, s):
+    async with running(pipeline, allow_origins=("https://studio.example",)) as (_, s):
         with pytest.raises(InvalidStatus) as info:
             async with connect(s.ws_url, origin="https://evil.example"):  # type: ignore[arg-type]
                 pass
@@ -200,8 +200,8 @@ def _raw_get(port: int, path: str) -> bytes:
         return sock.recv(200)
 
 
-async def test_http_serves_the_viewer_files_and_nothing_else(paper_pipeline: Pipeline) -> None:
-    async with running(paper_pipeline) as (_, server):
+async def test_http_serves_the_viewer_files_and_nothing_else(pipeline: Pipeline) -> None:
+    async with running(pipeline) as (_, server):
         status, kind, body = await asyncio.to_thread(_get, server.http_url)
         assert status == 200 and kind.startswith("text/html") and b"<" in body
         status, kind, _ = await asyncio.to_thread(_get, server.http_url + "viewer.js")
@@ -216,8 +216,8 @@ async def test_http_serves_the_viewer_files_and_nothing_else(paper_pipeline: Pip
             assert head.startswith(b"HTTP/1.1 404"), (path, head)
 
 
-async def test_a_stalled_client_does_not_slow_the_others(paper_pipeline: Pipeline) -> None:
-    async with running(paper_pipeline, max_buffer_bytes=4096,
+async def test_a_stalled_client_does_not_slow_the_others(pipeline: Pipeline) -> None:
+    async with running(pipeline, max_buffer_bytes=4096,
                        socket_send_buffer=4096) as (engine, server), \
             connect(server.ws_url) as fast:
         await fast.recv()
@@ -236,8 +236,8 @@ async def test_a_stalled_client_does_not_slow_the_others(paper_pipeline: Pipelin
     assert ticks >= 100 and engine.skipped <= 10
 
 
-async def test_vanished_clients_are_cleaned_up(paper_pipeline: Pipeline) -> None:
-    async with running(paper_pipeline) as (_, server):
+async def test_vanished_clients_are_cleaned_up(pipeline: Pipeline) -> None:
+    async with running(pipeline) as (_, server):
         clients = [await connect(server.ws_url) for _ in range(5)]
         for ws in clients:
             await ws.recv()
