@@ -34,6 +34,7 @@ Parsing all four data files takes a few seconds; callers cache what they derive 
 
 from __future__ import annotations
 
+import gc
 import os
 import re
 import weakref
@@ -204,27 +205,25 @@ def parse_data_line(line: str) -> Synset:
         offset, lexname, pos = fields[0], int(fields[1]), fields[2]
         word_count = int(fields[3], 16)
         cursor = 4
-        lemmas: list[str] = []
-        for _ in range(word_count):
-            word = fields[cursor]
-            if pos in ("a", _SATELLITE):
-                word = _ADJ_MARKER.sub("", word)
-            lemmas.append(word.lower())
-            cursor += 2  # word, lex_id
+        words = fields[cursor : cursor + 2 * word_count : 2]  # word, lex_id pairs
+        if pos in ("a", _SATELLITE):
+            words = [_ADJ_MARKER.sub("", w) if w.endswith(")") else w for w in words]
+        lemmas = [word.lower() for word in words]
+        cursor += 2 * word_count
         pointer_count = int(fields[cursor])
         cursor += 1
-        pointers: list[Pointer] = []
-        for _ in range(pointer_count):
-            symbol, target, target_pos, numbers = fields[cursor : cursor + 4]
-            pointers.append(
-                Pointer(
-                    symbol=symbol,
-                    target=_synset_id(target, target_pos),
-                    source_word=int(numbers[:2], 16),
-                    target_word=int(numbers[2:], 16),
-                )
+        # Positional construction: this loop builds ~380,000 pointers per parse.
+        pointers = [
+            Pointer(
+                fields[i],
+                _synset_id(fields[i + 1], fields[i + 2]),
+                int(fields[i + 3][:2], 16),
+                int(fields[i + 3][2:], 16),
             )
-            cursor += 4
+            for i in range(cursor, cursor + 4 * pointer_count, 4)
+        ]
+        if len(pointers) != pointer_count or len(lemmas) != word_count:
+            raise IndexError("record shorter than its counts")
     except (IndexError, ValueError) as exc:
         raise DictionaryError(f"malformed WordNet data line: {line[:80]!r}") from exc
     return Synset(
@@ -524,6 +523,18 @@ def load_wordnet(source: Path | str | None = None) -> WordNet:
 
 
 def _parse(directory: Path) -> WordNet:
+    # The parse allocates millions of long-lived objects and no cycles; the cyclic
+    # collector would rescan them again and again (a third of the parse time).
+    collecting = gc.isenabled()
+    gc.disable()
+    try:
+        return _parse_files(directory)
+    finally:
+        if collecting:
+            gc.enable()
+
+
+def _parse_files(directory: Path) -> WordNet:
     synsets: dict[str, Synset] = {}
     try:
         for name in DATA_FILES:
