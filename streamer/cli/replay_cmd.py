@@ -46,10 +46,10 @@ def run(args: argparse.Namespace) -> int:
 
 
 async def _replay(args: argparse.Namespace, recording: Any) -> None:
+    from adapters.ws_server import WebSocketServer, WsConfig
+
     outputs: list[Output] = []
     if args.ws is not None:
-        from adapters.ws_server import WebSocketServer, WsConfig
-
         endpoint = Endpoint.parse(args.ws, "--ws")
         if not endpoint.is_loopback and not args.allow_remote:
             raise ConfigError(f"--ws {endpoint} is not loopback; pass --allow-remote")
@@ -71,9 +71,8 @@ async def _replay(args: argparse.Namespace, recording: Any) -> None:
         for output in outputs:
             await output.start(recording.info)
             started.append(output)
-            url = getattr(output, "ws_url", None)
-            if url is not None:
-                print(f"kansei: listening: {url}  {output.http_url}",  # type: ignore[attr-defined]
+            if isinstance(output, WebSocketServer):
+                print(f"kansei: listening: {output.ws_url}  {output.http_url}",
                       file=sys.stderr, flush=True)
         for sig in (signal.SIGINT, signal.SIGTERM):
             loop.add_signal_handler(sig, player.stop)

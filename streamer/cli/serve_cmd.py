@@ -143,6 +143,8 @@ async def serve(settings: ServeSettings, analyser: Analyser, *,
         from adapters.stdin_in import StdinInput
 
         inputs.append(StdinInput(stdin))
+    # Touch the model once so the first real text does not pay for cold caches in a tick.
+    analyser.analyse("hello")
     preview: Any = None
     started: list[Output] = []
     started_inputs: list[Input] = []

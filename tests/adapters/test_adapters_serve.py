@@ -65,6 +65,13 @@ async def kansei_serve(*args: str) -> AsyncIterator[tuple[asyncio.subprocess.Pro
             await proc.wait()
 
 
+def _fetch(url: str) -> bytes:
+    import urllib.request
+
+    with urllib.request.urlopen(url, timeout=10) as resp:
+        return bytes(resp.read())
+
+
 def _ws_url(said: dict[str, str]) -> str:
     pattern = r"(ws://127\.0\.0\.1:(\d+)/ws)\s+http://127\.0\.0\.1:(\d+)/"
     match = re.match(pattern, said["listening"])
@@ -88,8 +95,12 @@ async def _frames_for(ws: Any, seconds: float) -> list[dict[str, Any]]:
 async def test_serve_reacts_to_all_inputs_and_stops_cleanly_on_sigterm(tmp_path: Path) -> None:
     record = tmp_path / "session.jsonl"
     async with kansei_serve("--record", str(record), "--stdin", "--osc-in", "127.0.0.1:0",
-                            "--fps", "50") as (proc, said):
+                            "--fps", "50", "--preview", "127.0.0.1:0") as (proc, said):
         url = _ws_url(said)
+        preview = said["preview"]
+        assert re.fullmatch(r"http://127\.0\.0\.1:[1-9]\d*/preview\.mjpg", preview), preview
+        jpeg = await asyncio.to_thread(_fetch, preview.replace(".mjpg", ".jpg"))
+        assert jpeg.startswith(b"\xff\xd8"), "the preview wired to the engine serves JPEGs"
         osc_port = int(said["osc in"].split()[0].rsplit(":", 1)[1])
         async with connect(url) as ws:
             hello = json.loads(await ws.recv())
