@@ -100,14 +100,15 @@ def test_scores_almost_every_single_word_lemma(
 def test_held_out_wordnet_split_regression_guard(
     default_model: EmotionModel, paper_model: EmotionModel
 ) -> None:
-    # Measured when the model shipped: see the docs. The guard sits well below that level.
+    # Measured when the model shipped: top-1 93.9 %, balanced 95.3 %, paper mode 42.7 % /
+    # 46.7 % on these 213 words. The guard sits below that, to catch regressions only.
     test = bundled_lexicon("test")
     ours = evaluate_model(default_model, test)
     paper = evaluate_model(paper_model, test)
     assert ours.coverage >= 0.98
-    assert ours.top1_all >= 0.70
-    assert ours.balanced_all >= 0.65
-    assert ours.top1_all >= paper.top1_all + 0.25
+    assert ours.top1_all >= 0.85
+    assert ours.balanced_all >= 0.85
+    assert ours.top1_all >= paper.top1_all + 0.35
     assert ours.mean_rank_all < paper.mean_rank_all
 
 
