@@ -8,8 +8,9 @@ correlation per candidate — with four changes, each measured (see the docs):
    (:mod:`streamer.meaning.densify`); the basic vocabulary is A's gloss-frequency one, which
    always contains the core affect words.
 2. **Candidates**: each emotion is a composite item of seed words plus the centroid of the
-   emotion words learned from the licence-clean WordNet-derived training split, minus what
-   all six share (:mod:`streamer.meaning.learn`).
+   emotion words learned from licence-clean training files (:data:`TRAINING`: the
+   WordNet-derived train split, WordNet licence; Empath's train split, MIT), minus what all
+   six share (:mod:`streamer.meaning.learn`).
 3. **Correlation**: signed, ``s_k = Σ_{j∈Λ} G_j ê_kj / (‖G_Λ‖ ‖ê_k‖)`` with
    ``Λ = {j : |G_j| > ε}``. The published η squares the terms and so cannot tell "happy" from
    its opposite; the signed sum can. Dividing by ``‖G_Λ‖`` (the same for all six candidates,
@@ -21,7 +22,12 @@ correlation per candidate — with four changes, each measured (see the docs):
    values (≈ T·ln 2) — a calm, low face rather than a spurious winner. A negated term
    (weight < 0) flips its vector in the centre, so "not happy" makes happiness ≈ 0.
 
-The space is built once (≈ 30 s) and cached on disk like the paper's space.
+5. **Fast path**: with ε = 0 and a full-rank basis the subspace sum equals a sparse dot
+   product in feature space (Q is orthogonal); :meth:`DefaultModel.score` uses it unless
+   ``fast=False`` (a test checks both agree).
+
+The space is built once (≈ 13 s on an idle 2-core machine) and cached on disk like the
+paper's space (:mod:`streamer.meaning.cache`).
 """
 
 from __future__ import annotations

@@ -9,8 +9,10 @@ the mean of the six items is subtracted: what all emotion words share ("feeling"
 "emotion", "state") says nothing about *which* emotion, and removing it is what lets a
 neutral word correlate near zero with every emotion.
 
-Training words must be licence-clean: the default model learns only from the bundled
-WordNet-derived ``train`` split (:mod:`streamer.meaning.items`).
+Training words must be licence-clean: the default model learns from the bundled
+WordNet-derived ``train`` split (:mod:`streamer.meaning.items`, WordNet licence) and the
+``train`` split of Empath's emotion categories (``data/empath_train.tsv``, MIT). A ridge map
+(:func:`ridge_items`) was measured too and is off by default (no dev gain).
 """
 
 from __future__ import annotations
