@@ -1,7 +1,7 @@
 """``kansei bench``: measured figures as JSON (never asserted in tests).
 
-Each report lives beside the code it measures and returns a JSON-ready dict:
-``streamer.meaning.bench.report(args)``, ``streamer.text.bench.report(args)`` and ``streamer.engine.bench.report(args)``.
+Each report lives beside the code it measures and returns a JSON-ready dict; see
+:data:`REPORTS` for the module of each.
 """
 
 from __future__ import annotations
