@@ -242,6 +242,8 @@ def confusion_image(evaluation: Evaluation, cell: int = 64) -> np.ndarray:
         f"  coverage {100 * evaluation.coverage:.1f}%  (over all)"
     )
     cv2.putText(image, subtitle, (margin, 50), font, 0.45, (60, 60, 60), 1, cv2.LINE_AA)
+    cv2.putText(image, "rows: true emotion   columns: predicted", (margin, 72), font, 0.42,
+                (90, 90, 90), 1, cv2.LINE_AA)
     for i, t in enumerate(EMOTIONS):
         total = max(1, evaluation.support[t])
         y0 = label_h + i * cell
