@@ -11,7 +11,8 @@ see :func:`streamer.vocab.canonical_emotion`). A malformed line (no tab, an empt
 unknown emotion) raises :class:`~streamer.errors.LexiconError` naming the file and line:
 silently dropping lines would make an evaluation figure mean something else than its
 file says. A word listed twice with the same emotion is kept once; listed with two different
-emotions it is an error too (a six-way top-1 needs one true answer).
+emotions it is an error too (a six-way top-1 needs one true answer), and so is a file with
+no entries at all. A leading UTF-8 byte-order mark and CRLF line ends are accepted.
 
 Bundled, licence-clean lexicons (derived from WordNet 3.0 alone; see :mod:`streamer.meaning.items`)
 live in ``streamer/meaning/data/wordnet_emotions_{train,dev,test}.tsv``.
@@ -80,6 +81,7 @@ def parse_lexicon(text: str, name: str = "<lexicon>") -> Lexicon:
     """Parse lexicon text; see the module docstring for the format and the errors."""
     entries: list[LexiconEntry] = []
     seen: dict[str, str] = {}
+    text = text.removeprefix("\ufeff")  # a UTF-8 byte-order mark from some editors
     for number, raw in enumerate(text.splitlines(), start=1):
         line = raw.strip()
         if not line or line.startswith("#"):
@@ -106,6 +108,8 @@ def parse_lexicon(text: str, name: str = "<lexicon>") -> Lexicon:
             continue
         seen[word] = emotion
         entries.append(LexiconEntry(word, emotion))
+    if not entries:
+        raise LexiconError(f"{name}: no 'word<TAB>emotion' lines")
     return Lexicon(tuple(entries), name)
 
 

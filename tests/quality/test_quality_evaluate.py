@@ -116,11 +116,17 @@ def test_parse_aliases_comments_duplicates() -> None:
         ("ok\tfear\nword\tboredom\n", ":2: unknown emotion 'boredom'"),
         ("\tfear\n", ":1: empty word"),
         ("w\tfear\nw\tanger\n", ":2: 'w' labelled anger here but fear earlier"),
+        ("# only a comment\n\n", "no 'word<TAB>emotion' lines"),
     ],
 )
 def test_parse_errors_name_the_line(text: str, message: str) -> None:
     with pytest.raises(LexiconError, match=message.replace("(", r"\(")):
         parse_lexicon(text, "f.tsv")
+
+
+def test_bom_and_crlf_are_accepted() -> None:
+    lexicon = parse_lexicon("\ufeffglee\tjoy\r\ndread\tfear\r\n")
+    assert lexicon.words == ("glee", "dread")
 
 
 def test_read_errors(tmp_path: Path) -> None:
