@@ -52,3 +52,19 @@ def test_bad_lexicon_is_one_line_error(tmp_path: Path, capsys: pytest.CaptureFix
     assert err.startswith("kansei: error:") and "bad.tsv:2" in err
     assert main(["evaluate", "bundled:nope"]) == 1
     assert "unknown bundled lexicon" in capsys.readouterr().err
+
+
+def test_default_model_on_another_dictionary(
+    tiny_wordnet_dir: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str],
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    # The default model is built from whatever dictionary --source names (here eight
+    # hand-written synsets; the WordNet 3.0 roots are simply absent).
+    monkeypatch.setenv("KANSEI_CACHE_DIR", str(tmp_path / "cache"))
+    lexicon = tmp_path / "tiny.tsv"
+    lexicon.write_text("joy\thappiness\nwonder\tsurprise\nnope\tfear\n")
+    code = main(["evaluate", str(lexicon), "--json", "--source", str(tiny_wordnet_dir)])
+    assert code == 0
+    record = json.loads(capsys.readouterr().out)
+    assert record["n"] == 3 and record["n_scored"] == 2
+    assert record["confusion"]["counts"]["fear"]["unscored"] == 1
