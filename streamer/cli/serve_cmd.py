@@ -146,6 +146,7 @@ async def serve(settings: ServeSettings, analyser: Analyser, *,
     # Touch the model once so the first real text does not pay for cold caches in a tick.
     analyser.analyse("hello")
     preview: Any = None
+    running = False
     started: list[Output] = []
     started_inputs: list[Input] = []
     loop = asyncio.get_running_loop()
@@ -170,6 +171,7 @@ async def serve(settings: ServeSettings, analyser: Analyser, *,
             _describe_output(output)
         for sig in (signal.SIGINT, signal.SIGTERM):
             loop.add_signal_handler(sig, engine.stop)
+        running = True
         await engine.run()
     finally:
         for sig in (signal.SIGINT, signal.SIGTERM):
@@ -180,7 +182,8 @@ async def serve(settings: ServeSettings, analyser: Analyser, *,
             await preview.close()
         for output in reversed(started):
             await output.close()
-        _say(f"stopped after {engine.frame_count} frames ({engine.skipped} skipped)")
+        if running:
+            _say(f"stopped after {engine.frame_count} frames ({engine.skipped} skipped)")
 
 
 def _describe_input(source: Input) -> None:
