@@ -17,7 +17,7 @@ import sys
 from pathlib import Path
 from typing import Any, TextIO
 
-from streamer.engine.engine import Analyser, Engine
+from streamer.engine.engine import Analyser, Engine, settle_heap
 from streamer.engine.ports import Input, Output
 from streamer.engine.ratelimit import RateConfig
 from streamer.engine.settings import DEFAULT_PREVIEW, Endpoint, ServeSettings, load_toml
@@ -145,6 +145,7 @@ async def serve(settings: ServeSettings, analyser: Analyser, *,
         inputs.append(StdinInput(stdin))
     # Touch the model once so the first real text does not pay for cold caches in a tick.
     analyser.analyse("hello")
+    settle_heap()
     preview: Any = None
     running = False
     started: list[Output] = []

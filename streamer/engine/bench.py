@@ -20,6 +20,7 @@ from collections.abc import Coroutine
 from typing import Any
 
 from streamer.engine.bench_client import FRAME_MARKER, raise_nofile
+from streamer.engine.engine import settle_heap
 
 __all__ = ["report"]
 
@@ -198,6 +199,8 @@ def _progress(what: str) -> None:
 async def _report(quick: bool) -> dict[str, Any]:
     raise_nofile(4096)
     analyser, mode = _analyser()
+    analyser.analyse("hello")
+    settle_heap()  # as kansei serve does
     idle = 3.0 if quick else 10.0
     load = 2.5 if quick else 6.0
     out: dict[str, Any] = {"mode": mode}

@@ -10,6 +10,7 @@ hand it to every :class:`~streamer.engine.ports.Output`. Text is analysed when i
 from __future__ import annotations
 
 import dataclasses
+import gc
 import logging
 import math
 from collections import deque
@@ -25,9 +26,19 @@ from streamer.engine.ports import EngineInfo, Output
 from streamer.engine.ratelimit import Coalescer, RateConfig
 from streamer.errors import KanseiError, ProtocolError
 
-__all__ = ["Analyser", "Engine", "Expression"]
+__all__ = ["Analyser", "Engine", "Expression", "settle_heap"]
 
 log = logging.getLogger(__name__)
+
+
+def settle_heap() -> None:
+    """Collect once, then freeze every object alive (the loaded model) out of the collector.
+
+    A full collection over the model's objects costs ~50 ms here — three frames — and would
+    otherwise happen at a random tick; frozen, later collections only walk new objects.
+    """
+    gc.collect()
+    gc.freeze()
 
 
 class Expression(ExpressionLike, Protocol):
