@@ -98,6 +98,11 @@ def register(subparsers: Any) -> None:
         default="default",
         help="meaning model: default (shipped) or paper (faithful MMM)",
     )
+    p.add_argument(
+        "--transparent",
+        action="store_true",
+        help="still only: the face on a transparent background (PNG/WebP with alpha)",
+    )
     p.add_argument("--codec", metavar="FOURCC", help="override the video codec (e.g. MJPG)")
     p.add_argument("--face-model", type=Path, metavar="JSON", help="another face model file")
     p.add_argument(
@@ -137,6 +142,7 @@ def run(args: argparse.Namespace) -> int:
         labels=args.labels,
         codec=args.codec,
         supersample=args.supersample,
+        transparent=args.transparent,
     )
     if args.au is not None:
         target = Target.make(parse_au_spec(args.au))

@@ -22,7 +22,15 @@ from streamer.face.geometry import sample_curve
 from streamer.face.model import FaceModel, Shape, default_model
 from streamer.vocab import EMOTIONS
 
-__all__ = ["CIRCLE_SEGMENTS", "MAX_SIZE", "Transform", "hex_to_bgr", "render_face", "shape_outline"]
+__all__ = [
+    "CIRCLE_SEGMENTS",
+    "MAX_SIZE",
+    "Transform",
+    "hex_to_bgr",
+    "render_face",
+    "render_face_bgra",
+    "shape_outline",
+]
 
 Image = npt.NDArray[np.uint8]
 FloatArray = npt.NDArray[np.float64]
@@ -116,6 +124,32 @@ def render_face(
     if labels:
         _draw_labels(canvas, labels)
     return canvas
+
+
+def render_face_bgra(
+    au: Mapping[str, Any],
+    size: tuple[int, int] = (512, 512),
+    *,
+    model: FaceModel | None = None,
+    supersample: int = 2,
+    labels: Mapping[str, float] | None = None,
+) -> Image:
+    """The face on a transparent background: BGRA with straight (unpremultiplied) alpha.
+
+    Rendered once over black and once over white; per pixel the difference between the two
+    is exactly the background's share, so anti-aliased edges and translucent overlays get
+    the right partial alpha.
+    """
+    kwargs: dict[str, Any] = {"model": model, "supersample": supersample, "labels": labels}
+    black = render_face(au, size, background=(0, 0, 0), **kwargs).astype(np.float32)
+    white = render_face(au, size, background=(255, 255, 255), **kwargs).astype(np.float32)
+    alpha = np.clip(255.0 - (white - black).mean(axis=2), 0.0, 255.0)
+    safe = np.maximum(alpha, 1.0)[:, :, None]
+    colour = np.clip(black * 255.0 / safe, 0.0, 255.0)
+    out = np.empty((size[1], size[0], 4), dtype=np.uint8)
+    out[:, :, :3] = np.round(colour).astype(np.uint8)
+    out[:, :, 3] = np.round(alpha).astype(np.uint8)
+    return out
 
 
 def _thickness(width_px: float) -> int:

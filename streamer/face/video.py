@@ -21,9 +21,10 @@ import cv2
 from streamer.animation import AnimationConfig, AnimationState, Animator, Target
 from streamer.errors import ConfigError, RecordingError
 from streamer.face.model import FaceModel
-from streamer.face.render import render_face
+from streamer.face.render import render_face, render_face_bgra
 
 __all__ = [
+    "ALPHA_SUFFIXES",
     "CODECS",
     "IMAGE_SUFFIXES",
     "ClipSpec",
@@ -35,6 +36,7 @@ __all__ = [
 #: Default FourCC per video container (both are in the pip wheel's FFmpeg build).
 CODECS: Final[Mapping[str, str]] = {".mp4": "mp4v", ".avi": "MJPG"}
 IMAGE_SUFFIXES: Final[frozenset[str]] = frozenset({".png", ".jpg", ".jpeg", ".bmp", ".webp"})
+ALPHA_SUFFIXES: Final[frozenset[str]] = frozenset({".png", ".webp"})
 #: Seconds of idle face after the last event has ended.
 DEFAULT_TAIL: Final[float] = 0.5
 MAX_CLIP_SECONDS: Final[float] = 600.0
@@ -47,6 +49,7 @@ class ClipSpec:
     labels: bool = False
     codec: str | None = None  # FourCC; None = CODECS[suffix]
     supersample: int = 2
+    transparent: bool = False  # stills only: BGRA PNG/WebP with the face on alpha
 
 
 def clip_states(
@@ -79,13 +82,15 @@ def write_still(
         raise ConfigError(
             f"{out}: unknown image type (use one of {', '.join(sorted(IMAGE_SUFFIXES))})"
         )
-    image = render_face(
-        au,
-        spec.size,
-        model=model,
-        supersample=spec.supersample,
-        labels=emotions if spec.labels else None,
-    )
+    labels = emotions if spec.labels else None
+    if spec.transparent:
+        if out.suffix.lower() not in ALPHA_SUFFIXES:
+            raise ConfigError(f"{out}: a transparent still needs .png or .webp")
+        image = render_face_bgra(
+            au, spec.size, model=model, supersample=spec.supersample, labels=labels
+        )
+    else:
+        image = render_face(au, spec.size, model=model, supersample=spec.supersample, labels=labels)
     try:
         ok = cv2.imwrite(str(out), image)
     except cv2.error as exc:
@@ -105,6 +110,8 @@ def write_clip(
     """Encode animator states as a video; returns the number of frames written."""
     out = Path(path)
     suffix = out.suffix.lower()
+    if spec.transparent:
+        raise ConfigError("mp4v and MJPG have no alpha channel: --transparent is for .png stills")
     codec = spec.codec or CODECS.get(suffix)
     if codec is None:
         raise ConfigError(f"{out}: unknown video type (use {' or '.join(CODECS)})")

@@ -123,3 +123,17 @@ def test_labels_draw_the_emotion_mix() -> None:
     d = diff(plain, labelled)
     assert d[: SIZE[1] // 2].sum() == 0  # captions stay at the bottom
     assert d[SIZE[1] * 3 // 4 :].sum() > 0
+
+
+def test_transparent_render_composites_back_to_the_opaque_one() -> None:
+    from streamer.face.render import render_face_bgra
+
+    au = {"AU06": 1.0, "AU12": 1.0}
+    bgra = render_face_bgra(au, SIZE, labels={"happiness": 0.8})
+    alpha = bgra[:, :, 3].astype(np.float32)[:, :, None] / 255.0
+    assert bgra[0, 0, 3] == 0 and bgra[SIZE[1] // 2, SIZE[0] // 2, 3] == 255
+    assert ((bgra[:, :, 3] > 0) & (bgra[:, :, 3] < 255)).sum() > 200  # soft edges
+    for bg in ((30, 36, 43), (0, 200, 0)):
+        opaque = render_face(au, SIZE, background=bg, labels={"happiness": 0.8})
+        composite = bgra[:, :, :3] * alpha + np.array(bg, np.float32) * (1 - alpha)
+        assert np.abs(composite - opaque).max() < 6

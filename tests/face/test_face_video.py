@@ -152,3 +152,14 @@ def test_cli_reports_a_broken_face_model(tmp_path: Path) -> None:
     )
     assert result.returncode == 1
     assert "not valid JSON" in result.stderr and "Traceback" not in result.stderr
+
+
+def test_cli_transparent_still(tmp_path: Path) -> None:
+    png = tmp_path / "face.png"
+    result = kansei("render", "--au", "6+12", "--transparent", "-o", str(png), "--size", "96")
+    assert result.returncode == 0, result.stderr
+    image = cv2.imread(str(png), cv2.IMREAD_UNCHANGED)
+    assert image.shape == (96, 96, 4) and image[0, 0, 3] == 0 and image[48, 48, 3] == 255
+    for bad in ("face.mp4", "face.jpg"):
+        result = kansei("render", "--au", "12", "--transparent", "-o", str(tmp_path / bad))
+        assert result.returncode == 1 and "Traceback" not in result.stderr
