@@ -45,8 +45,10 @@ class Expression:
     ``correlations`` (eq. 7), ``mix`` (eq. 8, percent), ``em`` (eq. 9), ``g`` (eq. 17) are
     keyed by :data:`~streamer.vocab.EMOTIONS`; ``au`` (eq. 13) and ``intensity`` (0-1) by
     :data:`~streamer.vocab.AU_NAMES`. ``strength`` is the line's emphasis (1.0 neutral,
-    above 1 intensified or shouted, below 1 softened; in [0, 2]); it is *not* folded into
-    ``intensity`` -- the animator applies it.
+    above 1 intensified or shouted, below 1 softened; in [0, 2]); ``salience`` is how much
+    emotion the model found at all (0 none, 1 clear; :meth:`EmotionModel.salience`). Neither is
+    folded into ``intensity`` (the paper's eq. 8 normalises the level away); :attr:`gain`
+    combines them and the animator scales the face by it.
     """
 
     text: str
@@ -64,6 +66,16 @@ class Expression:
     #: the ε of eq. 9 actually applied (percent; 0 for removal "none").
     epsilon: float = 0.0
     weights: tuple[float, ...] = ()
+    salience: float = 1.0
+
+    @property
+    def gain(self) -> float:
+        """How large the face shows this expression: ``clip(salience x strength, 0, 1)``.
+
+        A line without emotion ("the table is brown") stays calm, "slightly sad" shows less
+        than "sad", and emphasis ("very sad", shouting) brings a weak reading up to full size.
+        """
+        return min(1.0, max(0.0, self.salience * self.strength))
 
     @property
     def emotions(self) -> Mapping[str, float]:
@@ -90,6 +102,8 @@ class Expression:
             "weights": list(self.weights),
             "unknown": list(self.unknown),
             "strength": self.strength,
+            "salience": self.salience,
+            "gain": self.gain,
             "correlations": dict(self.correlations),
             "mix": dict(self.mix),
             "epsilon": self.epsilon,
@@ -159,6 +173,7 @@ class Pipeline:
                 strength=reading.strength,
                 params=self.params,
                 model=self.model.name,
+                salience=0.0,
             )
         correlations = self.model.correlations(reading.terms)
         synthesis = synthesise(correlations, self.params, self.table or default_table())
@@ -177,6 +192,7 @@ class Pipeline:
             model=self.model.name,
             epsilon=synthesis.epsilon,
             weights=tuple(t.weight for t in reading.terms),
+            salience=self.model.salience(synthesis.correlations),
         )
 
 

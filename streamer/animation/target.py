@@ -23,6 +23,8 @@ class ExpressionLike(Protocol):
     def strength(self) -> float: ...
     @property
     def emotions(self) -> Mapping[str, float]: ...
+    @property
+    def gain(self) -> float: ...
 
 
 def _unit(values: Mapping[str, float], names: tuple[str, ...], gain: float) -> Mapping[str, float]:
@@ -60,7 +62,7 @@ class Target:
         """Clamp to [0, 1] and fill every AU / emotion name (missing names are 0)."""
         return cls(
             au=_unit(au, AU_NAMES, gain),
-            emotions=_unit(emotions or {}, EMOTIONS, 1.0),
+            emotions=_unit(emotions or {}, EMOTIONS, gain),
             strength=min(2.0, max(0.0, strength)),
             words=max(0, words),
             chars=max(0, chars),
@@ -70,7 +72,9 @@ class Target:
     def from_expression(cls, expr: ExpressionLike, intensity: float = 1.0) -> Target:
         """The target of a pipeline :class:`~streamer.pipeline.Expression`.
 
-        ``intensity`` (an input's optional gain, e.g. OSC's float argument) scales the AUs.
+        ``intensity`` (an input's optional gain, e.g. OSC's float argument) scales the AUs and
+        the emotion shares, on top of the expression's own :attr:`gain` (salience x emphasis:
+        a line without emotion stays calm, "slightly sad" shows less than "sad").
         """
         text = expr.text
         return cls.make(
@@ -79,7 +83,7 @@ class Target:
             strength=expr.strength,
             words=len(text.split()),
             chars=len(text),
-            gain=intensity,
+            gain=intensity * expr.gain,
         )
 
     @property

@@ -65,6 +65,8 @@ __all__ = [
     "DEFAULT_SPACE",
     "EPSILON",
     "RELATIONS",
+    "SALIENCE_FLOOR",
+    "SALIENCE_SPAN",
     "SPACE_VERSION",
     "TEMPERATURE",
     "TRAINING",
@@ -86,6 +88,14 @@ SPACE_VERSION: Final = 1
 EPSILON: Final = 0.0
 #: Softplus temperature of the non-negative mapping (item 4 of the module docstring).
 TEMPERATURE: Final = 0.05
+#: Salience (how much emotion a context carries): ``sqrt(clip((max c − floor) / span, 0, 1))``.
+#: The floor sits at what unrelated words score (softplus of ≈ 0 is T·ln 2 ≈ 0.035; measured
+#: on 2,258 random WordNet lemmas: median 0.039, 90th percentile 0.053); the span puts the
+#: median word of the WordNet dev split (0.26) at full size. The square root keeps weakly
+#: emotional words visible (dev 25th percentile 0.074 → 0.41) while unrelated ones stay
+#: calm (random 90th percentile → 0.25, median → 0).
+SALIENCE_FLOOR: Final = 0.04
+SALIENCE_SPAN: Final = 0.2
 #: What the emotion items learn from (files in streamer/meaning/data; licences in their
 #: headers): the WordNet-derived train split and the train split of Empath's categories.
 TRAINING: Final[tuple[str, ...]] = ("wordnet_emotions_train.tsv", "empath_train.tsv")
@@ -320,6 +330,12 @@ class DefaultModel:
 
     def correlations(self, terms: Sequence[Term]) -> Mapping[str, float]:
         return self.score(terms).correlations
+
+    def salience(self, correlations: Mapping[str, float]) -> float:
+        """See :data:`SALIENCE_FLOOR`."""
+        top = max(correlations.values(), default=0.0)
+        level = (top - SALIENCE_FLOOR) / SALIENCE_SPAN
+        return float(np.sqrt(min(1.0, max(0.0, level))))
 
     def _fast_signed(
         self, indices: Sequence[int], weights: Sequence[float]

@@ -59,6 +59,14 @@ class EmotionModel(Protocol):
         """
         ...
 
+    def salience(self, correlations: Mapping[str, float]) -> float:
+        """How much emotion ``correlations`` carry, from 0 (none: a calm face) to 1.
+
+        Eq. 8 normalises the correlations to a mix and so throws their level away: without
+        this, "the table is brown" would pull a face as strong as "joy merry" does.
+        """
+        ...
+
 
 def load_model(
     mode: str = "default",

@@ -355,6 +355,11 @@ class PaperModel:
     def correlations(self, terms: Sequence[Term]) -> Mapping[str, float]:
         return self._eta(self._centre(terms))
 
+    def salience(self, correlations: Mapping[str, float]) -> float:
+        """Always 1: the paper shows every context at full size (eq. 8 drops the level),
+        and its sign-blind η has no level that would separate emotion from no emotion."""
+        return 1.0
+
 
 def _exceptions_from(extras: Mapping[str, np.ndarray]) -> dict[str, dict[str, list[str]]]:
     try:

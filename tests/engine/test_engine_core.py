@@ -24,6 +24,7 @@ class _Expr:
     intensity: Mapping[str, float]
     emotions: Mapping[str, float]
     strength: float = 1.0
+    gain: float = 1.0
 
     def to_dict(self) -> dict[str, Any]:
         return {"text": self.text, "intensity": dict(self.intensity)}
