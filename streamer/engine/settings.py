@@ -35,7 +35,6 @@ The file's layout (every key optional; unknown keys are a :class:`ConfigError`):
 from __future__ import annotations
 
 import ipaddress
-import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -43,6 +42,7 @@ from typing import Any, Final
 
 from streamer.animation import AnimationConfig
 from streamer.errors import ConfigError
+from streamer.tomlfile import read_toml
 
 __all__ = ["DEFAULT_PREVIEW", "DEFAULT_WS", "Endpoint", "ServeSettings", "load_toml"]
 
@@ -149,13 +149,7 @@ def _typed(value: Any, kind: type | tuple[type, ...], key: str) -> Any:
 
 def load_toml(path: Path) -> dict[str, Any]:
     """Settings (as keyword arguments of :class:`ServeSettings`) from a TOML file."""
-    try:
-        with path.open("rb") as fh:
-            data = tomllib.load(fh)
-    except OSError as exc:
-        raise ConfigError(f"cannot read config {path}: {exc.strerror or exc}") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"config {path}: {exc}") from None
+    data = read_toml(path, "config")
     unknown = sorted(set(data) - _TOP)
     if unknown:
         raise ConfigError(f"config {path}: unknown key {unknown[0]!r}; "

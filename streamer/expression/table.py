@@ -9,7 +9,6 @@ negative or non-finite values are refused with a :class:`~streamer.errors.Config
 from __future__ import annotations
 
 import math
-import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass
 from functools import cache
@@ -20,6 +19,7 @@ import numpy as np
 import numpy.typing as npt
 
 from streamer.errors import ConfigError
+from streamer.tomlfile import read_toml
 from streamer.vocab import AU_NAMES, EMOTIONS
 
 __all__ = ["DEFAULT_TABLE_PATH", "AUTable", "default_table", "load_table", "parse_table"]
@@ -91,14 +91,7 @@ def parse_table(data: Mapping[str, Any], origin: str = "<table>") -> AUTable:
 
 def load_table(path: Path) -> AUTable:
     """Read and validate a ``T`` table file."""
-    try:
-        with path.open("rb") as fh:
-            data = tomllib.load(fh)
-    except OSError as exc:
-        raise ConfigError(f"cannot read AU table {path}: {exc.strerror or exc}") from exc
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"AU table {path} is not valid TOML: {exc}") from exc
-    return parse_table(data, origin=str(path))
+    return parse_table(read_toml(path, "AU table"), origin=str(path))
 
 
 @cache

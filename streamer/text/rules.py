@@ -10,7 +10,6 @@ documents its own rules; a malformed file is a :class:`~streamer.errors.ConfigEr
 from __future__ import annotations
 
 import math
-import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass
 from functools import cache
@@ -19,6 +18,7 @@ from types import MappingProxyType
 from typing import Any
 
 from streamer.errors import ConfigError
+from streamer.tomlfile import read_toml
 
 __all__ = ["DATA_DIR", "NEGATION_RULES", "Slang", "TextRules", "default_rules", "load_rules"]
 
@@ -61,16 +61,6 @@ class TextRules:
         )
 
 
-def _toml(path: Path) -> dict[str, Any]:
-    try:
-        with path.open("rb") as fh:
-            return tomllib.load(fh)
-    except OSError as exc:
-        raise ConfigError(f"cannot read {path}: {exc.strerror or exc}") from exc
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{path} is not valid TOML: {exc}") from exc
-
-
 def _words(value: Any, where: str) -> tuple[str, ...]:
     if not isinstance(value, list) or not all(isinstance(w, str) and w for w in value):
         raise ConfigError(f"{where}: expected a list of words, got {value!r}")
@@ -96,7 +86,7 @@ def load_rules(directory: Path = DATA_DIR) -> TextRules:
         ln.strip().lower() for ln in lines if ln.strip() and not ln.lstrip().startswith("#")
     )
 
-    mods = _toml(directory / "modifiers.toml")
+    mods = read_toml(directory / "modifiers.toml", "text rules")
     where = str(directory / "modifiers.toml")
     window = mods.get("negation_window")
     if isinstance(window, bool) or not isinstance(window, int) or window < 1:
@@ -120,7 +110,7 @@ def load_rules(directory: Path = DATA_DIR) -> TextRules:
 
     slang_path = directory / "slang.toml"
     slang: dict[str, Slang] = {}
-    for key, entry in _toml(slang_path).items():
+    for key, entry in read_toml(slang_path, "text rules").items():
         if not isinstance(entry, dict):
             raise ConfigError(f"{slang_path} [{key}] must be a table with words and weight")
         slang[key.lower()] = Slang(
@@ -129,7 +119,7 @@ def load_rules(directory: Path = DATA_DIR) -> TextRules:
         )
 
     emo_path = directory / "emoticons.toml"
-    emo = _toml(emo_path)
+    emo = read_toml(emo_path, "text rules")
     emoticons = {
         face: _words(words, f"{emo_path} {face!r}")
         for face, words in dict(emo.get("emoticons", {})).items()
@@ -138,7 +128,7 @@ def load_rules(directory: Path = DATA_DIR) -> TextRules:
         raise ConfigError(f"{emo_path}: no [emoticons] table")
 
     emoji_path = directory / "emoji.toml"
-    emj = _toml(emoji_path)
+    emj = read_toml(emoji_path, "text rules")
     overrides = {
         name: _words(words, f"{emoji_path} {name!r}")
         for name, words in dict(emj.get("overrides", {})).items()

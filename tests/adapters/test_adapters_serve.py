@@ -193,6 +193,28 @@ def test_remote_bind_needs_allow_remote_and_config_typos_fail() -> None:
     assert len(result.stderr.strip().splitlines()) == 1
 
 
+@pytest.mark.parametrize(
+    ("body", "message"),
+    [
+        (b"\x89PNG\r\n\x1a\n\xc4\xff\x00\x01", "not UTF-8"),
+        (b"fps = = 3\n", "not valid TOML"),
+    ],
+)
+def test_unreadable_config_is_one_line_not_a_traceback(
+    tmp_path: Path, body: bytes, message: str
+) -> None:
+    import subprocess
+
+    config = tmp_path / "c.toml"
+    config.write_bytes(body)
+    result = subprocess.run([*KANSEI, "serve", "--config", str(config)], cwd=ROOT,
+                            capture_output=True, text=True, timeout=60)
+    assert result.returncode == 1
+    assert "Traceback" not in result.stderr
+    assert result.stderr.startswith("kansei: error: config ") and message in result.stderr
+    assert len(result.stderr.strip().splitlines()) == 1
+
+
 def test_example_config_loads_and_unknown_keys_are_errors(tmp_path: Path) -> None:
     values = load_toml(ROOT / "examples" / "serve.toml")
     settings = ServeSettings(**values).check()

@@ -89,3 +89,7 @@ def test_missing_rows_and_files(tmp_path: Path) -> None:
         load_table(_write(tmp_path, 'source = "me"\n[AU01]\nname = "b"\n', rows=False))
     with pytest.raises(ConfigError, match="cannot read AU table"):
         load_table(tmp_path / "absent.toml")
+    latin1 = tmp_path / "latin1.toml"
+    latin1.write_bytes('source = "café"\n'.encode("latin-1"))
+    with pytest.raises(ConfigError, match=r"AU table .* is not UTF-8"):
+        load_table(latin1)
