@@ -55,17 +55,23 @@ class ClipSpec:
 def clip_states(
     target: Target, fps: float, config: AnimationConfig | None = None, tail: float = DEFAULT_TAIL
 ) -> Iterator[AnimationState]:
-    """Animator states at ``i / fps`` from the trigger (t=0) until ``busy_until + tail``."""
-    if not (math.isfinite(fps) and 0 < fps <= 240):
-        raise ConfigError(f"fps must be within (0, 240], got {fps}")
+    """Animator states at ``i / fps`` from the trigger (t=0) until ``busy_until + tail``.
+
+    Not a generator itself, so a bad rate or length is refused at the call, before a
+    video file is opened.
+    """
+    _check_fps(fps)
     animator = Animator(config)
     animator.trigger(target, 0.0)
     end = animator.busy_until + max(0.0, tail)
     if end > MAX_CLIP_SECONDS:
         raise ConfigError(f"clip would last {end:.0f} s (limit {MAX_CLIP_SECONDS:.0f} s)")
-    frames = math.floor(end * fps) + 1
-    for i in range(frames):
-        yield animator.sample(i / fps)
+    return (animator.sample(i / fps) for i in range(math.floor(end * fps) + 1))
+
+
+def _check_fps(fps: float) -> None:
+    if not (math.isfinite(fps) and 0 < fps <= 240):
+        raise ConfigError(f"fps must be within (0, 240], got {fps:g}")
 
 
 def write_still(
@@ -117,6 +123,7 @@ def write_clip(
         raise ConfigError(f"{out}: unknown video type (use {' or '.join(CODECS)})")
     if len(codec) != 4:
         raise ConfigError(f"a FourCC codec has four characters, got {codec!r}")
+    _check_fps(spec.fps)
     writer = cv2.VideoWriter(str(out), cv2.VideoWriter.fourcc(*codec), spec.fps, spec.size)
     if not writer.isOpened():
         raise RecordingError(

@@ -83,7 +83,10 @@ def test_unwritable_and_unknown_outputs_are_clear(tmp_path: Path) -> None:
     with pytest.raises(RecordingError, match="cannot write"):
         write_still({}, tmp_path / "missing" / "face.png")
     with pytest.raises(ConfigError, match="fps"):
-        list(clip_states(HAPPY, 0.0))
+        clip_states(HAPPY, 0.0)
+    with pytest.raises(ConfigError, match="fps"):
+        write_clip([], tmp_path / "clip.mp4", ClipSpec(fps=-3.0))
+    assert not (tmp_path / "clip.mp4").exists()
 
 
 def kansei(*args: str) -> subprocess.CompletedProcess[str]:
@@ -133,6 +136,7 @@ def test_cli_text_still_and_clip_show_the_same_face(tmp_path: Path) -> None:
         (["--au", "99", "-o", "face.png"], "unknown AU"),
         (["--au", "AU12=3", "-o", "face.png"], "within 0-1"),
         (["joy", "--au", "12", "-o", "face.png"], "either TEXT or --au"),
+        (["--au", "12", "-o", "face.mp4", "--fps", "0"], "fps must be within"),
     ],
 )
 def test_cli_errors_are_one_line(tmp_path: Path, args: list[str], message: str) -> None:
