@@ -138,7 +138,9 @@ def decode_client(data: str | bytes) -> ClientMessage:
         raise _fail("bad_json", "binary messages are not accepted; send JSON text")
     try:
         msg = json.loads(data)
-    except (json.JSONDecodeError, RecursionError) as exc:
+    except (ValueError, RecursionError) as exc:
+        # ValueError, not only JSONDecodeError: an integer literal over Python's 4300-digit
+        # limit fails in int() with a plain ValueError.
         raise _fail("bad_json", f"not valid JSON: {exc}") from None
     if not isinstance(msg, dict):
         raise _fail("bad_message", "a message must be a JSON object")

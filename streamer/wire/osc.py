@@ -103,6 +103,9 @@ def decode_text_packet(data: bytes) -> list[OscText]:
         packet = osc_packet.OscPacket(data)
     except osc_packet.ParseError as exc:
         raise ProtocolError(f"not an OSC packet: {exc}") from None
+    except UnicodeDecodeError as exc:
+        # python-osc decodes OSC strings itself and lets this one through.
+        raise ProtocolError(f"OSC string is not UTF-8 (byte {exc.start}: {exc.reason})") from None
     out: list[OscText] = []
     for timed in packet.messages:
         msg = timed.message

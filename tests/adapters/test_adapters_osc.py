@@ -110,16 +110,18 @@ async def test_osc_input_takes_text_messages_and_bundles(caplog: pytest.LogCaptu
     bundle.add_content(plain.build())
     wrong = OscMessageBuilder("/kansei/txt")
     wrong.add_arg("typo")
+    latin1 = b"/kansei/text\x00\x00\x00\x00,s\x00\x00caf\xe9\x00\x00\x00\x00"
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as tx, caplog.at_level(logging.WARNING):
         for data in (msg.build().dgram, b"\x13garbage\x00", bundle.build().dgram,
-                     wrong.build().dgram):
+                     wrong.build().dgram, latin1):
             tx.sendto(data, ("127.0.0.1", source.port))
         for _ in range(100):
-            if source.accepted + source.rejected >= 4:
+            if source.accepted + source.rejected >= 5:
                 break
             await asyncio.sleep(0.01)
     await source.close()
     assert [(e.text, e.intensity, e.source) for e in sink.events] == [
         ("so happy", 1.5, "osc"), ("quiet", None, "osc")]
-    assert source.rejected == 2
+    assert source.rejected == 3
     assert "not an OSC packet" in caplog.text and "unknown OSC address" in caplog.text
+    assert "not UTF-8" in caplog.text and "Traceback" not in caplog.text

@@ -107,6 +107,8 @@ async def test_garbage_gets_errors_and_the_clock_keeps_ticking(pipeline: Pipelin
         '{"type": "text", "text": "hi", "intensity": -3}', b"\x00\x01binary",
         '{"type": "params", "k": -1}', '{"type": "params", "beta": 2}', "x" * 10_000,
         json.dumps({"type": "text", "text": "word " * 3000}),
+        # over Python's int-digit limit: a ValueError in json.loads, not a JSONDecodeError
+        '{"type": "text", "text": "a", "intensity": ' + "9" * 5000 + "}",
     ]
     async with running(pipeline, max_message_bytes=32_768) as (_engine, server), \
             connect(server.ws_url) as watcher, connect(server.ws_url) as sender:

@@ -80,6 +80,11 @@ def test_osc_text_packet_decoding() -> None:
     num.add_arg(3)
     with pytest.raises(ProtocolError, match="string"):
         osc.decode_text_packet(num.build().dgram)
+    # python-osc decodes the string argument itself; invalid UTF-8 must not escape as
+    # UnicodeDecodeError (asyncio would log a traceback and the datagram go uncounted).
+    latin1 = b"/kansei/text\x00\x00\x00\x00,s\x00\x00caf\xe9\x00\x00\x00\x00"
+    with pytest.raises(ProtocolError, match="not UTF-8"):
+        osc.decode_text_packet(latin1)
 
 
 # ---- WebSocket messages -----------------------------------------------------------------
@@ -106,6 +111,8 @@ def test_frame_message_shape() -> None:
         ('{"type": "params"}', "bad_message"),
         ('{"type": "dance"}', "unknown_type"),
         ('{"text": "x"}', "bad_message"),
+        ('{"type": "text", "text": "a", "intensity": ' + "9" * 5000 + "}", "bad_json"),
+        ("[" * 100_000 + "]" * 100_000, "bad_json"),
     ],
 )
 def test_bad_client_messages_get_codes(raw: str | bytes, code: str) -> None:
