@@ -30,6 +30,9 @@ __all__ = ["Analyser", "Engine", "Expression", "settle_heap"]
 
 log = logging.getLogger(__name__)
 
+#: Frames between sweeps of idle flood-rule senders (about 4 s at 60 fps).
+_FORGET_EVERY = 256
+
 
 def settle_heap() -> None:
     """Collect once, then freeze every object alive (the loaded model) out of the collector.
@@ -83,6 +86,7 @@ class Engine:
         self._start: float | None = None
         self._last_t = 0.0
         self._senders: dict[tuple[str, str], Coalescer[TextEvent]] = {}
+        self._waiting: set[tuple[str, str]] = set()  # senders holding a pending event
         self._next_id = 1
         self._last_event = 0
         self.frame_count = 0
@@ -126,6 +130,8 @@ class Engine:
         if sender is None:
             sender = self._senders[key] = Coalescer(self.rate, t)
         item = sender.offer(event, t)
+        if sender.pending is not None:
+            self._waiting.add(key)
         return None if item is None else self._accept(item, t)
 
     def _event_time(self) -> float:
@@ -152,22 +158,34 @@ class Engine:
         return accepted
 
     def _release_pending(self, t: float) -> None:
-        for key, sender in self._senders.items():
-            if sender.pending is None:
-                continue
+        # Only senders with something pending: the tick must not cost O(senders ever seen).
+        for key in list(self._waiting):
+            sender = self._senders[key]
             item = sender.poll(t)
             if item is None:
                 continue
+            self._waiting.discard(key)
             try:
                 self._accept(item, t)
             except KanseiError as exc:
                 log.warning("dropped coalesced text from %s: %s", key, exc)
+
+    def _forget_idle_senders(self, t: float) -> None:
+        """Drop the buckets of senders that are back to a fresh state (bounded memory)."""
+        self._senders = {k: s for k, s in self._senders.items() if not s.idle(t)}
+
+    @property
+    def senders(self) -> int:
+        """Senders the flood rule currently remembers."""
+        return len(self._senders)
 
     # -- frames ---------------------------------------------------------------------
     def tick(self, tick: Tick) -> Frame:
         """Produce, publish and send the frame for ``tick`` (public for replay/tests)."""
         self._last_t = tick.t
         self._release_pending(tick.t)
+        if tick.index % _FORGET_EVERY == 0:
+            self._forget_idle_senders(tick.t)
         state = self.animator.sample(tick.t)
         frame = Frame(tick.index, tick.t, state.au, state.emotions, self._last_event)
         self.frame_count += 1

@@ -41,6 +41,11 @@ class TokenBucket:
                                self._tokens + (t - self._last) * self._config.rate)
             self._last = t
 
+    def full(self, t: float) -> bool:
+        """Whether the bucket holds all ``burst`` tokens at ``t`` (a new bucket would too)."""
+        self._refill(t)
+        return self._tokens >= self._config.burst
+
     def take(self, t: float) -> bool:
         self._refill(t)
         if self._tokens >= 1.0:
@@ -65,6 +70,11 @@ class Coalescer(Generic[T]):
             self.coalesced += 1
         self.pending = item
         return self.poll(t)
+
+    def idle(self, t: float) -> bool:
+        """Nothing pending and a full bucket: indistinguishable from a new Coalescer, so the
+        owner may forget it (senders come and go; OSC ones get a new port per socket)."""
+        return self.pending is None and self._bucket.full(t)
 
     def poll(self, t: float) -> T | None:
         """The pending item once a token is available."""

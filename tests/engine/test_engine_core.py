@@ -241,3 +241,26 @@ async def test_fanout_get_waits_for_the_next_item() -> None:
     fan.close()
     with pytest.raises(FanoutClosed):
         await sub.get()
+
+
+async def test_senders_that_went_quiet_are_forgotten() -> None:
+    # OSC senders get a new port per socket (oscsend), WebSocket ones a new id per
+    # connection: the flood rule must not keep (and walk every tick) all it ever saw.
+    engine, clock, out = _engine(rate=RateConfig(rate=5.0, burst=3))
+    task = await _run_for(engine, clock, 1)
+    for i in range(500):
+        engine.submit(TextEvent("hi", source="osc", client=f"127.0.0.1:{40000 + i}"))
+    flood = [engine.submit(TextEvent(f"msg {i}", client="a")) for i in range(10)]
+    assert sum(r is not None for r in flood) == 3
+    assert engine.senders == 501
+    for _ in range(300):  # 5 s: every bucket full again, "a"'s pending text released
+        await clock.step()
+    assert engine.senders == 0
+    assert out.events[-1].event.text == "msg 9"
+    # A forgotten sender starts over exactly like a new one: a full burst, then coalescing.
+    again = [engine.submit(TextEvent(f"again {i}", client="a")) for i in range(5)]
+    assert sum(r is not None for r in again) == 3
+    assert engine.senders == 1
+    engine.stop()
+    await clock.step()
+    await task
