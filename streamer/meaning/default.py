@@ -4,9 +4,9 @@ Still the Mathematical Model of Meaning — a data matrix over a basic vocabular
 eigen-basis of MᵀM, a semantic centre per context, a context-selected subspace and a
 correlation per candidate — with four changes, each measured (see the docs):
 
-1. **Rows**: definitions spread along WordNet's relation graph, antonyms as −1
-   (:mod:`streamer.meaning.densify`); the basic vocabulary is A's gloss-frequency one, which
-   always contains the core affect words.
+1. **Rows**: definitions spread along WordNet's relation graph, antonyms as −1, plus a
+   damped second step along lexical links (:mod:`streamer.meaning.densify`); the basic
+   vocabulary is A's gloss-frequency one, which always contains the core affect words.
 2. **Candidates**: each emotion is a composite item of seed words plus the centroid of the
    emotion words learned from licence-clean training files (:data:`TRAINING`: the
    WordNet-derived train split, WordNet licence; Empath's train split, MIT), minus what all
@@ -67,6 +67,8 @@ __all__ = [
     "RELATIONS",
     "SALIENCE_FLOOR",
     "SALIENCE_SPAN",
+    "SECOND_HOP",
+    "SECOND_RELATIONS",
     "SPACE_VERSION",
     "TEMPERATURE",
     "TRAINING",
@@ -83,17 +85,19 @@ __all__ = [
 
 DEFAULT_SPACE: Final = "default"
 #: Bump when rows, items or their inputs change (part of the cache key).
-SPACE_VERSION: Final = 1
+SPACE_VERSION: Final = 2
 #: Axes kept for a context: |G_j| > EPSILON (G is scaled to max |G_j| = 1).
 EPSILON: Final = 0.0
 #: Softplus temperature of the non-negative mapping (item 4 of the module docstring).
 TEMPERATURE: Final = 0.05
 #: Salience (how much emotion a context carries): ``sqrt(clip((max c − floor) / span, 0, 1))``.
 #: The floor sits at what unrelated words score (softplus of ≈ 0 is T·ln 2 ≈ 0.035; measured
-#: on 2,258 random WordNet lemmas: median 0.039, 90th percentile 0.053); the span puts the
-#: median word of the WordNet dev split (0.26) at full size. The square root keeps weakly
-#: emotional words visible (dev 25th percentile 0.074 → 0.41) while unrelated ones stay
-#: calm (random 90th percentile → 0.25, median → 0).
+#: on 2,499 random alphabetic WordNet lemmas: median 0.039, 90th percentile 0.056; space
+#: version 1 measured 0.039 / 0.053 on 2,258); the span puts the median word of the WordNet
+#: dev split (0.26) at full size. The square root keeps weakly emotional words visible (dev
+#: 25th percentile 0.087 → 0.48) while unrelated ones stay calm (random 90th percentile →
+#: 0.28, median → 0). Re-measured for space version 2: the levels barely moved, so the
+#: constants stayed.
 SALIENCE_FLOOR: Final = 0.04
 SALIENCE_SPAN: Final = 0.2
 #: What the emotion items learn from (files in streamer/meaning/data; licences in their
@@ -111,6 +115,16 @@ RELATIONS: Final[tuple[tuple[str, float], ...]] = (
     ("$", 0.5),
     ("!", -1.0),
 )
+#: The damped second step of the densification (γ and R₂: similar-to, derivation,
+#: pertainym, antonym). γ 0.05-0.2 all beat no second step on every dev set's top-1; 0.1
+#: measured best (dev balanced accuracy averaged over three sets 67.7 % → 69.1 %).
+SECOND_HOP: Final = 0.1
+SECOND_RELATIONS: Final[tuple[tuple[str, float], ...]] = (
+    ("&", 1.0),
+    ("+", 1.0),
+    ("\\", 1.0),
+    ("!", -1.0),
+)
 #: Basic words (columns of M), as many as the paper used (3,000 measured the same on dev
 #: and needs 40 MB more).
 VOCABULARY_SIZE: Final = 2000
@@ -122,7 +136,11 @@ logger = logging.getLogger(__name__)
 class DefaultParams:
     """Everything the default space and items depend on."""
 
-    densify: DensifyParams = field(default_factory=lambda: DensifyParams(relations=RELATIONS))
+    densify: DensifyParams = field(
+        default_factory=lambda: DensifyParams(
+            relations=RELATIONS, second_hop=SECOND_HOP, second_relations=SECOND_RELATIONS
+        )
+    )
     vocabulary: str = DEFAULT_VOCABULARY
     vocabulary_size: int = VOCABULARY_SIZE
     training: tuple[str, ...] = TRAINING

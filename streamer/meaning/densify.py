@@ -15,6 +15,12 @@ definition *and* the definitions of the synsets it points to:
   group pull in a neighbour's whole definition (weight 1 or 0.5), hypernyms half of it, and
   **antonyms subtract it** (weight −1): "sad" gets −(features of "happy").
 
+Optionally a damped second step, ``F = S + R·S + γ·R₂·R·S`` (:attr:`DensifyParams.second_hop`
+γ, :attr:`DensifyParams.second_relations` R₂): what the neighbours' *lexical* neighbours
+(similar-to, derivation, pertainym, antonym) say, at a small weight. It reaches the
+association-type evidence one step cannot ("frightening" → its cluster → the cluster's
+derived nouns); the default model uses γ = 0.1 (measured on dev, see the docs).
+
 A headword's row is the sum of the ``F`` rows of all its synsets, all parts of speech
 (optionally weighted by sense rank, :attr:`DensifyParams.sense_decay`). Rows are cut to their
 :attr:`DensifyParams.top_k` largest entries by magnitude to bound memory.
@@ -71,6 +77,9 @@ class DensifyParams:
     #: Weight of the basic words of a synset's quoted usage examples (0: definitions only,
     #: as the paper).
     examples: float = 0.0
+    #: γ of the damped second step (0 turns it off) and the pointers R₂ it follows.
+    second_hop: float = 0.0
+    second_relations: tuple[tuple[str, float], ...] = ()
 
     def to_dict(self) -> dict[str, Any]:
         return {
@@ -80,6 +89,7 @@ class DensifyParams:
             "expand_k": self.expand_k,
             "sense_decay": self.sense_decay,
             "examples": self.examples,
+            "second_hop": [self.second_hop, [list(r) for r in self.second_relations]],
         }
 
 
@@ -183,7 +193,11 @@ def densified_matrix(
     if tick:
         tick("relations")
     related = relation_matrix(wordnet, synset_ids, params.relations)
-    features = sparse.csr_matrix(own + related @ own)
+    step = sparse.csr_matrix(related @ own)
+    features = sparse.csr_matrix(own + step)
+    if params.second_hop and params.second_relations:
+        second = relation_matrix(wordnet, synset_ids, params.second_relations)
+        features = sparse.csr_matrix(features + params.second_hop * (second @ step))
     rows: list[int] = []
     cols: list[int] = []
     weights: list[float] = []
