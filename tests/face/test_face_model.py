@@ -6,6 +6,7 @@ import json
 import math
 from pathlib import Path
 
+import jsonschema
 import numpy as np
 import pytest
 from conftest import ROOT
@@ -160,7 +161,6 @@ def test_shipped_file_round_trips(raw: dict) -> None:
 
 
 def test_json_schema_accepts_the_shipped_model_and_rejects_broken_ones(raw: dict) -> None:
-    jsonschema = pytest.importorskip("jsonschema")
     schema = json.loads((ROOT / "web_viewer" / "face_model.schema.json").read_text("utf-8"))
     jsonschema.Draft202012Validator.check_schema(schema)
     validator = jsonschema.Draft202012Validator(schema)

@@ -18,12 +18,11 @@ import cv2
 import numpy as np
 import pytest
 from conftest import ROOT
+from playwright import sync_api as playwright_api
 
 from streamer.face.geometry import sample_curve
 from streamer.face.model import default_model
 from streamer.vocab import AU_NAMES
-
-playwright_api = pytest.importorskip("playwright.sync_api")
 
 CHROMIUM = "/usr/bin/chromium"
 CHROMIUM_ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking"]
