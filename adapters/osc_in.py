@@ -18,6 +18,11 @@ __all__ = ["OscInput"]
 
 log = logging.getLogger(__name__)
 
+#: Every rejection is counted; the first ones are logged, then one in ``_LOG_EVERY``, so a
+#: flood of garbage datagrams cannot turn into a flood of log writes inside the loop.
+_LOG_FIRST = 10
+_LOG_EVERY = 1000
+
 
 class _Protocol(asyncio.DatagramProtocol):
     def __init__(self, owner: OscInput) -> None:
@@ -56,16 +61,21 @@ class OscInput:
         try:
             texts = osc.decode_text_packet(data)
         except KanseiError as exc:
-            self.rejected += 1
-            log.warning("OSC from %s rejected (%d so far): %s", sender, self.rejected, exc)
+            self._reject(f"OSC from {sender} rejected", exc)
             return
         for item in texts:
             try:
                 self._sink(TextEvent(item.text, item.intensity, "osc", sender))
                 self.accepted += 1
             except KanseiError as exc:
-                self.rejected += 1
-                log.warning("OSC text from %s refused: %s", sender, exc)
+                self._reject(f"OSC text from {sender} refused", exc)
+
+    def _reject(self, what: str, exc: KanseiError) -> None:
+        self.rejected += 1
+        n = self.rejected
+        if n <= _LOG_FIRST or n % _LOG_EVERY == 0:
+            more = f"; logging 1 in {_LOG_EVERY} from now on" if n == _LOG_FIRST else ""
+            log.warning("%s (%d so far%s): %s", what, n, more, exc)
 
     async def close(self) -> None:
         if self._transport is not None:

@@ -264,8 +264,10 @@ class WebSocketServer:
             log.info("%s: %s", client, exc)
             return messages.encode_error(exc.code, str(exc))
         except InputError as exc:
+            log.info("%s: text refused: %s", client, exc)
             return messages.encode_error("bad_text", str(exc))
         except ProtocolError as exc:
+            log.info("%s: params refused: %s", client, exc)
             return messages.encode_error("bad_params", str(exc))
         except KanseiError as exc:
             log.warning("%s: message refused: %s", client, exc)

@@ -125,3 +125,22 @@ async def test_osc_input_takes_text_messages_and_bundles(caplog: pytest.LogCaptu
     assert source.rejected == 3
     assert "not an OSC packet" in caplog.text and "unknown OSC address" in caplog.text
     assert "not UTF-8" in caplog.text and "Traceback" not in caplog.text
+
+
+async def test_a_garbage_flood_is_counted_but_its_logging_is_bounded(
+    caplog: pytest.LogCaptureFixture,
+) -> None:
+    source = OscInput("127.0.0.1", 0)
+    await source.start(_Sink())
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as tx, caplog.at_level(logging.WARNING):
+        for i in range(200):
+            tx.sendto(b"\x13garbage %d\x00" % i, ("127.0.0.1", source.port))
+        for _ in range(200):
+            if source.rejected >= 200:
+                break
+            await asyncio.sleep(0.01)
+    await source.close()
+    assert source.rejected == 200
+    lines = [r.getMessage() for r in caplog.records if r.name == "adapters.osc_in"]
+    assert len(lines) == 10
+    assert "(10 so far; logging 1 in 1000 from now on)" in lines[-1]

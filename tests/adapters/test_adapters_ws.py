@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import asyncio
 import json
+import logging
 import socket
 import time
 import urllib.error
@@ -101,7 +102,10 @@ async def test_unknown_words_are_analysed_without_a_face_change(pipeline: Pipeli
     assert max(_of(msgs, "frame")[-1]["au"][a] for a in ("AU06", "AU12", "AU15")) <= 0.05
 
 
-async def test_garbage_gets_errors_and_the_clock_keeps_ticking(pipeline: Pipeline) -> None:
+async def test_garbage_gets_errors_and_the_clock_keeps_ticking(
+    pipeline: Pipeline, caplog: pytest.LogCaptureFixture
+) -> None:
+    caplog.set_level(logging.INFO, logger="adapters.ws_server")
     garbage: list[str | bytes] = [
         "{not json", "[]", '{"type": "dance"}', '{"type": "text", "text": 42}',
         '{"type": "text", "text": "hi", "intensity": -3}', b"\x00\x01binary",
@@ -123,6 +127,9 @@ async def test_garbage_gets_errors_and_the_clock_keeps_ticking(pipeline: Pipelin
     codes = {r["error"] for r in replies}
     assert {"bad_json", "bad_message", "unknown_type", "bad_params", "bad_text"} <= codes
     assert len(replies) == 5 * len(garbage)
+    refusals = [r for r in caplog.records
+                if r.name == "adapters.ws_server" and r.getMessage().startswith("ws-")]
+    assert len(refusals) == len(replies), "every refused message leaves a log line"
     seqs = [f["seq"] for f in frames]
     assert len(frames) >= 55
     assert seqs[-1] - seqs[0] - (len(seqs) - 1) <= 10, "the clock kept its rate"
