@@ -20,6 +20,7 @@ from typing import Final
 
 import cv2
 from websockets.datastructures import Headers
+from websockets.exceptions import SecurityError
 from websockets.http11 import Request, Response
 from websockets.streams import StreamReader
 
@@ -202,6 +203,7 @@ class PreviewServer:
                 NotImplementedError,
                 UnicodeDecodeError,
                 TimeoutError,
+                SecurityError,  # too many headers, a header line too long
             ) as exc:
                 log.info("MJPEG preview: bad request from %s: %s", peer, exc)
                 writer.write(_response(400, "Bad Request", "text/plain", b"bad request\n"))

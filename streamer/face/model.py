@@ -150,7 +150,8 @@ class FaceModel:
 def clean_au(au: Mapping[str, Any]) -> dict[str, float]:
     """Every AU in AU_NAMES with a finite 0-1 value; bad values clamped, unknowns dropped.
 
-    Missing AUs are 0 (neutral); NaN / non-numbers are 0; values outside 0-1 are clamped.
+    Missing AUs are 0 (neutral); NaN, ±inf and non-numbers are 0; values outside 0-1 are
+    clamped.
     Keys may be ``"AU12"``, ``"au12"``, ``"12"`` or ``12``.
     """
     out = dict.fromkeys(AU_NAMES, 0.0)
@@ -162,9 +163,12 @@ def clean_au(au: Mapping[str, Any]) -> dict[str, float]:
         if isinstance(value, bool) or not isinstance(value, int | float):
             log.debug("ignoring non-numeric value for %s: %r", name, value)
             continue
-        number = float(value)
-        if math.isnan(number):
-            continue
+        try:
+            number = float(value)
+        except OverflowError:  # an int beyond float range: clamped like any large value
+            number = 1.0 if value > 0 else 0.0
+        if not math.isfinite(number):
+            continue  # NaN and ±inf carry no level; the viewer (face.js clamp01) does the same
         out[name] = min(1.0, max(0.0, number))
     return out
 
@@ -220,6 +224,8 @@ def parse_face_model(text: str, origin: str = "<face model>") -> FaceModel:
         raise FaceModelError(
             f"{origin}: not valid JSON (line {exc.lineno}, column {exc.colno}: {exc.msg})"
         ) from exc
+    except (ValueError, RecursionError) as exc:  # e.g. a 5000-digit number, absurd nesting
+        raise FaceModelError(f"{origin}: not a usable JSON document ({exc})") from exc
     return _Validator(origin).model(raw)
 
 
@@ -240,9 +246,13 @@ class _Validator:
     def num(self, value: object, where: str) -> float:
         if isinstance(value, bool) or not isinstance(value, int | float):
             raise self.fail(where, f"expected a number, got {value!r}")
-        if not math.isfinite(value):
+        try:
+            number = float(value)
+        except OverflowError:
+            raise self.fail(where, "number out of range") from None
+        if not math.isfinite(number):
             raise self.fail(where, "number must be finite")
-        return float(value)
+        return number
 
     def string(self, value: object, where: str) -> str:
         if not isinstance(value, str) or not value:
@@ -308,7 +318,10 @@ class _Validator:
             raise self.fail("$.shapes", "shape names must be unique")
 
         constraints: list[Constraint] = []
-        for i, item in enumerate(doc.get("constraints", [])):
+        constraints_raw = doc.get("constraints", [])
+        if not isinstance(constraints_raw, list):
+            raise self.fail("$.constraints", "expected a list")
+        for i, item in enumerate(constraints_raw):
             c = self.obj(item, f"$.constraints[{i}]")
             point = self.ref(c.get("point"), f"$.constraints[{i}].point", known)
             below = self.ref(c.get("not_below"), f"$.constraints[{i}].not_below", known)

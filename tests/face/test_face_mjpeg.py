@@ -143,6 +143,9 @@ async def test_a_stalled_reader_does_not_hold_up_others(
         (b"BREW /preview.mjpg HTCPCP/1.0\r\n\r\n", b"400"),
         (b"garbage\r\n\r\n", b"400"),
         (b"POST /preview.mjpg HTTP/1.1\r\nHost: x\r\n\r\n", b"405"),
+        (b"GET /preview.mjpg HTTP/1.1\r\n" + b"X-A: b\r\n" * 200 + b"\r\n", b"400"),
+        (b"GET /preview.mjpg HTTP/1.1\r\nX-Long: " + b"a" * 9000 + b"\r\n\r\n", b"400"),
+        (b"GET /pr\xc3\xa9view HTTP/1.1\r\n\r\n", b"400"),
     ],
 )
 async def test_bad_requests_get_clear_statuses(

@@ -115,12 +115,15 @@ def test_clean_au_clamps_and_ignores_bad_values() -> None:
             "AU02": "high",
             "AU07": True,
             "AU09": math.inf,
+            "AU10": 10**400,  # beyond float range
+            "AU14": -(10**400),
         }
     )
     assert set(levels) == set(AU_NAMES)
     assert levels["AU12"] == 1.0 and levels["AU06"] == 0.0 and levels["AU01"] == 0.0
     assert levels["AU04"] == 0.5 and levels["AU05"] == 0.25
-    assert levels["AU02"] == 0.0 and levels["AU07"] == 0.0 and levels["AU09"] == 1.0
+    assert levels["AU02"] == 0.0 and levels["AU07"] == 0.0 and levels["AU09"] == 0.0
+    assert levels["AU10"] == 1.0 and levels["AU14"] == 0.0
     assert levels["AU45"] == 0.0  # missing -> neutral
 
 
@@ -152,6 +155,29 @@ def test_malformed_models_name_the_problem(raw: dict, mutate, message: str) -> N
     mutate(doc)
     with pytest.raises(FaceModelError, match=message):
         parse_face_model(json.dumps(doc), origin="test.json")
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        ("[" * 100_000 + "]" * 100_000, "not a usable JSON document"),
+        ('{"version": ' + "9" * 5000 + "}", "not a usable JSON document"),
+        ("[1, 2]", "expected an object"),
+    ],
+)
+def test_hostile_json_is_a_face_model_error(text: str, message: str) -> None:
+    with pytest.raises(FaceModelError, match=message):
+        parse_face_model(text)
+
+
+def test_out_of_range_numbers_and_wrong_containers(raw: dict) -> None:
+    doc = json.loads(json.dumps(raw))
+    doc["constraints"] = 5
+    with pytest.raises(FaceModelError, match=r"\$\.constraints: expected a list"):
+        parse_face_model(json.dumps(doc))
+    text = json.dumps(raw).replace('"brow_l_in": [-0.17', '"brow_l_in": [1' + "0" * 400, 1)
+    with pytest.raises(FaceModelError, match="out of range"):
+        parse_face_model(text)
 
 
 def test_shipped_file_round_trips(raw: dict) -> None:
