@@ -40,6 +40,8 @@ CIRCLE_SEGMENTS: Final[int] = 48
 #: Fixed-point bits for cv2's sub-pixel drawing.
 _SHIFT: Final[int] = 4
 MAX_SIZE: Final[int] = 4096
+#: Largest side of the supersampled drawing canvas (8192² x 3 bytes = 192 MiB).
+MAX_CANVAS: Final[int] = 8192
 _LABEL_ROWS: Final[int] = 3
 #: Blurs wider than this (pixels) run on a downscaled mask.
 _BLUR_SIGMA_AT_FULL_RES: Final[float] = 3.0
@@ -105,6 +107,11 @@ def render_face(
         raise ConfigError(f"image size must be within 1-{MAX_SIZE} pixels, got {width}x{height}")
     if not 1 <= supersample <= 4:
         raise ConfigError(f"supersample must be 1-4, got {supersample}")
+    if max(width, height) * supersample > MAX_CANVAS:
+        raise ConfigError(
+            f"{width}x{height} at {supersample}x supersampling exceeds {MAX_CANVAS} px a side;"
+            " lower the size or the supersampling"
+        )
     face = model if model is not None else default_model()
     if background is None:
         bg = hex_to_bgr(face.background)

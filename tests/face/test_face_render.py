@@ -115,6 +115,8 @@ def test_bad_sizes_are_config_errors() -> None:
         render_face({}, (0, 10))
     with pytest.raises(ConfigError):
         render_face({}, (10, 10), supersample=9)
+    with pytest.raises(ConfigError, match="supersampling"):
+        render_face({}, (4096, 4096), supersample=4)  # would need a 805 MB canvas
 
 
 def test_labels_draw_the_emotion_mix() -> None:
