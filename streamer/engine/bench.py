@@ -21,6 +21,7 @@ from typing import Any
 
 from streamer.engine.bench_client import FRAME_MARKER, raise_nofile
 from streamer.engine.engine import settle_heap
+from streamer.wire import messages
 
 __all__ = ["report"]
 
@@ -38,7 +39,7 @@ def _pcts(values: list[float]) -> dict[str, float]:
 
 
 def _analyser() -> tuple[Any, str]:
-    from streamer.errors import KanseiError
+    from streamer.errors import DictionaryError, KanseiError
     from streamer.pipeline import load_pipeline
 
     for mode in ("default", "paper"):
@@ -46,7 +47,8 @@ def _analyser() -> tuple[Any, str]:
             return load_pipeline(mode, progress=False), mode
         except (KanseiError, ImportError) as exc:
             print(f"kansei bench: mode {mode} unavailable ({exc})", file=sys.stderr)
-    raise RuntimeError("no meaning model available")
+    # A KanseiError, so `kansei bench engine` prints one line instead of a traceback.
+    raise DictionaryError("no meaning model available for the engine benchmark")
 
 
 async def _start(analyser: Any, strategy: str = "broadcast") -> tuple[Any, Any, Any]:
@@ -92,7 +94,7 @@ async def _latency(analyser: Any, samples: int) -> dict[str, Any]:
         for i in range(samples + len(texts)):
             await asyncio.sleep(rng.uniform(0.02, 0.06))  # random phase against the frame grid
             sent = time.perf_counter()
-            await ws.send(json.dumps({"type": "text", "text": texts[i % len(texts)]}))
+            await ws.send(messages.encode_text(texts[i % len(texts)]))
             while True:
                 msg = json.loads(await ws.recv())
                 if msg["type"] == "frame" and msg["event"] > last_event:

@@ -41,6 +41,7 @@ __all__ = [
     "encode_frame",
     "encode_hello",
     "encode_params",
+    "encode_text",
     "to_json",
 ]
 
@@ -99,6 +100,14 @@ def encode_params(params: Mapping[str, Any]) -> str:
 def encode_error(code: str, message: str) -> str:
     assert code in ERROR_CODES, code
     return to_json({"type": "error", "error": code, "message": message})
+
+
+def encode_text(text: str, intensity: float | None = None) -> str:
+    """A client's text message (for Python clients: benchmarks, bots, tests)."""
+    body: dict[str, Any] = {"type": "text", "text": text}
+    if intensity is not None:
+        body["intensity"] = intensity
+    return to_json(body)
 
 
 @dataclass(frozen=True, slots=True)

@@ -124,6 +124,10 @@ def test_bad_client_messages_get_codes(raw: str | bytes, code: str) -> None:
 
 
 def test_good_client_messages() -> None:
+    assert messages.decode_client(messages.encode_text("so happy")) == \
+        messages.TextRequest("so happy")
+    assert messages.decode_client(messages.encode_text("ü", 0.5)) == \
+        messages.TextRequest("ü", 0.5)
     assert messages.decode_client('{"type":"text","text":"hi","intensity":0.5}') == \
         messages.TextRequest("hi", 0.5)
     assert messages.decode_client('{"type":"params","k":4,"removal":"none"}') == \
