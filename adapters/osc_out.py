@@ -36,10 +36,20 @@ class OscOutput:
             infos = await loop.getaddrinfo(self.host, self.port, type=socket.SOCK_DGRAM)
         except OSError as exc:
             raise ConfigError(f"--osc {self.host}:{self.port}: {exc.strerror or exc}") from None
+        if self.port == 0:
+            raise ConfigError(f"--osc {self.host}:0: a destination needs a port")
         family, kind, proto, _, address = infos[0]
         sock = socket.socket(family, kind, proto)
         sock.setblocking(False)
-        sock.connect(address)
+        try:
+            sock.connect(address)  # UDP: no packet, but the kernel checks the route
+        except OSError as exc:
+            sock.close()
+            raise ConfigError(
+                f"--osc {self.host}:{self.port}: {exc.strerror or exc}"
+                + (" (a broadcast address needs SO_BROADCAST; use a unicast one)"
+                   if isinstance(exc, PermissionError) else "")
+            ) from None
         self._sock = sock
 
     def send_frame(self, frame: Frame) -> None:
@@ -54,6 +64,13 @@ class OscOutput:
                 self.dropped += 1
                 if self.dropped == 1:
                     log.info("OSC %s:%d: datagram dropped (%s)", self.host, self.port, exc)
+            except OSError as exc:
+                # The route went away (network down, interface gone): drop and keep the
+                # clock going; one line now and then rather than a traceback per frame.
+                self.dropped += 1
+                if self.dropped == 1 or self.dropped % 1000 == 0:
+                    log.warning("OSC %s:%d: datagram dropped (%d so far): %s",
+                                self.host, self.port, self.dropped, exc.strerror or exc)
 
     def send_event(self, event: AcceptedEvent) -> None:
         return None  # OSC carries frames only

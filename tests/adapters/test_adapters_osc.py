@@ -16,6 +16,7 @@ from adapters.osc_in import OscInput
 from adapters.osc_out import OscOutput
 from streamer.animation import AnimationConfig, Animator, Target
 from streamer.engine import AcceptedEvent, EngineInfo, Frame, TextEvent
+from streamer.errors import ConfigError
 from streamer.vocab import AU_NAMES, EMOTIONS
 
 OSCDUMP = shutil.which("oscdump") or "/usr/bin/oscdump"
@@ -85,6 +86,18 @@ async def test_osc_output_survives_nobody_listening() -> None:
         out.send_frame(frame)
         await asyncio.sleep(0.001)
     assert out.sent + out.dropped == 20
+    await out.close()
+
+
+@pytest.mark.parametrize(
+    ("host", "port", "message"),
+    [("255.255.255.255", 9000, "broadcast"), ("127.0.0.1", 0, "needs a port")],
+)
+async def test_osc_output_refuses_unusable_destinations(host: str, port: int,
+                                                        message: str) -> None:
+    out = OscOutput(host, port)
+    with pytest.raises(ConfigError, match=message):
+        await out.start(EngineInfo(fps=60))
     await out.close()
 
 
