@@ -72,6 +72,14 @@ def register(subparsers: Any) -> None:
     info.set_defaults(func=run_info)
 
 
+def _license_of(source: object) -> str | None:
+    """The dictionary's licence file, for entries cached before they recorded it."""
+    if not isinstance(source, str):
+        return None
+    candidate = Path(source) / "LICENSE"
+    return str(candidate) if candidate.is_file() else None
+
+
 def space_summary(loaded: LoadedSpace) -> dict[str, Any]:
     """The JSON-ready description ``kansei space info --json`` prints."""
     space = loaded.space
@@ -81,7 +89,7 @@ def space_summary(loaded: LoadedSpace) -> dict[str, Any]:
     return {
         "space": params.get("space"),
         "source": params.get("source"),
-        "license": info.get("license"),
+        "license": info.get("license") or _license_of(params.get("source")),
         "vocabulary": params.get("vocabulary"),
         "vocabulary_source": info.get("vocabulary_source"),
         "headwords": len(space.headwords),
@@ -153,8 +161,12 @@ def run_info(args: argparse.Namespace) -> int:
         ("cache", f"{summary['cache_path']} ({mb:.1f} MB)"),
         ("build time", f"{summary['build_seconds']:.1f} s"),
         ("load time", f"{summary['load_seconds']:.3f} s"),
-        ("negation rule", json.dumps(summary["params"].get("negation"))),
     ]
+    # Each space records the parameters its rows were built with: the paper space its
+    # negation rule, the default space its relation weights.
+    for key, label in (("negation", "negation rule"), ("densify", "relations")):
+        if key in summary["params"]:
+            rows.append((label, json.dumps(summary["params"][key])))
     width = max(len(name) for name, _ in rows)
     for name, value in rows:
         print(f"{name:<{width}}  {value}")

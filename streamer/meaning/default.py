@@ -268,7 +268,11 @@ def load_default_space(
                 "items": items,
                 "exceptions": np.frombuffer(exceptions, dtype=np.uint8),
             },
-            info={"vocabulary_source": vocab.source, "training_counts": counts},
+            info={
+                "vocabulary_source": vocab.source,
+                "training_counts": counts,
+                "license": str(wordnet.license_path) if wordnet.license_path else None,
+            },
         )
 
     return load_or_build(DEFAULT_SPACE, key, builder, force=force)

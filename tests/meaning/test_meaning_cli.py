@@ -246,3 +246,12 @@ def test_batch_empty_input_crlf_and_bom(paper_model, tmp_path, capsys) -> None:
     records = [json.loads(line) for line in capsys.readouterr().out.splitlines()]
     assert [r["context"] for r in records] == ["joy merry", "sad"]
     assert [r["words"] for r in records] == [["joy", "merry"], ["sad"]]
+
+
+def test_space_info_of_the_default_space_names_licence_and_relations(default_model,
+                                                                      capsys) -> None:
+    assert main(["space", "info", "--no-progress", "--mode", "default"]) == 0
+    out = capsys.readouterr().out
+    licence = next(line for line in out.splitlines() if line.startswith("licence"))
+    assert licence.rstrip().endswith("LICENSE")
+    assert "relations" in out and "negation rule" not in out
