@@ -121,8 +121,13 @@ class PreviewServer:
         return len(self._clients)
 
     async def start(self) -> None:
+        try:
+            self._server = await asyncio.start_server(self._serve, self.host, self.port)
+        except OSError as exc:
+            raise ConfigError(
+                f"--preview: cannot listen on {self.host}:{self.port}: {exc.strerror or exc}"
+            ) from None
         self._source = self.frames.subscribe()
-        self._server = await asyncio.start_server(self._serve, self.host, self.port)
         sockets = self._server.sockets
         if sockets:
             self.port = int(sockets[0].getsockname()[1])

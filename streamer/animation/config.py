@@ -36,7 +36,8 @@ Idle layer (see :mod:`streamer.animation.idle` for the literature)
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Mapping
+import math
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -48,6 +49,24 @@ __all__ = ["DEFAULT_MICRO_AUS", "AnimationConfig"]
 #: AUs that drift slightly when the face is idle (brows, lids, lips). AU45 is the blink's.
 DEFAULT_MICRO_AUS: tuple[str, ...] = ("AU01", "AU02", "AU04", "AU05", "AU07", "AU12", "AU15",
                                       "AU25")
+
+
+def _finite(value: object) -> bool:
+    return isinstance(value, int | float) and not isinstance(value, bool) \
+        and math.isfinite(value)
+
+
+def _count(value: object) -> bool:
+    return isinstance(value, int) and not isinstance(value, bool) and value >= 0
+
+
+#: field annotation -> (accepts, what the message says it must be)
+_TYPE_RULES: dict[str, tuple[Callable[[object], bool], str]] = {
+    "float": (_finite, "a finite number"),
+    "int": (_count, "a whole number >= 0"),
+    "bool": (lambda v: isinstance(v, bool), "true or false"),
+    "str": (lambda v: isinstance(v, str), "a string"),
+}
 
 
 @dataclass(frozen=True, slots=True)
@@ -80,6 +99,7 @@ class AnimationConfig:
     micro_max_hz: float = 0.35
 
     def __post_init__(self) -> None:
+        self._check_types()
         for name in ("attack", "release", "hold_base", "hold_per_word", "hold_min",
                      "blink_duration_median"):
             if getattr(self, name) < 0:
@@ -100,6 +120,17 @@ class AnimationConfig:
             raise ConfigError("animation.micro_amplitude must be in [0, 0.05]")
         if not 0.0 <= self.blink_depth <= 1.0:
             raise ConfigError("animation.blink_depth must be in [0, 1]")
+
+    def _check_types(self) -> None:
+        # Values come from TOML files: a string, a bool or nan/inf must be refused here,
+        # not surface later as a TypeError or as NaN intensities in every frame.
+        for f in dataclasses.fields(self):
+            value = getattr(self, f.name)
+            rule = _TYPE_RULES.get(str(f.type))
+            if rule is not None and not rule[0](value):
+                raise ConfigError(f"animation.{f.name} must be {rule[1]}, got {value!r}")
+        if not all(isinstance(au, str) for au in self.micro_aus):
+            raise ConfigError(f"animation.micro_aus must be AU names, got {self.micro_aus!r}")
 
     def hold_for(self, words: int, strength: float) -> float:
         """Hold time (s) of an event with ``words`` words and emphasis ``strength``."""

@@ -9,6 +9,7 @@ back. Pure: the time is a parameter.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Generic, TypeVar
 
@@ -25,8 +26,9 @@ class RateConfig:
     burst: int = 10
 
     def __post_init__(self) -> None:
-        if self.rate <= 0 or self.burst < 1:
-            raise ConfigError("rate limit: rate must be > 0 and burst >= 1")
+        # not (rate > 0) rather than rate <= 0: NaN compares false both ways.
+        if not (math.isfinite(self.rate) and self.rate > 0) or self.burst < 1:
+            raise ConfigError("rate limit: rate must be a finite number > 0 and burst >= 1")
 
 
 class TokenBucket:

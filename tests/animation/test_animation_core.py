@@ -38,6 +38,26 @@ def test_unknown_easing_is_a_config_error() -> None:
         AnimationConfig(attack_easing="bouncy")
 
 
+@pytest.mark.parametrize(
+    ("table", "message"),
+    [
+        ({"attack": float("nan")}, "attack must be a finite number"),
+        ({"hold_max": float("inf")}, "hold_max must be a finite number"),
+        ({"release": "slow"}, "release must be a finite number"),
+        ({"seed": -1}, "seed must be a whole number"),
+        ({"seed": 1.5}, "seed must be a whole number"),
+        ({"idle": 1}, "idle must be true or false"),
+        ({"supersede": "yes"}, "supersede must be true or false"),
+    ],
+)
+def test_config_tables_with_wrong_types_or_non_finite_values_are_refused(
+    table: dict[str, object], message: str
+) -> None:
+    # as read from a TOML [animation] table (nan and inf are valid TOML floats)
+    with pytest.raises(ConfigError, match=message):
+        AnimationConfig.from_mapping(table)
+
+
 def test_envelope_phases() -> None:
     env = Envelope(start=1.0, attack=0.5, hold=2.0, release=1.0, attack_easing="linear",
                    release_easing="linear")

@@ -204,6 +204,12 @@ async def test_flood_is_rate_limited_and_coalesced_into_the_latest() -> None:
     await task
 
 
+@pytest.mark.parametrize("rate", [0.0, -1.0, float("nan"), float("inf")])
+def test_rate_must_be_finite_and_positive(rate: float) -> None:
+    with pytest.raises(ConfigError, match="rate must be a finite number"):
+        RateConfig(rate=rate)
+
+
 def test_coalescer_counts_replaced_events() -> None:
     c: Coalescer[str] = Coalescer(RateConfig(rate=1.0, burst=1), t=0.0)
     assert c.offer("a", 0.0) == "a"

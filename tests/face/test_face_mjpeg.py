@@ -5,6 +5,7 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import json
+import socket
 from collections.abc import AsyncIterator
 
 import cv2
@@ -14,6 +15,7 @@ import pytest
 from adapters.mjpeg import BOUNDARY, PREVIEW_PATH, PreviewServer
 from streamer.engine.fanout import Fanout
 from streamer.engine.frame import Frame
+from streamer.errors import ConfigError
 from streamer.vocab import AU_NAMES
 
 FPS = 30.0
@@ -208,3 +210,15 @@ async def test_pacing_follows_engine_time_and_survives_a_clock_reset() -> None:
         writer.close()
     finally:
         await server.close()
+
+
+async def test_a_taken_port_is_a_config_error_not_a_traceback() -> None:
+    with socket.socket() as taken:
+        taken.bind(("127.0.0.1", 0))
+        taken.listen()
+        frames: Fanout[Frame] = Fanout()
+        server = PreviewServer(frames, "127.0.0.1", taken.getsockname()[1])
+        with pytest.raises(ConfigError, match="--preview: cannot listen"):
+            await server.start()
+        await server.close()
+        assert len(frames) == 0, "no subscription left behind"
