@@ -28,7 +28,7 @@ from streamer.engine.fanout import Fanout, FanoutClosed, Subscription
 from streamer.engine.frame import Frame
 from streamer.errors import ConfigError, KanseiError, RecordingError
 from streamer.face.model import FaceModel
-from streamer.face.render import render_face
+from streamer.face.render import MAX_SIZE, render_face
 
 __all__ = ["BOUNDARY", "DEFAULT_PORT", "PREVIEW_PATH", "STILL_PATH", "PreviewServer", "encode_jpeg"]
 
@@ -97,6 +97,10 @@ class PreviewServer:
     ) -> None:
         if not 0 < fps <= 60:
             raise ConfigError(f"preview fps must be within (0, 60], got {fps}")
+        if not all(isinstance(v, int) and 16 <= v <= MAX_SIZE for v in size) or len(size) != 2:
+            raise ConfigError(
+                f"preview size must be (width, height) within 16-{MAX_SIZE}, got {size}"
+            )
         self.frames = frames
         self.host = host
         self.port = port

@@ -5,6 +5,7 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import json
+import math
 import socket
 from collections.abc import AsyncIterator
 
@@ -184,6 +185,14 @@ async def test_still_endpoint_and_vanishing_clients(
 def test_binds_loopback_by_default() -> None:
     server = PreviewServer(Fanout())
     assert server.host == "127.0.0.1"
+
+
+@pytest.mark.parametrize(
+    "kwargs", [{"fps": math.nan}, {"fps": 0}, {"size": (0, 10)}, {"size": (100000, 100)}]
+)
+def test_nonsense_settings_are_config_errors(kwargs: dict) -> None:
+    with pytest.raises(ConfigError):
+        PreviewServer(Fanout(), **kwargs)
 
 
 async def wait_for(condition, timeout: float = 10.0) -> None:
