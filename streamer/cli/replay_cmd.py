@@ -67,6 +67,21 @@ async def _replay(args: argparse.Namespace, recording: Any) -> None:
     player = Player(recording, outputs, MonotonicClock(), args.speed)
     loop = asyncio.get_running_loop()
     started: list[Output] = []
+    playing: asyncio.Future[int] | None = None
+    interrupted = False
+
+    def stop() -> None:
+        nonlocal interrupted
+        interrupted = True
+        player.stop()
+        # The player may be asleep until a far-off frame (a long pause, a tiny --speed):
+        # stopping must not wait for it.
+        if playing is not None:
+            playing.cancel()
+
+    # Before the listening line: a client that reads it may signal us at once.
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        loop.add_signal_handler(sig, stop)
     try:
         for output in outputs:
             await output.start(recording.info)
@@ -74,10 +89,13 @@ async def _replay(args: argparse.Namespace, recording: Any) -> None:
             if isinstance(output, WebSocketServer):
                 print(f"kansei: listening: {output.ws_url}  {output.http_url}",
                       file=sys.stderr, flush=True)
-        for sig in (signal.SIGINT, signal.SIGTERM):
-            loop.add_signal_handler(sig, player.stop)
-        sent = await player.run()
-        print(f"kansei: replayed {sent} frames", file=sys.stderr, flush=True)
+        playing = asyncio.ensure_future(player.run())
+        try:
+            await playing
+        except asyncio.CancelledError:
+            if not interrupted:
+                raise
+        print(f"kansei: replayed {player.sent} frames", file=sys.stderr, flush=True)
     finally:
         for sig in (signal.SIGINT, signal.SIGTERM):
             loop.remove_signal_handler(sig)

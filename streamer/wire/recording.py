@@ -18,6 +18,7 @@ The ``end`` line is written on clean shutdown only.
 from __future__ import annotations
 
 import json
+import math
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -92,6 +93,19 @@ def _lines(path: Path) -> Iterator[tuple[int, bytes, bool]]:
             yield i + 1, line, i == len(raw) - 1
 
 
+def _finite(value: Any) -> float:
+    # Checked here, not at the output: a "x" or NaN from a hand-edited file otherwise
+    # reaches the WebSocket encoder mid-replay as a TypeError (or as invalid JSON NaN).
+    number = float(value)
+    if not math.isfinite(number):
+        raise ValueError(f"non-finite number {value!r}")
+    return number
+
+
+def _values(names: tuple[str, ...], values: Any) -> Mapping[str, float]:
+    return MappingProxyType({n: _finite(v) for n, v in zip(names, values, strict=True)})
+
+
 def read_recording(path: Path) -> Recording:
     """Parse a recording; tolerates a torn last line, :class:`RecordingError` otherwise."""
     parsed: list[Mapping[str, Any]] = []
@@ -128,9 +142,8 @@ def read_recording(path: Path) -> Recording:
             kind = obj["type"]
             if kind == "frame":
                 frames.append(Frame(
-                    int(obj["seq"]), float(obj["t"]),
-                    MappingProxyType(dict(zip(au_names, obj["au"], strict=True))),
-                    MappingProxyType(dict(zip(emotions, obj["emotions"], strict=True))),
+                    int(obj["seq"]), _finite(obj["t"]),
+                    _values(au_names, obj["au"]), _values(emotions, obj["emotions"]),
                     int(obj["event"]),
                 ))
             elif kind == "event":

@@ -183,6 +183,37 @@ async def test_replay_rerecorded_is_identical_and_reaches_websocket(tmp_path: Pa
     assert any(f.au["AU12"] > 0.3 for f in a.frames)
 
 
+async def test_replay_stops_on_sigterm_while_waiting_for_a_distant_frame(
+    tmp_path: Path,
+) -> None:
+    from streamer.engine import EngineInfo, Frame
+    from streamer.vocab import AU_NAMES, EMOTIONS
+    from streamer.wire import recording
+
+    def frame(seq: int, t: float) -> str:
+        return recording.encode_frame(Frame(seq, t, dict.fromkeys(AU_NAMES, 0.1),
+                                            dict.fromkeys(EMOTIONS, 0.0)), AU_NAMES, EMOTIONS)
+
+    paused = tmp_path / "paused.jsonl"  # the second frame is an hour away
+    paused.write_text("\n".join([recording.encode_header(EngineInfo(fps=60)), frame(0, 0.0),
+                                 frame(1, 3600.0)]) + "\n", encoding="utf-8")
+    replay = await asyncio.create_subprocess_exec(
+        *KANSEI, "replay", str(paused), "--ws", "127.0.0.1:0", cwd=ROOT,
+        stderr=asyncio.subprocess.PIPE)
+    assert replay.stderr is not None
+    try:
+        line = (await asyncio.wait_for(replay.stderr.readline(), 30)).decode()
+        assert "listening" in line, line
+        replay.send_signal(signal.SIGTERM)
+        assert await asyncio.wait_for(replay.wait(), 10) == 0
+    finally:
+        if replay.returncode is None:
+            replay.kill()
+            await replay.wait()
+    rest = (await replay.stderr.read()).decode()
+    assert "replayed 1 frames" in rest and "Traceback" not in rest
+
+
 def test_remote_bind_needs_allow_remote_and_config_typos_fail() -> None:
     import subprocess
 

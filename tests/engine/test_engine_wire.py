@@ -190,6 +190,18 @@ def test_recording_errors(tmp_path: Path) -> None:
     path.write_text("\n".join(lines) + "\n", encoding="utf-8")
     with pytest.raises(RecordingError, match=":3: not JSON"):
         recording.read_recording(path)
+    good = tmp_path / "good.jsonl"
+    _write_recording(good, 3)
+    for bad_value in ('"x"', "NaN", "1e400"):
+        lines = good.read_text(encoding="utf-8").splitlines()
+        frame = json.loads(lines[2])
+        assert frame["type"] == "frame"
+        frame["au"][0] = "BAD"  # same length: only the value is wrong
+        lines[2] = json.dumps(frame).replace('"BAD"', bad_value)
+        edited = tmp_path / "edited.jsonl"
+        edited.write_text("\n".join(lines) + "\n", encoding="utf-8")
+        with pytest.raises(RecordingError, match="malformed recording"):
+            recording.read_recording(edited)
     future = tmp_path / "v9.jsonl"
     future.write_text(json.dumps({"type": "header", "format": "kansei-recording",
                                   "version": 9}) + "\n", encoding="utf-8")
