@@ -14,7 +14,7 @@ import gc
 import logging
 import math
 from collections import deque
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any, Protocol
 
 from streamer.animation import AnimationConfig, Animator, Target
@@ -32,6 +32,8 @@ log = logging.getLogger(__name__)
 
 #: Frames between sweeps of idle flood-rule senders (about 4 s at 60 fps).
 _FORGET_EVERY = 256
+#: After its first failure, an output's failures are logged one in this many.
+_LOG_FAILURE_EVERY = 1000
 
 
 def settle_heap() -> None:
@@ -91,6 +93,7 @@ class Engine:
         self._last_event = 0
         self.frame_count = 0
         self.lateness: deque[float] = deque(maxlen=100_000)
+        self._failures: dict[Output, int] = {}
 
     # -- information ----------------------------------------------------------------
     @property
@@ -150,11 +153,7 @@ class Engine:
         self._next_id += 1
         self._last_event = accepted.id
         self.events.publish(accepted)
-        for output in self.outputs:
-            try:
-                output.send_event(accepted)
-            except Exception:
-                log.exception("output %r failed on event %d; continuing", output, accepted.id)
+        self._send(lambda output: output.send_event(accepted), "event", accepted.id)
         return accepted
 
     def _release_pending(self, t: float) -> None:
@@ -191,12 +190,21 @@ class Engine:
         self.frame_count += 1
         self.lateness.append(tick.lateness)
         self.frames.publish(frame)
+        self._send(lambda output: output.send_frame(frame), "frame", frame.seq)
+        return frame
+
+    def _send(self, send: Callable[[Output], None], what: str, number: int) -> None:
         for output in self.outputs:
             try:
-                output.send_frame(frame)
+                send(output)
             except Exception:
-                log.exception("output %r failed on frame %d; continuing", output, frame.seq)
-        return frame
+                # Whatever an output does wrong, the clock goes on. The traceback is logged
+                # the first time; after that only a count now and then, or a broken output
+                # would write 60 tracebacks a second.
+                failures = self._failures[output] = self._failures.get(output, 0) + 1
+                if failures == 1 or failures % _LOG_FAILURE_EVERY == 0:
+                    log.exception("output %r failed on %s %d (%d failures so far); continuing",
+                                  output, what, number, failures)
 
     async def run(self) -> None:
         """Tick until :meth:`stop`."""

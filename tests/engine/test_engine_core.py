@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import asyncio
+import logging
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
@@ -270,3 +271,24 @@ async def test_senders_that_went_quiet_are_forgotten() -> None:
     engine.stop()
     await clock.step()
     await task
+
+
+class _BrokenOutput(ListOutput):
+    def send_frame(self, frame: Frame) -> None:
+        raise RuntimeError("device unplugged")
+
+
+async def test_a_failing_output_is_logged_once_and_does_not_stop_the_others(
+    caplog: pytest.LogCaptureFixture,
+) -> None:
+    engine, clock, out = _engine()
+    broken = _BrokenOutput()
+    engine.outputs.insert(0, broken)
+    with caplog.at_level(logging.ERROR, logger="streamer.engine.engine"):
+        task = await _run_for(engine, clock, 120)
+        engine.stop()
+        await clock.step()
+        await task
+    assert [f.seq for f in out.frames][:120] == list(range(120)), "the clock and others went on"
+    failures = [r for r in caplog.records if "device unplugged" in (r.exc_text or "")]
+    assert len(failures) == 1, "one traceback, not one per frame"
