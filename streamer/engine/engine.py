@@ -88,7 +88,9 @@ class Engine:
         self._start: float | None = None
         self._last_t = 0.0
         self._senders: dict[tuple[str, str], Coalescer[TextEvent]] = {}
-        self._waiting: set[tuple[str, str]] = set()  # senders holding a pending event
+        # Senders holding a pending event, in arrival order (a dict: sets are hash-ordered,
+        # and the release order decides event ids).
+        self._waiting: dict[tuple[str, str], None] = {}
         self._next_id = 1
         self._last_event = 0
         self.frame_count = 0
@@ -134,7 +136,7 @@ class Engine:
             sender = self._senders[key] = Coalescer(self.rate, t)
         item = sender.offer(event, t)
         if sender.pending is not None:
-            self._waiting.add(key)
+            self._waiting[key] = None
         return None if item is None else self._accept(item, t)
 
     def _event_time(self) -> float:
@@ -163,7 +165,7 @@ class Engine:
             item = sender.poll(t)
             if item is None:
                 continue
-            self._waiting.discard(key)
+            del self._waiting[key]
             try:
                 self._accept(item, t)
             except KanseiError as exc:
