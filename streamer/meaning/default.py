@@ -5,7 +5,8 @@ eigen-basis of MᵀM, a semantic centre per context, a context-selected subspace
 correlation per candidate — with four changes, each measured (see the docs):
 
 1. **Rows**: definitions spread along WordNet's relation graph, antonyms as −1, plus a
-   damped second step along lexical links (:mod:`streamer.meaning.densify`); the basic
+   damped second step along lexical links, each sense scaled by ``‖F‖^-½``
+   (:mod:`streamer.meaning.densify`); the basic
    vocabulary is A's gloss-frequency one, which always contains the core affect words.
 2. **Candidates**: each emotion is a composite item of seed words plus the centroid of the
    emotion words learned from licence-clean training files (:data:`TRAINING`: the
@@ -32,6 +33,7 @@ paper's space (:mod:`streamer.meaning.cache`).
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import json
 import logging
@@ -41,6 +43,7 @@ from pathlib import Path
 from typing import Any, Final
 
 import numpy as np
+from scipy import sparse
 from tqdm import tqdm
 
 from streamer.errors import InputError, SpaceCacheError
@@ -70,7 +73,9 @@ __all__ = [
     "SECOND_HOP",
     "SECOND_RELATIONS",
     "SPACE_VERSION",
+    "SYNSET_NORM",
     "TEMPERATURE",
+    "TOP_K",
     "TRAINING",
     "VOCABULARY_SIZE",
     "DefaultModel",
@@ -85,7 +90,7 @@ __all__ = [
 
 DEFAULT_SPACE: Final = "default"
 #: Bump when rows, items or their inputs change (part of the cache key).
-SPACE_VERSION: Final = 2
+SPACE_VERSION: Final = 3
 #: Axes kept for a context: |G_j| > EPSILON (G is scaled to max |G_j| = 1).
 EPSILON: Final = 0.0
 #: Softplus temperature of the non-negative mapping (item 4 of the module docstring).
@@ -96,8 +101,9 @@ TEMPERATURE: Final = 0.05
 #: version 1 measured 0.039 / 0.053 on 2,258); the span puts the median word of the WordNet
 #: dev split (0.26) at full size. The square root keeps weakly emotional words visible (dev
 #: 25th percentile 0.087 → 0.48) while unrelated ones stay calm (random 90th percentile →
-#: 0.28, median → 0). Re-measured for space version 2: the levels barely moved, so the
-#: constants stayed.
+#: 0.28, median → 0). Re-measured for space versions 2 and 3 (v3: random median 0.039, 90th
+#: percentile 0.056; dev median 0.297, 25th percentile 0.097): unrelated words score the
+#: same, emotion words a little higher, so the constants stayed.
 SALIENCE_FLOOR: Final = 0.04
 SALIENCE_SPAN: Final = 0.2
 #: What the emotion items learn from (files in streamer/meaning/data; licences in their
@@ -125,6 +131,13 @@ SECOND_RELATIONS: Final[tuple[tuple[str, float], ...]] = (
     ("\\", 1.0),
     ("!", -1.0),
 )
+#: Each synset's features are divided by ‖F‖^0.5 before a headword sums its senses, so a
+#: sense with a long definition and many neighbours doesn't decide the whole row; and rows
+#: keep up to 256 basic words instead of 64 (few rows have more than 64, so M grows only
+#: from 2.83 M to 3.36 M non-zeros). Measured together on dev (space version 3): mean dev
+#: balanced accuracy 69.1 % → 70.4 %; p 0.4-1.0 with 96-512 entries all gave 69.7-70.4 %.
+SYNSET_NORM: Final = 0.5
+TOP_K: Final = 256
 #: Basic words (columns of M), as many as the paper used (3,000 measured the same on dev
 #: and needs 40 MB more).
 VOCABULARY_SIZE: Final = 2000
@@ -138,7 +151,8 @@ class DefaultParams:
 
     densify: DensifyParams = field(
         default_factory=lambda: DensifyParams(
-            relations=RELATIONS, second_hop=SECOND_HOP, second_relations=SECOND_RELATIONS
+            relations=RELATIONS, top_k=TOP_K, second_hop=SECOND_HOP,
+            second_relations=SECOND_RELATIONS, synset_norm=SYNSET_NORM,
         )
     )
     vocabulary: str = DEFAULT_VOCABULARY
@@ -381,6 +395,20 @@ class DefaultModel:
         return out, self.space.rank
 
 
+def _compact(space: SemanticSpace) -> SemanticSpace:
+    """The space with M's values held as float32 (13 MB less at run time).
+
+    M's entries are column-normalised values in [-1, 1]; float32 keeps them to ~6e-8
+    relative, far below any score difference that changes a ranking, and both scoring paths
+    read the same values, so they still agree to float64 precision.
+    """
+    matrix = space.matrix
+    compact = sparse.csr_matrix(
+        (matrix.data.astype(np.float32), matrix.indices, matrix.indptr), shape=matrix.shape
+    )
+    return dataclasses.replace(space, matrix=compact)
+
+
 def load_default(
     source: Path | str | None = None,
     progress: bool = True,
@@ -395,7 +423,7 @@ def load_default(
         exceptions = json.loads(loaded.extras["exceptions"].tobytes().decode("utf-8"))
     except (KeyError, ValueError, UnicodeDecodeError) as exc:
         raise SpaceCacheError(f"cached default items are unreadable: {exc}") from exc
-    model = DefaultModel(loaded.space, items, exceptions)
+    model = DefaultModel(_compact(loaded.space), items, exceptions)
     logger.info("default model loaded from %s in %.3f s", loaded.path, loaded.load_seconds)
     return model
 

@@ -21,6 +21,11 @@ Optionally a damped second step, ``F = S + R·S + γ·R₂·R·S`` (:attr:`Densi
 association-type evidence one step cannot ("frightening" → its cluster → the cluster's
 derived nouns); the default model uses γ = 0.1 (measured on dev, see the docs).
 
+Optionally each synset's ``F`` row is divided by ``‖F‖^p`` before the senses are summed
+(:attr:`DensifyParams.synset_norm`; the default model uses p = 0.5): a synset with a long
+definition and many neighbours otherwise outweighs a headword's other senses, so one
+gloss-heavy sense decides the row.
+
 A headword's row is the sum of the ``F`` rows of all its synsets, all parts of speech
 (optionally weighted by sense rank, :attr:`DensifyParams.sense_decay`). Rows are cut to their
 :attr:`DensifyParams.top_k` largest entries by magnitude to bound memory.
@@ -80,6 +85,8 @@ class DensifyParams:
     #: γ of the damped second step (0 turns it off) and the pointers R₂ it follows.
     second_hop: float = 0.0
     second_relations: tuple[tuple[str, float], ...] = ()
+    #: p of the per-synset scaling ``F / ‖F‖^p`` before senses are summed (0: none).
+    synset_norm: float = 0.0
 
     def to_dict(self) -> dict[str, Any]:
         return {
@@ -90,6 +97,7 @@ class DensifyParams:
             "sense_decay": self.sense_decay,
             "examples": self.examples,
             "second_hop": [self.second_hop, [list(r) for r in self.second_relations]],
+            "synset_norm": self.synset_norm,
         }
 
 
@@ -198,6 +206,8 @@ def densified_matrix(
     if params.second_hop and params.second_relations:
         second = relation_matrix(wordnet, synset_ids, params.second_relations)
         features = sparse.csr_matrix(features + params.second_hop * (second @ step))
+    if params.synset_norm:
+        features = _scaled_rows(features, params.synset_norm)
     rows: list[int] = []
     cols: list[int] = []
     weights: list[float] = []
@@ -217,6 +227,13 @@ def densified_matrix(
     if params.expand:
         matrix = _expand(matrix, headwords, vocabulary, params)
     return top_k_rows(matrix, params.top_k)
+
+
+def _scaled_rows(matrix: sparse.csr_matrix, power: float) -> sparse.csr_matrix:
+    """Every row divided by its 2-norm to the ``power`` (all-zero rows stay zero)."""
+    norms = np.sqrt(np.asarray(matrix.multiply(matrix).sum(axis=1)).ravel())
+    norms[norms == 0] = 1.0
+    return sparse.csr_matrix(sparse.diags(norms ** -power) @ matrix)
 
 
 def _unit(matrix: sparse.csr_matrix) -> sparse.csr_matrix:

@@ -1,4 +1,5 @@
-"""The densification's damped second step, on a three-synset dictionary built in place."""
+"""The densification's damped second step and per-synset scaling, on a three-synset
+dictionary built in place."""
 
 from __future__ import annotations
 
@@ -31,9 +32,9 @@ VOCABULARY = Vocabulary(name="test", words=("fear", "strange", "weird"), source=
 RELATIONS = (("&", 1.0), ("+", 1.0))
 
 
-def _rows(second_hop: float) -> dict[str, np.ndarray]:
+def _rows(second_hop: float, synset_norm: float = 0.0) -> dict[str, np.ndarray]:
     params = DensifyParams(relations=RELATIONS, second_hop=second_hop,
-                           second_relations=RELATIONS)
+                           second_relations=RELATIONS, synset_norm=synset_norm)
     headwords = ["eerie", "spooky", "ghost"]
     matrix = densified_matrix(DICTIONARY, VOCABULARY, headwords, params).toarray()
     return dict(zip(headwords, matrix, strict=True))
@@ -58,3 +59,14 @@ def test_second_step_adds_the_neighbours_neighbour_damped() -> None:
 
 def test_second_step_is_part_of_the_cache_key() -> None:
     assert DensifyParams(second_hop=0.1).to_dict() != DensifyParams().to_dict()
+
+
+def test_synset_scaling_divides_each_sense_by_its_norm_to_the_power() -> None:
+    plain, scaled = _rows(0.1), _rows(0.1, synset_norm=0.5)
+    # spooky: "weird" from its definition + "fear" from ghost's; ‖F‖ = √2.
+    assert scaled["spooky"] == pytest.approx(plain["spooky"] * 2 ** -0.25)
+    # eerie: strange + weird + 0.1·fear, ‖F‖² = 2.01.
+    assert scaled["eerie"] == pytest.approx(plain["eerie"] * 2.01 ** -0.25)
+    # A unit row (ghost: "fear" alone) is left as it is.
+    assert scaled["ghost"] == pytest.approx(plain["ghost"])
+    assert DensifyParams(synset_norm=0.5).to_dict() != DensifyParams().to_dict()
