@@ -20,7 +20,13 @@ from typing import Any, TextIO
 from streamer.engine.engine import Analyser, Engine, settle_heap
 from streamer.engine.ports import Input, Output
 from streamer.engine.ratelimit import RateConfig
-from streamer.engine.settings import DEFAULT_PREVIEW, Endpoint, ServeSettings, load_toml
+from streamer.engine.settings import (
+    DEFAULT_MAX_TEXT_CHARS,
+    DEFAULT_PREVIEW,
+    Endpoint,
+    ServeSettings,
+    load_toml,
+)
 from streamer.errors import ConfigError
 
 __all__ = ["register", "run", "serve", "settings_from_args"]
@@ -50,6 +56,8 @@ def register(subparsers: Any) -> None:
     p.add_argument("--rate", type=float, metavar="N",
                    help="text events per second per sender before coalescing (default 5)")
     p.add_argument("--burst", type=int, metavar="N", help="token-bucket burst (default 10)")
+    p.add_argument("--max-text-chars", type=int, metavar="N",
+                   help=f"longest text event accepted (default {DEFAULT_MAX_TEXT_CHARS})")
     p.add_argument("--ws-strategy", choices=("broadcast", "tasks"),
                    help="how frames reach WebSocket clients (default broadcast)")
     p.add_argument("--stdin", action="store_true", default=None,
@@ -78,6 +86,7 @@ def settings_from_args(args: argparse.Namespace) -> tuple[ServeSettings, Any]:
         "max_message_bytes": args.max_message_bytes,
         "rate": args.rate,
         "burst": args.burst,
+        "max_text_chars": args.max_text_chars,
         "strategy": args.ws_strategy,
         "stdin": args.stdin,
         "osc_in": None if args.osc_in is None else Endpoint.parse(args.osc_in, "--osc-in"),
@@ -104,7 +113,8 @@ def run(args: argparse.Namespace) -> int:
     from streamer.pipeline import load_pipeline
 
     settings, params = settings_from_args(args)
-    pipeline = load_pipeline(settings.mode, params, progress=sys.stderr.isatty())
+    pipeline = load_pipeline(settings.mode, params, progress=sys.stderr.isatty(),
+                             max_chars=settings.max_text_chars)
     asyncio.run(serve(settings, pipeline))
     return 0
 

@@ -17,6 +17,7 @@ The file's layout (every key optional; unknown keys are a :class:`ConfigError`):
     osc = "127.0.0.1:9000"    # /kansei/text in
     rate = 5.0                # text events per second per sender (token bucket)
     burst = 10
+    max_text_chars = 2000     # longer live texts are refused (analysis runs in the tick loop)
 
     [outputs]
     osc = "127.0.0.1:9001"    # bundles out
@@ -44,13 +45,26 @@ from streamer.animation import AnimationConfig
 from streamer.errors import ConfigError
 from streamer.tomlfile import read_toml
 
-__all__ = ["DEFAULT_PREVIEW", "DEFAULT_WS", "Endpoint", "ServeSettings", "load_toml"]
+__all__ = [
+    "DEFAULT_MAX_TEXT_CHARS",
+    "DEFAULT_PREVIEW",
+    "DEFAULT_WS",
+    "Endpoint",
+    "ServeSettings",
+    "load_toml",
+]
+
+#: Longest live text event, in characters. Text is analysed inside the frame loop, and a line
+#: costs ~15 ms per 2,000 characters (measured, default model): near the pipeline's own
+#: 10,000-character limit one message would stall the clock for ~5 frames. 2,000 is Discord's
+#: message limit (Twitch allows 500), so chat never meets it.
+DEFAULT_MAX_TEXT_CHARS: Final = 2000
 
 _TOP: Final = {"mode", "fps", "ws", "inputs", "outputs", "synthesis", "animation"}
 _TABLES: Final[Mapping[str, frozenset[str]]] = {
     "ws": frozenset({"listen", "allow_origins", "allow_remote", "max_message_bytes",
                      "strategy"}),
-    "inputs": frozenset({"stdin", "osc", "rate", "burst"}),
+    "inputs": frozenset({"stdin", "osc", "rate", "burst", "max_text_chars"}),
     "outputs": frozenset({"osc", "record", "preview"}),
     "synthesis": frozenset({"k", "alpha", "removal", "epsilon"}),
 }
@@ -106,6 +120,7 @@ class ServeSettings:
     osc_in: Endpoint | None = None
     rate: float = 5.0
     burst: int = 10
+    max_text_chars: int = DEFAULT_MAX_TEXT_CHARS
     osc_out: Endpoint | None = None
     record: Path | None = None
     preview: Endpoint | None = None
@@ -121,6 +136,8 @@ class ServeSettings:
                     f"{flag} {endpoint} is not a loopback address; anyone on the network "
                     "could drive the face. Pass --allow-remote if that is what you want."
                 )
+        if self.max_text_chars < 1:
+            raise ConfigError(f"--max-text-chars must be at least 1, got {self.max_text_chars}")
         if not (0 < self.fps <= 240):
             raise ConfigError(f"--fps must be in (0, 240], got {self.fps}")
         return self
@@ -180,6 +197,8 @@ def load_toml(path: Path) -> dict[str, Any]:
         out["rate"] = float(_typed(inputs["rate"], (int, float), "inputs.rate"))
     if "burst" in inputs:
         out["burst"] = _typed(inputs["burst"], int, "inputs.burst")
+    if "max_text_chars" in inputs:
+        out["max_text_chars"] = _typed(inputs["max_text_chars"], int, "inputs.max_text_chars")
     outputs = _table(data, "outputs")
     if "osc" in outputs:
         out["osc_out"] = Endpoint.parse(_typed(outputs["osc"], str, "outputs.osc"),

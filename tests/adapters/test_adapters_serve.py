@@ -276,3 +276,38 @@ def test_flags_override_the_config_file(tmp_path: Path) -> None:
     assert settings.fps == 24 and settings.ws.port == 9999
     assert settings.allow_origins == ("http://a", "http://b")
     assert params.k == 5.0 and params.alpha == 20.0
+
+
+@pytest.mark.usefixtures("_space_cached")
+async def test_live_text_over_the_limit_is_refused_and_the_clock_keeps_ticking() -> None:
+    async with kansei_serve("--max-text-chars", "50") as (proc, said):
+        async with connect(_ws_url(said)) as ws:
+            json.loads(await ws.recv())  # hello
+            await ws.send(json.dumps({"type": "text", "text": "happy " * 20}))  # 120 chars
+            await ws.send(json.dumps({"type": "text", "text": "so happy"}))
+            msgs = await _frames_for(ws, 0.8)
+        proc.send_signal(signal.SIGTERM)
+        assert await asyncio.wait_for(proc.wait(), 10) == 0
+    errors = [m for m in msgs if m["type"] == "error"]
+    assert [e["error"] for e in errors] == ["bad_text"]
+    assert "50" in errors[0]["message"]
+    assert [m["text"] for m in msgs if m["type"] == "analysis"] == ["so happy"]
+    seqs = [m["seq"] for m in msgs if m["type"] == "frame"]
+    assert len(seqs) > 30 and seqs == sorted(seqs)
+
+
+def test_max_text_chars_from_file_and_flag(tmp_path: Path) -> None:
+    from streamer.cli import build_parser
+    from streamer.cli.serve_cmd import settings_from_args
+
+    config = tmp_path / "c.toml"
+    config.write_text("[inputs]\nmax_text_chars = 300\n", encoding="utf-8")
+    parse = build_parser().parse_args
+    settings, _ = settings_from_args(parse(["serve", "--config", str(config)]))
+    assert settings.max_text_chars == 300
+    settings, _ = settings_from_args(parse(["serve", "--config", str(config),
+                                            "--max-text-chars", "40"]))
+    assert settings.max_text_chars == 40
+    assert ServeSettings().max_text_chars == 2000
+    with pytest.raises(ConfigError, match="max-text-chars"):
+        settings_from_args(parse(["serve", "--max-text-chars", "0"]))
