@@ -377,14 +377,17 @@ class DefaultModel:
         self, indices: Sequence[int], weights: Sequence[float]
     ) -> tuple[FloatArray, int]:
         matrix = self.space.matrix
-        features: dict[int, float] = {}
-        for index, weight in zip(indices, weights, strict=True):
-            start, stop = matrix.indptr[index], matrix.indptr[index + 1]
-            for column, value in zip(matrix.indices[start:stop], matrix.data[start:stop],
-                                     strict=True):
-                features[int(column)] = features.get(int(column), 0.0) + weight * float(value)
-        columns = np.fromiter(features, dtype=np.intp, count=len(features))
-        values = np.fromiter(features.values(), dtype=np.float64, count=len(features))
+        spans = [(matrix.indptr[i], matrix.indptr[i + 1]) for i in indices]
+        # The context's summed feature vector over the union of its rows' basic words
+        # (rows hold up to 256 entries, so this is done in numpy, not per entry).
+        columns, where = np.unique(
+            np.concatenate([matrix.indices[a:b] for a, b in spans]), return_inverse=True
+        )
+        weighted = np.concatenate([
+            weight * matrix.data[a:b].astype(np.float64)
+            for (a, b), weight in zip(spans, weights, strict=True)
+        ])
+        values = np.bincount(where, weights=weighted, minlength=len(columns))
         norm = float(np.linalg.norm(values))
         out = np.zeros(len(EMOTIONS))
         if norm == 0.0:
