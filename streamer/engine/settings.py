@@ -54,9 +54,9 @@ __all__ = [
     "load_toml",
 ]
 
-#: Longest live text event, in characters. Text is analysed inside the frame loop, and a line
-#: costs ~15 ms per 2,000 characters (measured, default model): near the pipeline's own
-#: 10,000-character limit one message would stall the clock for ~5 frames. 2,000 is Discord's
+#: Longest live text event, in characters. Text is analysed inside the frame loop: measured with
+#: the default model, 2,000 characters of chat cost ~10 ms (under one frame at 60 fps), 10,000
+#: (the pipeline's own limit) ~45 ms, i.e. ~3 skipped frames per message. 2,000 is Discord's
 #: message limit (Twitch allows 500), so chat never meets it.
 DEFAULT_MAX_TEXT_CHARS: Final = 2000
 
