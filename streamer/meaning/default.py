@@ -10,8 +10,9 @@ correlation per candidate — with four changes, each measured (see the docs):
    vocabulary is A's gloss-frequency one, which always contains the core affect words.
 2. **Candidates**: each emotion is a composite item of seed words plus the centroid of the
    emotion words learned from licence-clean training files (:data:`TRAINING`: the
-   WordNet-derived train split, WordNet licence; Empath's train split, MIT), minus what all
-   six share (:mod:`streamer.meaning.learn`).
+   WordNet-derived train split and gloss pseudo-labels, WordNet licence; Empath's train
+   split, MIT; one unit centroid per file), minus what all six share
+   (:mod:`streamer.meaning.learn`).
 3. **Correlation**: signed, ``s_k = Σ_{j∈Λ} G_j ê_kj / (‖G_Λ‖ ‖ê_k‖)`` with
    ``Λ = {j : |G_j| > ε}``. The published η squares the terms and so cannot tell "happy" from
    its opposite; the signed sum can. Dividing by ``‖G_Λ‖`` (the same for all six candidates,
@@ -90,7 +91,7 @@ __all__ = [
 
 DEFAULT_SPACE: Final = "default"
 #: Bump when rows, items or their inputs change (part of the cache key).
-SPACE_VERSION: Final = 3
+SPACE_VERSION: Final = 4
 #: Axes kept for a context: |G_j| > EPSILON (G is scaled to max |G_j| = 1).
 EPSILON: Final = 0.0
 #: Softplus temperature of the non-negative mapping (item 4 of the module docstring).
@@ -101,14 +102,21 @@ TEMPERATURE: Final = 0.05
 #: version 1 measured 0.039 / 0.053 on 2,258); the span puts the median word of the WordNet
 #: dev split (0.26) at full size. The square root keeps weakly emotional words visible (dev
 #: 25th percentile 0.087 → 0.48) while unrelated ones stay calm (random 90th percentile →
-#: 0.28, median → 0). Re-measured for space versions 2 and 3 (v3: random median 0.039, 90th
-#: percentile 0.056; dev median 0.297, 25th percentile 0.097): unrelated words score the
-#: same, emotion words a little higher, so the constants stayed.
+#: 0.28, median → 0). Re-measured for space versions 2, 3 and 4 (v3: random median 0.039,
+#: 90th percentile 0.056; dev median 0.297, 25th percentile 0.097; v4: 0.040, 0.060, 0.290,
+#: 0.096): unrelated words score about the same, emotion words a little higher than v1, so
+#: the constants stayed.
 SALIENCE_FLOOR: Final = 0.04
 SALIENCE_SPAN: Final = 0.2
 #: What the emotion items learn from (files in streamer/meaning/data; licences in their
-#: headers): the WordNet-derived train split and the train split of Empath's categories.
-TRAINING: Final[tuple[str, ...]] = ("wordnet_emotions_train.tsv", "empath_train.tsv")
+#: headers) and each file's weight: the WordNet-derived train split, the train split of
+#: Empath's categories, and gloss pseudo-labels (lemmas whose WordNet definition names one
+#: emotion; noisy, so weighted ¼ — round 4 in EXPERIMENTS.md).
+TRAINING: Final[tuple[tuple[str, float], ...]] = (
+    ("wordnet_emotions_train.tsv", 1.0),
+    ("empath_train.tsv", 1.0),
+    ("wordnet_gloss_train.tsv", 0.25),
+)
 #: One step along these pointers densifies a row (see streamer.meaning.densify).
 RELATIONS: Final[tuple[tuple[str, float], ...]] = (
     ("&", 1.0),
@@ -157,7 +165,7 @@ class DefaultParams:
     )
     vocabulary: str = DEFAULT_VOCABULARY
     vocabulary_size: int = VOCABULARY_SIZE
-    training: tuple[str, ...] = TRAINING
+    training: tuple[tuple[str, float], ...] = TRAINING
     seed_weight: float = 1.0
     centroid_weight: float = 1.0
     ridge_weight: float = 0.0
@@ -172,9 +180,13 @@ class DefaultParams:
 
     def training_entries(self) -> list[LexiconEntry]:
         entries: list[LexiconEntry] = []
-        for name in self.training:
+        for name, _weight in self.training:
             entries.extend(data_lexicon(name).entries)
         return entries
+
+    def training_sources(self) -> list[tuple[list[LexiconEntry], float]]:
+        """Each training file's entries with its weight."""
+        return [(list(data_lexicon(name).entries), weight) for name, weight in self.training]
 
     def to_dict(self) -> dict[str, Any]:
         return {
@@ -185,7 +197,7 @@ class DefaultParams:
             "centroid_weight": self.centroid_weight,
             "ridge": [self.ridge_weight, self.ridge_lambda],
             "centre_items": self.centre_items,
-            "training": list(self.training),
+            "training": [[name, weight] for name, weight in self.training],
             "training_digest": self.training_digest(),
             "seeds": {k: list(v) for k, v in SEED_WORDS.items()},
         }
@@ -269,7 +281,7 @@ def load_default_space(
             space = build_space(raw, headwords, vocab.words)
             lemmatize = _lemmatizer(space, wordnet.exceptions)
             items, counts = learned_items(
-                space, params.training_entries(), SEED_WORDS, lemmatize,
+                space, params.training_sources(), SEED_WORDS, lemmatize,
                 seed_weight=params.seed_weight, centroid_weight=params.centroid_weight,
                 ridge_weight=params.ridge_weight, ridge_lambda=params.ridge_lambda,
                 centre=params.centre_items,

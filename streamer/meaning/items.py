@@ -24,6 +24,7 @@ bundled ``data/wordnet_emotions_*.tsv`` files are the output of :func:`write_spl
 from __future__ import annotations
 
 import hashlib
+import re
 from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Final
@@ -34,11 +35,14 @@ from streamer.vocab import EMOTIONS
 
 __all__ = [
     "CORE",
+    "GLOSS_KEYWORDS",
     "ROOTS",
     "SEED_WORDS",
     "SPLIT_SALT",
     "emotion_lexicon",
     "emotion_synsets",
+    "gloss_labels",
+    "gloss_lexicon",
     "split_lexicon",
     "split_of",
     "write_splits",
@@ -187,3 +191,76 @@ SEED_WORDS: Final[Mapping[str, tuple[str, ...]]] = {
     "disgust": ("disgust", "revulsion", "loathing", "repulsive", "nausea"),
     "sadness": ("sadness", "sad", "sorrow", "grief", "unhappy", "cry", "weep"),
 }
+
+
+#: Words whose presence in a definition names an emotion (gloss pseudo-labels, round 4).
+GLOSS_KEYWORDS: Final[Mapping[str, tuple[str, ...]]] = {
+    "happiness": (
+        "happiness", "happy", "joy", "joyful", "joyous", "delight", "delighted", "delightful",
+        "glad", "gladness", "cheerful", "cheerfulness", "merry", "merriment", "elation",
+        "elated",
+    ),
+    "surprise": (
+        "surprise", "surprised", "surprising", "astonish", "astonished", "astonishing",
+        "astonishment", "amaze", "amazed", "amazing", "amazement", "startle", "startled",
+        "startling", "unexpected", "unexpectedly",
+    ),
+    "fear": (
+        "fear", "fearful", "afraid", "fright", "frighten", "frightened", "frightening",
+        "terror", "terrify", "terrified", "dread", "scare", "scared", "alarm", "alarmed",
+        "panic",
+    ),
+    "anger": (
+        "anger", "angry", "rage", "fury", "furious", "wrath", "irate", "annoy", "annoyed",
+        "annoyance", "resentment", "indignation",
+    ),
+    "disgust": (
+        "disgust", "disgusted", "disgusting", "revulsion", "repugnance", "repugnant",
+        "loathing", "loathe", "repulsive", "revolting", "nausea", "nauseating", "distaste",
+        "abhorrence",
+    ),
+    "sadness": (
+        "sadness", "sad", "sorrow", "sorrowful", "grief", "grieve", "unhappy", "unhappiness",
+        "misery", "miserable", "melancholy", "mourn", "mourning", "gloom", "gloomy", "despair",
+        "dejection",
+    ),
+}
+_KEYWORD_EMOTION: Final = {w: e for e, words in GLOSS_KEYWORDS.items() for w in words}
+# "free from fear", "without joy": a keyword within three words after one of these is skipped.
+_NEGATORS: Final = frozenset(
+    {"not", "no", "without", "lacking", "lack", "free", "absence", "devoid", "never", "less", "non"}
+)
+_NEGATION_WINDOW: Final = 3
+_TOKEN: Final = re.compile(r"[a-z]+")
+
+
+def gloss_labels(definition: str) -> set[str]:
+    """The emotions a definition names by keyword (negated mentions left out)."""
+    tokens = _TOKEN.findall(definition.lower())
+    found = set()
+    for i, token in enumerate(tokens):
+        emotion = _KEYWORD_EMOTION.get(token)
+        if emotion and not _NEGATORS.intersection(tokens[max(0, i - _NEGATION_WINDOW):i]):
+            found.add(emotion)
+    return found
+
+
+def gloss_lexicon(wordnet: WordNet, excluded: Iterable[str]) -> dict[str, str]:
+    """Gloss pseudo-labels: single-word lemma -> emotion, for lemmas whose definitions name
+    exactly one emotion (and no other emotion through another of their labelled synsets).
+
+    A synset sharing a lemma with ``excluded`` (every dev/test word of any evaluation set)
+    is skipped whole, so no labelled word's definition reaches training through a synonym.
+    """
+    skip = set(excluded)
+    claims: dict[str, set[str]] = {}
+    for synset in wordnet.synsets.values():
+        labels = gloss_labels(synset.definition)
+        if len(labels) != 1:
+            continue
+        lemmas = [lemma for lemma in synset.lemmas if lemma.isalpha()]
+        if any(lemma in skip for lemma in lemmas):
+            continue
+        for lemma in lemmas:
+            claims.setdefault(lemma.lower(), set()).update(labels)
+    return {w: next(iter(e)) for w, e in sorted(claims.items()) if len(e) == 1 and w not in skip}

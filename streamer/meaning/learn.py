@@ -3,21 +3,23 @@
 The paper proposes to adapt the space from examples; we adapt the *candidates* instead,
 which keeps the space paper-shaped: each emotion's item is the **class centroid** of its
 labelled words in the metadata space (every word's mapped vector scaled to unit length
-first, so frequent, many-sense words do not dominate), added to the unit composite of its
-seed words (:data:`streamer.meaning.items.SEED_WORDS`, the §2.3 composite item). Finally
+first, so frequent, many-sense words do not dominate), one centroid per training file, each
+scaled to unit length and weighted, added to the unit composite of its seed words
+(:data:`streamer.meaning.items.SEED_WORDS`, the §2.3 composite item). Finally
 the mean of the six items is subtracted: what all emotion words share ("feeling",
 "emotion", "state") says nothing about *which* emotion, and removing it is what lets a
 neutral word correlate near zero with every emotion.
 
 Training words must be licence-clean: the default model learns from the bundled
-WordNet-derived ``train`` split (:mod:`streamer.meaning.items`, WordNet licence) and the
-``train`` split of Empath's emotion categories (``data/empath_train.tsv``, MIT). A ridge map
+WordNet-derived ``train`` split and gloss pseudo-labels (:mod:`streamer.meaning.items`,
+WordNet licence) and the ``train`` split of Empath's emotion categories
+(``data/empath_train.tsv``, MIT). A ridge map
 (:func:`ridge_items`) was measured too and is off by default (no dev gain).
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterable, Mapping
+from collections.abc import Callable, Iterable, Mapping, Sequence
 
 import numpy as np
 
@@ -108,7 +110,7 @@ def composite_items(
 
 def learned_items(
     space: SemanticSpace,
-    entries: Iterable[LexiconEntry],
+    sources: Sequence[tuple[Sequence[LexiconEntry], float]],
     seeds: Mapping[str, Iterable[str]],
     lemmatize: Callable[[str], str | None],
     *,
@@ -118,13 +120,23 @@ def learned_items(
     ridge_lambda: float = 0.1,
     centre: bool = True,
 ) -> tuple[FloatArray, dict[str, int]]:
-    """The default model's six emotion items (see the module docstring)."""
-    entries = list(entries)
-    centroids, counts = centroid_items(space, entries, lemmatize)
-    seeded = unit_rows(composite_items(space, seeds, lemmatize))
-    items = centroid_weight * unit_rows(centroids) + seed_weight * seeded
+    """The default model's six emotion items (see the module docstring).
+
+    ``sources`` are (entries, weight) pairs, one per training file: each file's centroids
+    are scaled to unit length before they are weighted and added, so a file with many words
+    of one emotion (Empath has five happiness categories) doesn't outweigh the others.
+    """
+    items = seed_weight * unit_rows(composite_items(space, seeds, lemmatize))
+    counts = dict.fromkeys(EMOTIONS, 0)
+    everything: list[LexiconEntry] = []
+    for entries, weight in sources:
+        centroids, used = centroid_items(space, entries, lemmatize)
+        items = items + centroid_weight * weight * unit_rows(centroids)
+        for emotion, n in used.items():
+            counts[emotion] += n
+        everything.extend(entries)
     if ridge_weight:
-        ridge = ridge_items(space, entries, lemmatize, ridge_lambda)
+        ridge = ridge_items(space, everything, lemmatize, ridge_lambda)
         items = items + ridge_weight * unit_rows(ridge)
     if centre:
         items = items - items.mean(axis=0, keepdims=True)
