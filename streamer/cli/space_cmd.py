@@ -19,13 +19,12 @@ size), the build parameters and the recorded build time (building first if neede
 from __future__ import annotations
 
 import argparse
-import importlib
 import json
-from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 from streamer.meaning.cache import LoadedSpace, entry_size
+from streamer.meaning.default import load_default_space
 from streamer.meaning.model import MODES
 from streamer.meaning.paper import load_paper_space
 from streamer.meaning.vocabulary import DEFAULT_SIZE, DEFAULT_VOCABULARY, VOCABULARIES
@@ -49,7 +48,7 @@ def _common(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument(
         "--mode", choices=MODES, default="default",
-        help="whose space: the default model's (the paper space until it has its own) or "
+        help="whose space: the default model's or "
         "the paper model's (--vocabulary/--size apply to the paper space)",
     )
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -106,23 +105,9 @@ def space_summary(loaded: LoadedSpace) -> dict[str, Any]:
     }
 
 
-def _default_space_loader() -> Callable[..., LoadedSpace] | None:
-    """``streamer.meaning.default.load_default_space`` once the default model provides it."""
-    try:
-        module = importlib.import_module("streamer.meaning.default")
-    except ModuleNotFoundError as exc:
-        if exc.name != "streamer.meaning.default":
-            raise
-        return None
-    loader: Callable[..., LoadedSpace] | None = getattr(module, "load_default_space", None)
-    return loader
-
-
 def _load(args: argparse.Namespace, force: bool) -> LoadedSpace:
     if args.mode == "default":
-        loader = _default_space_loader()
-        if loader is not None:
-            return loader(args.source, progress=not args.no_progress, force=force)
+        return load_default_space(args.source, progress=not args.no_progress, force=force)
     return load_paper_space(
         args.source,
         progress=not args.no_progress,

@@ -53,7 +53,7 @@ from streamer.meaning.densify import DensifyParams, densified_matrix
 from streamer.meaning.items import SEED_WORDS
 from streamer.meaning.learn import learned_items
 from streamer.meaning.lexicon import LexiconEntry, data_lexicon
-from streamer.meaning.model import EmotionModel, Term
+from streamer.meaning.model import Term
 from streamer.meaning.space import FloatArray, SemanticSpace, build_space, semantic_centre
 from streamer.meaning.vocabulary import DEFAULT_VOCABULARY, VOCABULARY_VERSION, make_vocabulary
 from streamer.meaning.wordnet import (
@@ -83,7 +83,6 @@ __all__ = [
     "DefaultParams",
     "DefaultScore",
     "load_default",
-    "load_default_model",
     "load_default_space",
     "signed_correlation",
     "softplus",
@@ -442,7 +441,3 @@ def load_default(
     logger.info("default model loaded from %s in %.3f s", loaded.path, loaded.load_seconds)
     return model
 
-
-#: The name :func:`streamer.meaning.model.load_model` imports. Typed as a plain loader of an
-#: EmotionModel because model.py falls back to the paper loader under the same name.
-load_default_model: Callable[..., EmotionModel] = load_default

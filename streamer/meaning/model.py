@@ -14,7 +14,7 @@ Two models exist, chosen by name with :func:`load_model`:
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Protocol
@@ -79,19 +79,13 @@ def load_model(
     ``source`` is a WordNet database directory (default: the bundled WordNet 3.0);
     ``progress`` shows a progress bar on stderr while a space is built.
     """
-    loaders: dict[str, Callable[..., EmotionModel]] = {}
+    # Imported here: each model pulls in its space builder, and a caller needs only one.
     if mode == "paper":
         from streamer.meaning.paper import load_paper_model
 
-        loaders[mode] = load_paper_model
-    elif mode == "default":
-        try:
-            from streamer.meaning.default import load_default_model
-        except ModuleNotFoundError as exc:  # until the default model lands
-            if exc.name != "streamer.meaning.default":
-                raise
-            from streamer.meaning.paper import load_paper_model as load_default_model
-        loaders[mode] = load_default_model
-    else:
-        raise ConfigError(f"unknown model mode {mode!r}; choose one of {', '.join(MODES)}")
-    return loaders[mode](source=source, progress=progress)
+        return load_paper_model(source=source, progress=progress)
+    if mode == "default":
+        from streamer.meaning.default import load_default
+
+        return load_default(source=source, progress=progress)
+    raise ConfigError(f"unknown model mode {mode!r}; choose one of {', '.join(MODES)}")
