@@ -26,7 +26,11 @@ _MAX_SECRET: Final = 4096
 
 def config_dir() -> Path:
     override = os.environ.get("KANSEI_CONFIG_DIR")
-    return Path(override) if override else Path(platformdirs.user_config_dir(APP_NAME))
+    if override:
+        return Path(override)
+    # appauthor=False: no "<author>\<app>" nesting on Windows; roaming: a Windows user's
+    # settings follow them (the documented %APPDATA%\kansei-face).
+    return Path(platformdirs.user_config_dir(APP_NAME, appauthor=False, roaming=True))
 
 
 def _secret_path(name: str) -> Path:

@@ -11,6 +11,7 @@ from __future__ import annotations
 import ast
 from pathlib import Path
 
+import pytest
 from conftest import ROOT
 
 #: modules that do not exist on Windows
@@ -60,3 +61,24 @@ def test_no_posix_only_calls_in_code_users_run() -> None:
                     and (rel, node.attr) not in ALLOWED:
                 found.append(f"{rel}:{node.lineno} uses .{node.attr}")
     assert found == []
+
+
+def test_windows_folders_are_the_documented_ones(monkeypatch: pytest.MonkeyPatch) -> None:
+    """platformdirs' Windows answers (folders faked): %APPDATA%\\kansei-face for settings
+    and tokens (the VTube Studio and Twitch pages say so), not kansei-face\\kansei-face."""
+    import platformdirs
+    import platformdirs.windows as windows
+
+    from streamer.meaning.cache import ENV_CACHE_DIR, cache_root
+    from streamer.userconfig import config_dir
+
+    folders = {"CSIDL_APPDATA": r"C:\Users\you\AppData\Roaming",
+               "CSIDL_LOCAL_APPDATA": r"C:\Users\you\AppData\Local"}
+    monkeypatch.setattr(windows, "get_win_folder", folders.__getitem__)
+    monkeypatch.setattr(platformdirs, "PlatformDirs", windows.Windows)
+    monkeypatch.delenv("KANSEI_CONFIG_DIR", raising=False)
+    monkeypatch.delenv(ENV_CACHE_DIR, raising=False)
+    parts = lambda p: str(p).replace("\\", "/").split("/")  # noqa: E731
+    assert parts(config_dir()) == ["C:", "Users", "you", "AppData", "Roaming", "kansei-face"]
+    assert parts(cache_root()) == ["C:", "Users", "you", "AppData", "Local", "kansei-face",
+                                   "Cache"]

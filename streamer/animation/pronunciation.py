@@ -30,6 +30,7 @@ from __future__ import annotations
 import logging
 import re
 import unicodedata
+from array import array
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
 from functools import cache
@@ -45,6 +46,7 @@ __all__ = [
     "Lexicon",
     "Pause",
     "Phone",
+    "Pronunciations",
     "Word",
     "default_lexicon",
     "find_cmudict",
@@ -118,7 +120,55 @@ def find_cmudict() -> Path | None:
     return None
 
 
-def load_cmudict(path: Path) -> dict[str, str]:
+class Pronunciations(Mapping[str, str]):
+    """word -> pronunciation, held as two texts in word order and the offsets of their lines.
+
+    A dict of CMUdict's 126,000 words holds 250,000 string objects (about 25 MB); this holds
+    two strings and two offset arrays (about 4 MB) and finds a word by bisection (17 steps).
+    """
+
+    def __init__(self, pairs: Mapping[str, str]) -> None:
+        words = sorted(pairs)
+        self._words = "\n".join(words)
+        self._phones = "\n".join(pairs[w] for w in words)
+        self._word_at = _line_starts(self._words)
+        self._phones_at = _line_starts(self._phones)
+        self._size = len(words)
+
+    def _word(self, i: int) -> str:
+        return self._words[self._word_at[i]:self._word_at[i + 1] - 1]
+
+    def __getitem__(self, word: str) -> str:
+        lo, hi = 0, self._size
+        while lo < hi:
+            mid = (lo + hi) // 2
+            if self._word(mid) < word:
+                lo = mid + 1
+            else:
+                hi = mid
+        if lo == self._size or self._word(lo) != word:
+            raise KeyError(word)
+        return self._phones[self._phones_at[lo]:self._phones_at[lo + 1] - 1]
+
+    def __iter__(self) -> Iterator[str]:
+        return (self._word(i) for i in range(self._size))
+
+    def __len__(self) -> int:
+        return self._size
+
+
+def _line_starts(text: str) -> array[int]:
+    """Where each line of ``text`` starts, and one past the end (as if it ended in a newline)."""
+    starts = array("l", [0])
+    at = text.find("\n")
+    while at != -1:
+        starts.append(at + 1)
+        at = text.find("\n", at + 1)
+    starts.append(len(text) + 1)
+    return starts if text else array("l", [0])
+
+
+def load_cmudict(path: Path) -> Pronunciations:
     """word -> its first pronunciation (phones with stress digits, space-separated)."""
     try:
         text = path.read_text(encoding="utf-8", errors="replace")
@@ -130,9 +180,9 @@ def load_cmudict(path: Path) -> dict[str, str]:
     table: dict[str, str] = {}
     for line in lines:
         word, _, phones = line.partition(" ")
-        if phones and "(" not in word:
+        if phones and "(" not in word and "\n" not in phones:
             table[word] = phones
-    return table
+    return Pronunciations(table)
 
 
 def _phones(spec: str) -> tuple[Phone, ...]:

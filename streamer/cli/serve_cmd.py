@@ -19,6 +19,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any, TextIO, cast
 
+from streamer.animation.pronunciation import default_lexicon
 from streamer.cli.commands import HelpFormatter, summary
 from streamer.engine.analysis import ProcessWorker, ThreadWorker, Worker
 from streamer.engine.engine import Analyser, Engine, settle_heap
@@ -158,6 +159,9 @@ async def serve(settings: ServeSettings, analyser: Analyser, *,
         # Touch the model once so the first real text does not pay for cold caches (a
         # process worker's child does this itself).
         analyser.analyse("hello")
+    # The pronouncing dictionary too (the engine would parse it before its first frame), so
+    # that its temporaries are handed back with the model's.
+    default_lexicon()
     settle_heap()
     running = False
     watcher: Any = None

@@ -17,6 +17,14 @@ nests absurdly deep, an ``.npy`` header claiming a size its file does not hold (
 compared before anything is allocated), and an ``extras`` name with no array. Entries are
 written to a temporary directory and renamed into place, so concurrent builders never see half
 an entry.
+
+An array named in ``mapped`` (the default model's 32 MB basis Q, read only by the slow
+scoring path) is memory-mapped instead of read: its pages reach the process only when read,
+and its checksum is computed from the file, not through the mapping. :func:`read_rows`
+reads such an array in row blocks from its file, so a computation over all of it at load
+(the items in feature coordinates) does not leave its pages in the process either. (On
+Windows a mapped file cannot be replaced: ``kansei space build --force`` while a
+``kansei serve`` of the same entry runs is refused with a one-line error.)
 """
 
 from __future__ import annotations
@@ -29,7 +37,7 @@ import shutil
 import tempfile
 import time
 import zlib
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Collection, Iterator, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Final
@@ -55,6 +63,7 @@ __all__ = [
     "inspect_entry",
     "load_or_build",
     "load_space",
+    "read_rows",
     "save_space",
 ]
 
@@ -72,7 +81,8 @@ def cache_root() -> Path:
     override = os.environ.get(ENV_CACHE_DIR)
     if override:
         return Path(override).expanduser()
-    return Path(platformdirs.user_cache_dir("kansei-face"))
+    # appauthor=False: %LOCALAPPDATA%\kansei-face\Cache on Windows, not kansei-face twice.
+    return Path(platformdirs.user_cache_dir("kansei-face", appauthor=False))
 
 
 def cache_key(params: Mapping[str, Any]) -> str:
@@ -224,21 +234,65 @@ def _read_meta(path: Path) -> dict[str, Any]:
     return meta
 
 
-def _check_header(file: Path, name: str, expected: Mapping[str, Any]) -> None:
+def _check_header(file: Path, name: str, expected: Mapping[str, Any]) -> int:
     """Compare the ``.npy`` header with the metadata and the file's size before ``np.load``
-    allocates what the header claims (a flipped byte can claim hundreds of GiB)."""
+    allocates what the header claims (a flipped byte can claim hundreds of GiB); the offset of
+    the data in the file."""
     with file.open("rb") as fh:
         version = np.lib.format.read_magic(fh)
         read = {(1, 0): np.lib.format.read_array_header_1_0,
                 (2, 0): np.lib.format.read_array_header_2_0}.get(version)
         if read is None:
             raise SpaceCacheError(f"cached array {name} has an unknown .npy version")
-        shape, _fortran, dtype = read(fh)
-        data_bytes = file.stat().st_size - fh.tell()
-    if list(shape) != list(expected["shape"]) or dtype.str != expected["dtype"]:
+        shape, fortran, dtype = read(fh)
+        offset = fh.tell()
+    data_bytes = file.stat().st_size - offset
+    if list(shape) != list(expected["shape"]) or dtype.str != expected["dtype"] or fortran:
         raise SpaceCacheError(f"cached array {name} has the wrong shape or type")
     if data_bytes != int(np.prod(shape, dtype=np.int64)) * dtype.itemsize:
         raise SpaceCacheError(f"cached array {name} is truncated or padded")
+    return offset
+
+
+#: Bytes read at a time when a mapped array is checksummed or read in blocks.
+_READ_CHUNK: Final = 1 << 20
+
+
+def _file_crc(file: Path, offset: int) -> int:
+    crc = 0
+    with file.open("rb") as fh:
+        fh.seek(offset)
+        while chunk := fh.read(_READ_CHUNK):
+            crc = zlib.crc32(chunk, crc)
+    return crc
+
+
+def _map_array(path: Path, name: str, expected: Mapping[str, Any]) -> np.ndarray:
+    file = path / f"{name}.npy"
+    offset = _check_header(file, name, expected)
+    if _file_crc(file, offset) != int(expected["crc32"]):
+        raise SpaceCacheError(f"cached array {name} is corrupt (checksum mismatch)")
+    mapped: np.ndarray = np.load(file, mmap_mode="r", allow_pickle=False)
+    return mapped
+
+
+def read_rows(array: np.ndarray, rows: int = 256) -> Iterator[np.ndarray]:
+    """``array``'s row blocks; for a memory-mapped array (see the module docstring) read from
+    its file, so that its mapped pages stay out of the process."""
+    filename = getattr(array, "filename", None)
+    if not isinstance(array, np.memmap) or filename is None or array.ndim != 2:
+        for start in range(0, len(array), rows):
+            yield np.asarray(array[start:start + rows])
+        return
+    width = array.shape[1]
+    with open(filename, "rb") as fh:
+        fh.seek(array.offset)
+        for start in range(0, array.shape[0], rows):
+            count = min(rows, array.shape[0] - start)
+            block = np.fromfile(fh, dtype=array.dtype, count=count * width)
+            if block.size != count * width:
+                raise SpaceCacheError(f"cached array {filename} shrank while being read")
+            yield block.reshape(count, width)
 
 
 def _load_array(path: Path, name: str, expected: Mapping[str, Any]) -> np.ndarray:
@@ -322,12 +376,18 @@ def inspect_entry(path: Path) -> EntryState:
     return EntryState(path, True, None, build_seconds, size)
 
 
-def load_space(path: Path) -> tuple[SemanticSpace, dict[str, np.ndarray], dict[str, Any]]:
-    """Read one entry, verifying it; raises :class:`SpaceCacheError` if anything is off."""
+def load_space(
+    path: Path, mapped: Collection[str] = ()
+) -> tuple[SemanticSpace, dict[str, np.ndarray], dict[str, Any]]:
+    """Read one entry, verifying it, the arrays named in ``mapped`` memory-mapped; raises
+    :class:`SpaceCacheError` if anything is off."""
     try:
         meta = _read_meta(path)
         specs: Mapping[str, Any] = meta["arrays"]
-        arrays = {name: _load_array(path, name, specs[name]) for name in specs}
+        arrays = {
+            name: (_map_array if name in mapped else _load_array)(path, name, specs[name])
+            for name in specs
+        }
         m, n = meta["shape"]
         matrix = sparse.csr_matrix(
             (arrays["m_data"], arrays["m_indices"], arrays["m_indptr"]), shape=(m, n)
@@ -356,16 +416,18 @@ def load_or_build(
     *,
     force: bool = False,
     root: Path | None = None,
+    mapped: Collection[str] = (),
 ) -> LoadedSpace:
     """The cached space ``name`` for ``params``, building (and caching) it when needed.
 
     A corrupt entry is reported with a warning and rebuilt. ``force`` rebuilds regardless.
+    The arrays named in ``mapped`` are memory-mapped (module docstring).
     """
     path = entry_path(name, params, root)
     if not force and (path / _META).is_file():
         start = time.perf_counter()
         try:
-            space, extras, meta = load_space(path)
+            space, extras, meta = load_space(path, mapped)
         except SpaceCacheError as exc:
             logger.warning("%s; rebuilding the space", exc)
         else:
@@ -379,5 +441,5 @@ def load_or_build(
     build_seconds = time.perf_counter() - start
     save_space(path, built, params, build_seconds)
     start = time.perf_counter()
-    space, extras, meta = load_space(path)
+    space, extras, meta = load_space(path, mapped)
     return LoadedSpace(space, extras, meta, path, True, time.perf_counter() - start)

@@ -54,7 +54,7 @@ from scipy import sparse
 from tqdm import tqdm
 
 from streamer.errors import ConfigError, InputError, SpaceCacheError
-from streamer.meaning.cache import BuiltSpace, LoadedSpace, load_or_build
+from streamer.meaning.cache import BuiltSpace, LoadedSpace, load_or_build, read_rows
 from streamer.meaning.densify import DensifyParams, densified_matrix
 from streamer.meaning.items import SEED_WORDS
 from streamer.meaning.learn import learned_items
@@ -365,7 +365,8 @@ def load_default_space(
             },
         )
 
-    return load_or_build(DEFAULT_SPACE, key, builder, force=force)
+    # The basis (32 MB) is mapped: the fast scoring path never reads it (DefaultModel).
+    return load_or_build(DEFAULT_SPACE, key, builder, force=force, mapped=("basis",))
 
 
 def _learn(
@@ -466,7 +467,12 @@ class DefaultModel:
         # vector f. Scoring then needs only the few non-zero basic words of each row.
         self._full_rank = space.rank == len(space.basic_words)
         self._item_norms = np.linalg.norm(items, axis=1)
-        self._items_in_features: FloatArray = space.basis @ items.T  # n × 6
+        # n × 6, read from the basis in row blocks: a mapped basis (load_default) is then
+        # never brought into the process unless the slow path runs.
+        blocks = [block @ items.T for block in read_rows(space.basis)]
+        self._items_in_features: FloatArray = (
+            np.vstack(blocks) if blocks else np.zeros((0, len(EMOTIONS)))
+        )
         # Steering (streamer.meaning.steering): a steered headword's vector is its row plus
         # β·‖row‖·Σ_k t_k ê_k. The pull of each steered row is kept as six numbers; the
         # fast path adds it through the items' 6 × 6 Gram matrices instead of dense rows.

@@ -52,8 +52,9 @@ MAX_CANDIDATES: Final = 60_000
 #: An affect word's count is multiplied by this, so it wins ties of distance.
 AFFECT_BOOST: Final = 1_000
 _DICTIONARY: Final = "frequency_dictionary_en_82_765.txt"
-#: symspellpy's prefix length: 5 keeps the index at ~13 MB for 30,000 words (7: ~50 MB).
-_PREFIX: Final = 5
+#: symspellpy's prefix length: 4 holds the index of 52,000 candidates in ~30 MB (5: 40 MB, the
+#: same corrections for 3,000 random typos of the list's words; 7: ~50 MB for 30,000 words).
+_PREFIX: Final = 4
 #: The most frequent words of the list, kept as segmentation parts whether or not the model
 #: scores them (function words glue run-together chat: "cant stand it", "tired of it").
 GLUE_WORDS: Final = 300
@@ -100,12 +101,12 @@ class Speller:
         glue: Iterable[str] = (),
     ) -> None:
         listed = list(words) if words is not None else frequency_words()
-        self._real = frozenset(w for w, _ in listed)
         affect_words = frozenset(affect)
         self._index = SymSpell(max_dictionary_edit_distance=_allowed(99), prefix_length=_PREFIX)
         self.candidates = 0
         glue_words = {w for w, _ in listed[:GLUE_WORDS] if w.isalpha()} | set(glue)
-        self._parts: set[str] = set(glue_words)
+        # A segmentation part is a candidate or a glue word (two sets, not a third of both).
+        self._glue = frozenset(glue_words)
         self._candidates: set[str] = set()
         for word, count in listed[:max_candidates]:
             if not word.isalpha():
@@ -116,21 +117,26 @@ class Speller:
             boost = AFFECT_BOOST if word in affect_words else 1
             self._index.create_dictionary_entry(word, count * boost)
             if candidate:
-                self._parts.add(word)
                 self._candidates.add(word)
                 self.candidates += 1
+        # Real words: the index's and the rest of the list (not a third set of all of them).
+        indexed = self._index.words
+        self._unindexed = frozenset(w for w, _ in listed if w not in indexed)
         self.segment = lru_cache(maxsize=_SEGMENT_CACHE)(self._segment)
         self.correct = lru_cache(maxsize=_SEGMENT_CACHE)(self._correct)
 
     def is_real(self, word: str) -> bool:
-        return word.lower() in self._real
+        return self._real(word.lower())
+
+    def _real(self, lower: str) -> bool:
+        return lower in self._index.words or lower in self._unindexed
 
     def _correct(self, word: str) -> str | None:
         """The known word ``word`` was probably meant as, or None."""
         if len(word) < MIN_LENGTH or not _plain(word):
             return None
         lower = word.lower()
-        if lower in self._real:
+        if self._real(lower):
             return None
         distance = _allowed(len(lower))
         found = self._index.lookup(lower, Verbosity.CLOSEST, max_edit_distance=distance)
@@ -143,13 +149,15 @@ class Speller:
         the module docstring)."""
         if len(word) < MIN_SEGMENTED or not word.isalpha() or not word.islower():
             return None
-        if word in self._real:
+        if self._real(word):
             return None
         found = self._index.word_segmentation(word, max_edit_distance=0)
         parts = tuple(found.corrected_string.split())
         if not 2 <= len(parts) <= MAX_SEGMENTS or "".join(parts) != word:
             return None
         for part in parts:
-            if part not in self._parts or (len(part) < 2 and part not in _ONE_LETTER):
+            if part not in self._candidates and part not in self._glue:
+                return None
+            if len(part) < 2 and part not in _ONE_LETTER:
                 return None
         return parts, float(found.log_prob_sum)

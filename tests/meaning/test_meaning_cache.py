@@ -17,6 +17,7 @@ from streamer.meaning.cache import (
     entry_path,
     load_or_build,
     load_space,
+    read_rows,
 )
 from streamer.meaning.space import build_space
 
@@ -61,8 +62,9 @@ def test_other_params_are_another_entry(tmp_path) -> None:
     assert cache_key(PARAMS) != cache_key({**PARAMS, "n": 2})
 
 
+@pytest.mark.parametrize("mapped", [(), ("basis",)], ids=["read", "mapped"])
 @pytest.mark.parametrize("damage", ["flip", "truncate", "meta", "delete"])
-def test_damaged_entry_warns_and_rebuilds(tmp_path, caplog, damage) -> None:
+def test_damaged_entry_warns_and_rebuilds(tmp_path, caplog, damage, mapped) -> None:
     builder = CountingBuilder()
     path = load_or_build("t", PARAMS, builder, root=tmp_path).path
     basis = path / "basis.npy"
@@ -77,12 +79,26 @@ def test_damaged_entry_warns_and_rebuilds(tmp_path, caplog, damage) -> None:
     else:
         basis.unlink()
     with pytest.raises(SpaceCacheError):
-        load_space(path)
+        load_space(path, mapped)
     with caplog.at_level(logging.WARNING, logger="streamer.meaning.cache"):
-        again = load_or_build("t", PARAMS, builder, root=tmp_path)
+        again = load_or_build("t", PARAMS, builder, root=tmp_path, mapped=mapped)
     assert again.built and builder.calls == 2
     assert any("rebuilding" in r.getMessage() for r in caplog.records)
     assert not load_or_build("t", PARAMS, builder, root=tmp_path).built
+
+
+def test_a_mapped_array_is_read_from_its_file(tmp_path) -> None:
+    builder = CountingBuilder()
+    path = load_or_build("t", PARAMS, builder, root=tmp_path).path
+    read, _, _ = load_space(path)
+    mapped, _, _ = load_space(path, ("basis",))
+    assert isinstance(mapped.basis, np.memmap) and not isinstance(read.basis, np.memmap)
+    np.testing.assert_array_equal(np.asarray(mapped.basis), read.basis)
+    # in blocks from the file, whatever the block size; an array in memory the same way
+    for rows in (1, 2, 5):
+        np.testing.assert_array_equal(np.vstack(list(read_rows(mapped.basis, rows))), read.basis)
+        np.testing.assert_array_equal(np.vstack(list(read_rows(read.basis, rows))), read.basis)
+    assert not isinstance(mapped.matrix.data, np.memmap)
 
 
 def test_directory_without_meta_is_rebuilt(tmp_path, caplog) -> None:
