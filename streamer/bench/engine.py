@@ -567,15 +567,16 @@ def _report(quick: bool) -> dict[str, Any]:
     repeats = 1 if quick else 4
     idle, busy = (1.5, 3.0) if quick else (3.0, 6.0)
     kinds = tuple(WORKER_KINDS)
-    out["analysis"] = _on("auto", _analysis(analyser, mode, _Burst(50, 1000, 0.5), kinds,
-                                            repeats, idle, busy))
-    out["analysis"]["loop"] = loops.resolve("auto")
+    # On kansei serve's own loop: the figures are the default's.
+    out["analysis"] = _on(loops.DEFAULT, _analysis(analyser, mode, _Burst(50, 1000, 0.5),
+                                                   kinds, repeats, idle, busy))
+    out["analysis"]["loop"] = loops.DEFAULT
     # Bursts back to back (the next one 50 ms after the last text is shown): the worker
     # is busy nearly all the time, the worst case for a lock shared with the frame loop.
-    out["analysis"]["saturated"] = _on("auto", _analysis(
+    out["analysis"]["saturated"] = _on(loops.DEFAULT, _analysis(
         analyser, mode, _Burst(50, 1000, 0.05), ("thread_0.5ms", "thread", "process"),
         max(1, repeats // 2), idle, busy))
-    out["analysis"]["long"] = _on("auto", _analysis(
+    out["analysis"]["long"] = _on(loops.DEFAULT, _analysis(
         analyser, mode, _Burst(5, 10_000, 1.0), ("thread_0.5ms", "thread", "process"),
         max(1, repeats // 2), idle, busy))
     out["targets"] = {"tick_p99_ms": 2.0, "text_to_frame_p99_ms": 20.0,

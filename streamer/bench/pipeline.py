@@ -1,4 +1,4 @@
-"""``kansei bench pipeline`` (to be registered by the lead): text -> Expression costs.
+"""``kansei bench pipeline``: text -> Expression costs.
 
 Figures (measured, never asserted in tests), per line over a fixed set of chat lines:
 

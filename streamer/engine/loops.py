@@ -24,6 +24,8 @@ T = TypeVar("T")
 
 #: The ``--loop`` choices.
 LOOPS: Final = ("auto", "asyncio", "uvloop")
+#: kansei serve's loop unless told: every adapter is tested on it.
+DEFAULT: Final = "asyncio"
 #: The module standing in for uvloop on each platform.
 _FAST: Final = "winloop" if sys.platform == "win32" else "uvloop"
 
@@ -64,7 +66,7 @@ def current() -> str:
     return "uvloop" if module.split(".")[0] == _FAST else "asyncio"
 
 
-def run(main: Coroutine[Any, Any, T], name: str = "asyncio") -> T:
+def run(main: Coroutine[Any, Any, T], name: str = DEFAULT) -> T:
     """:func:`asyncio.run` on the loop ``name``."""
     with asyncio.Runner(loop_factory=loop_factory(name)) as runner:
         return runner.run(main)

@@ -40,6 +40,7 @@ from streamer import checks
 from streamer.animation import AnimationConfig
 from streamer.endpoint import Endpoint
 from streamer.engine.analysis import WORKERS
+from streamer.engine.loops import DEFAULT as DEFAULT_LOOP
 from streamer.engine.loops import LOOPS
 from streamer.engine.registry import AdapterSpec
 from streamer.errors import ConfigError
@@ -77,7 +78,7 @@ TOP: Final = Section("", "engine", (
            "frames per second", 60.0, flag="--fps", metavar="N", toml="number"),
     Option("loop", lambda v, w: checks.choice(v, w, LOOPS),
            "event loop: auto (uvloop when installed: pip install 'kansei-face[fast]'), "
-           "asyncio, or uvloop", "asyncio", flag="--loop", metavar="LOOP"),
+           "asyncio, or uvloop", DEFAULT_LOOP, flag="--loop", metavar="LOOP"),
     Option("face", _face, "face style drawn by the preview and offered to the viewer: "
            "default, anime, or a face-model .json file", "default", flag="--face",
            metavar="STYLE"),
