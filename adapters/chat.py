@@ -588,7 +588,8 @@ SPEC: Final = AdapterSpec(
                toml="array of strings"),
         Option("rates", _table(Rates.from_table),
                "lines per second that may move the face: user, user_burst, channel, "
-               "channel_burst", Rates(), toml="table"),
+               "channel_burst, total, total_burst (all channels together)", Rates(),
+               toml="table"),
         Option("weights", _table(Weights.from_table),
                "how much a line counts in the mood: subscriber, moderator, vip, broadcaster, "
                "first_message (factors), bits_per_100 (added), max", Weights(), toml="table"),

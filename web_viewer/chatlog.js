@@ -11,6 +11,9 @@
   const MAX_LINES = 8;
   const CHAT_SOURCES = new Set(["twitch", "irc"]);
   const MAX_TEXT = 200;
+  // A line whose gain is at most this leaves the face calm (streamer.meaning.sentences
+  // CALM_GAIN, the bound `kansei evaluate` counts as calm; a test keeps the two equal).
+  const CALM_GAIN = 0.25;
 
   const section = document.getElementById("chat");
   const list = document.getElementById("chatlog");
@@ -19,7 +22,7 @@
   function topEmotion(msg) {
     // The emotion that leads the line's mix, if the line moved the face at all.
     const mix = msg.mix && typeof msg.mix === "object" ? msg.mix : null;
-    if (!mix || !(Number(msg.gain) > 0.05)) return "";
+    if (!mix || !(Number(msg.gain) > CALM_GAIN)) return "";
     let best = "", value = 0;
     for (const [name, v] of Object.entries(mix)) {
       const x = Number(v);
@@ -36,18 +39,19 @@
   }
 
   function add(msg) {
+    // Only lines that moved the face: a calm line (no emotion, or almost no gain) is not
+    // listed — the list says why the face looks as it does.
+    const emotion = topEmotion(msg);
+    if (!emotion) return;
     const item = document.createElement("li");
     item.className = "chatline";
     item.append(span("chat-source", String(msg.source)));
     item.append(span("chat-user", String(msg.user || "?")));
     const text = String(msg.text || "");
     item.append(span("chat-text", text.length > MAX_TEXT ? text.slice(0, MAX_TEXT) + "…" : text));
-    const emotion = topEmotion(msg);
-    if (emotion) {
-      const tag = span("chat-emotion", emotion);
-      tag.dataset.emotion = emotion;
-      item.append(tag);
-    }
+    const tag = span("chat-emotion", emotion);
+    tag.dataset.emotion = emotion;
+    item.append(tag);
     list.prepend(item);
     while (list.children.length > MAX_LINES) list.lastElementChild.remove();
     section.hidden = false;

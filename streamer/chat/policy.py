@@ -48,7 +48,7 @@ KNOWN_BOTS: Final[tuple[str, ...]] = ("nightbot", "streamelements", "streamlabs"
                                       "fossabot", "wizebot")
 #: Every reason a verdict can carry, "taken" first.
 REASONS: Final[tuple[str, ...]] = ("taken", "deny", "allow", "bot", "command", "empty",
-                                   "user rate", "channel rate")
+                                   "user rate", "channel rate", "total rate")
 #: Users whose rate buckets are kept at once; beyond it the idle ones are forgotten.
 _MAX_TRACKED_USERS: Final = 10_000
 
@@ -73,18 +73,22 @@ def _from_table(cls: Any, table: Mapping[str, Any], section: str) -> Any:
 
 @dataclass(frozen=True, slots=True)
 class Rates:
-    """Lines per second (and bursts) that may move the face, per user and per channel."""
+    """Lines per second (and bursts) that may move the face: per user, per channel, and in
+    all the channels read together (``total``: several busy channels at once)."""
 
     user: float = 0.5
     user_burst: int = 2
     channel: float = 10.0
     channel_burst: int = 20
+    total: float = 20.0
+    total_burst: int = 40
 
     def __post_init__(self) -> None:
         _check_numbers(self, "inputs.chat.rates")
-        if self.user <= 0 or self.channel <= 0 or self.user_burst < 1 or self.channel_burst < 1:
+        if min(self.user, self.channel, self.total) <= 0 \
+                or min(self.user_burst, self.channel_burst, self.total_burst) < 1:
             raise ConfigError("inputs.chat.rates: rates must be > 0 and bursts >= 1")
-        for name in ("user_burst", "channel_burst"):
+        for name in ("user_burst", "channel_burst", "total_burst"):
             if not isinstance(getattr(self, name), int):
                 raise ConfigError(f"inputs.chat.rates.{name} must be a whole number")
 
@@ -175,6 +179,7 @@ class ChatPolicy:
         self._user_rate = RateConfig(c.rates.user, c.rates.user_burst)
         self._users: dict[str, TokenBucket] = {}
         self._channels: dict[str, TokenBucket] = {}
+        self._total: TokenBucket | None = None
         self.counts: dict[str, int] = dict.fromkeys(REASONS, 0)
 
     # -- rules (see _RULES) -------------------------------------------------------------
@@ -215,6 +220,11 @@ class ChatPolicy:
                 RateConfig(rates.channel, rates.channel_burst), now)
         if not channel.take(now):
             return self._verdict(False, "channel rate")
+        if self._total is None:
+            rates = self.config.rates
+            self._total = TokenBucket(RateConfig(rates.total, rates.total_burst), now)
+        if not self._total.take(now):
+            return self._verdict(False, "total rate")
         return self._verdict(True, "taken", text, self.config.weights.of(line))
 
     def _verdict(self, taken: bool, reason: str, text: str = "", weight: float = 1.0) -> Verdict:

@@ -74,8 +74,8 @@ def test_emote_ranges_become_emote_words(text: str, tag: str, want: str,
 
 
 def _line(text: str = "so happy", login: str = "viewer", **kw: object) -> ChatLine:
-    return ChatLine(channel="#c", login=login, user=login.title(), text=text,
-                    **kw)  # type: ignore[arg-type]
+    kw.setdefault("channel", "#c")
+    return ChatLine(login=login, user=login.title(), text=text, **kw)  # type: ignore[arg-type]
 
 
 def test_policy_rules_in_order_with_reasons() -> None:
@@ -113,6 +113,19 @@ def test_rates_per_user_and_per_channel() -> None:
     assert got == ["taken", "taken", "channel rate"]
     assert policy.judge(_line(login="d"), 0.1).taken, "the channel's token back after 0.1 s"
     assert policy.judge(_line(login="a"), 0.1).reason == "user rate"
+
+
+def test_a_total_rate_over_every_channel() -> None:
+    policy = ChatPolicy(PolicyConfig(rates=Rates(user=100.0, user_burst=100, channel=100.0,
+                                                 channel_burst=3, total=1.0, total_burst=4)))
+    got = [policy.judge(_line(login=f"u{i}", channel=f"#{i % 2}"), 0.0).reason
+           for i in range(6)]
+    # each channel alone is within its burst of 3; together they spend the total's 4
+    assert got == ["taken"] * 4 + ["total rate"] * 2
+    assert policy.judge(_line(login="late", channel="#0"), 1.0).taken, "a token back after 1 s"
+    assert policy.counts["total rate"] == 2
+    with pytest.raises(ConfigError, match="bursts >= 1"):
+        Rates(total_burst=0)
     assert policy.judge(_line(login="a"), 2.0).taken, "a's token back after 2 s"
     # A dropped line spends no token: a command does not use up the user's rate.
     fresh = ChatPolicy()

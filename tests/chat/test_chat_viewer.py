@@ -22,6 +22,8 @@ AXE = ROOT / "tests" / "node_modules" / "axe-core" / "axe.min.js"
 CHROMIUM_ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking"]
 HOSTILE = ("@display-name=<b>Mallory</b>;id=x-1 :mallory!m@h PRIVMSG #kanseitest "
            ":<img src=x onerror=alert(1)> so happy")
+#: A calm line (gain below the calm bound): it moves nothing, so it is not listed.
+CALM = "@display-name=Quiet;id=x-2 :quiet!q@h PRIVMSG #kanseitest :is the horror update out yet"
 
 
 @pytest.fixture(scope="module")
@@ -35,7 +37,7 @@ async def test_the_viewer_lists_the_chat_lines_that_moved_the_face() -> None:
     # whole chat takes back whatever has not). No RECONNECT: one session.
     chat = twitch_chat()[:-1]
     at = next(i for i, line in enumerate(chat) if "display-name=Spammer" in line)
-    script = [*chat[:at], "@@PAUSE 1", *chat[at:], HOSTILE]
+    script = [*chat[:at], "@@PAUSE 1", *chat[at:], CALM, HOSTILE]
     gate = asyncio.Event()
     async with ReplayServer(lambda: script, gate=gate) as server:
         proc = await asyncio.create_subprocess_exec(
@@ -76,8 +78,18 @@ async def test_the_viewer_lists_the_chat_lines_that_moved_the_face() -> None:
     assert users[0] == "<b>Mallory</b>", "newest first, shown as text"
     assert "<img src=x onerror=alert(1)> so happy" in items[0] and images == 0
     assert users[1:] == ["TestChannel", "FreshSub", "SadPanda", "NewFriend", "ronni",
-                         "HappyViewer", "ronni"], "no bot; cleared lines never showed"
+                         "HappyViewer", "ronni"], "no bot, no calm line; cleared lines never showed"
     assert all("irc" in item for item in items)
     assert "happiness" in emotions
     assert axe["passes"], "axe checked the chat box"
     assert [(v["id"], v["help"]) for v in axe["violations"]] == [], "accessible (axe-core)"
+
+
+def test_the_chat_list_calm_bound_is_the_evaluators() -> None:
+    import re
+
+    from streamer.meaning.sentences import CALM_GAIN
+
+    source = (ROOT / "web_viewer" / "chatlog.js").read_text(encoding="utf-8")
+    found = re.search(r"const CALM_GAIN = ([0-9.]+);", source)
+    assert found and float(found.group(1)) == CALM_GAIN
