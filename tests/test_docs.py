@@ -25,5 +25,14 @@ def test_the_manual_builds_strictly(tmp_path: Path) -> None:
         for option in spec.section.options:
             if option.flag:
                 assert option.flag in config, option.flag
+    import dataclasses
+
+    from streamer.animation import AnimationConfig
+
+    animation = config.split('id="config-animation"', 1)[1].split('<section', 1)[0]
+    for f in dataclasses.fields(AnimationConfig):  # every [animation] key, in its own section
+        assert f"<code class=\"docutils literal notranslate\"><span class=\"pre\">{f.name}" \
+            f"</span></code>" in animation, f.name
+    assert "--seed" in animation
     cli = (out / "reference" / "cli.html").read_text(encoding="utf-8")
     assert "kansei serve" in cli and "--max-text-chars" in cli

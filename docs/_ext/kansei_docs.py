@@ -2,7 +2,9 @@
 
 ``kansei-config``
     every config-file section and key (engine and adapters): TOML key, flag, type, default,
-    what it does — from :mod:`streamer.engine.settings` and :mod:`adapters.registry`.
+    what it does — from :mod:`streamer.engine.settings` and :mod:`adapters.registry`. A
+    section checked as one dataclass (``[animation]``) gets a row per field, described by the
+    field's ``#:`` comment (read with Sphinx's own source analyser, as autodoc reads them).
 ``kansei-help``
     the ``--help`` text of every ``kansei`` sub-command, as the program prints it.
 ``kansei-param-spec``
@@ -12,6 +14,7 @@
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import io
 from collections.abc import Iterable
 from contextlib import redirect_stdout
@@ -19,6 +22,11 @@ from typing import Any
 
 from docutils import nodes
 from docutils.parsers.rst import Directive
+from sphinx.pycode import ModuleAnalyzer
+
+#: A dataclass field's annotation -> the TOML type a config file gives it.
+_TOML_TYPES = {"float": "number", "int": "integer", "bool": "boolean", "str": "string",
+               "tuple[str, ...]": "array of strings"}
 
 
 def _table(headers: list[str], rows: Iterable[list[str]], widths: list[int]) -> nodes.table:
@@ -58,7 +66,37 @@ def _default(value: Any) -> str:
         return "[]"
     if isinstance(value, bool):
         return "true" if value else "false"
+    if isinstance(value, tuple):
+        return "`[" + ", ".join(f'"{v}"' for v in value) + "]`"
     return f"`{value}`"
+
+
+def _serve_flags() -> dict[str, str]:
+    """``kansei serve``'s own flags (not a section's) by destination: ``{"seed": "--seed"}``."""
+    from streamer.cli import build_parser
+
+    parser = build_parser(["serve"])
+    serve = next(a for a in parser._actions if a.dest == "command").choices["serve"]
+    return {a.dest: a.option_strings[0] for a in serve._actions if a.option_strings}
+
+
+def _dataclass_rows(cls: Any) -> list[list[str]]:
+    """One row per field of ``cls``: key, flag, type, default and its ``#:`` comment.
+
+    Raises ``ValueError`` naming a field that has no comment, so a new field cannot reach
+    the manual undescribed."""
+    docs = ModuleAnalyzer.for_module(cls.__module__).find_attr_docs()
+    flags = _serve_flags()
+    rows = []
+    for f in dataclasses.fields(cls):
+        text = " ".join(line.strip() for line in docs.get((cls.__qualname__, f.name), ()))
+        if not text.strip():
+            raise ValueError(f"{cls.__qualname__}.{f.name} has no #: comment to document it")
+        default = f.default if f.default is not dataclasses.MISSING else f.default_factory()
+        flag = f"`{flags[f.name]}`" if f.name in flags else "(file only)"
+        rows.append([f"`{f.name}`", flag, _TOML_TYPES.get(str(f.type), str(f.type)),
+                     _default(default), text.strip()])
+    return rows
 
 
 class KanseiConfig(Directive):
@@ -85,8 +123,14 @@ class KanseiConfig(Directive):
                 if section.primary:
                     notes.append(f"Shorthand: `{section.name.rsplit('.', 1)[-1]} = ...` in the "
                                  f"parent table sets `{section.primary}`.")
-            if section.table is not None and not section.options:
-                notes.append("Every field of the dataclass; see the page on animation.")
+            # A section checked as one dataclass (``[animation]``): its fields are the keys.
+            checked_as = getattr(section.table, "__self__", None)
+            fields = isinstance(checked_as, type) and dataclasses.is_dataclass(checked_as)
+            if section.table is not None and not section.options and not fields:
+                raise self.error(f"[{section.name}]: no options and no dataclass to list")
+            if fields:
+                notes.append("A value out of its range is a one-line error that gives the "
+                             "range.")
             for note in notes:
                 para = nodes.paragraph()
                 para += nodes.Text(note)
@@ -96,6 +140,13 @@ class KanseiConfig(Directive):
                          _default(o.default), o.help] for o in section.options]
                 sect += _table(["key", "flag", "type", "default", "what it does"], rows,
                                [14, 16, 10, 14, 46])
+            elif fields:
+                try:
+                    rows = _dataclass_rows(checked_as)
+                except ValueError as exc:
+                    raise self.error(str(exc)) from None
+                sect += _table(["key", "flag", "type", "default", "what it does"], rows,
+                               [22, 10, 10, 12, 46])
             out.append(sect)
         return out
 

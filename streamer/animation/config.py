@@ -117,54 +117,112 @@ _POSITIVE: tuple[str, ...] = ("gaze_fixation_mean", "gaze_glance_interval",
 
 @dataclass(frozen=True, slots=True)
 class AnimationConfig:
+    #: seconds an expression takes to rise to its apex
     attack: float = 0.25
+    #: seconds it takes to fade back to rest
     release: float = 1.2
+    #: the curve of the rise (a named easing of streamer/animation/easing.py)
     attack_easing: str = "out_cubic"
+    #: the curve of the fade (a named easing)
     release_easing: str = "in_out_cubic"
+    #: seconds the apex lasts before words are counted: the hold is (hold_base +
+    #: hold_per_word × words) × (1 + hold_strength_gain × (strength − 1)), kept within
+    #: hold_min … hold_max
     hold_base: float = 1.0
+    #: seconds of hold added per word (about the time to read one aloud)
     hold_per_word: float = 0.35
+    #: how much an emphatic line (strength up to 2; 1 is plain) lengthens the hold, and a
+    #: muted one shortens it
     hold_strength_gain: float = 0.5
+    #: shortest hold, seconds
     hold_min: float = 0.8
+    #: longest hold, seconds
     hold_max: float = 6.0
+    #: a new text cuts the hold of older ones short, and they fade from where they are;
+    #: false: every text keeps its own envelope and they blend
     supersede: bool = True
+    #: the idle layer: blinks and micro-movements, on top of every expression (false turns
+    #: both off; the head drift and the gaze have their own settings)
     idle: bool = True
+    #: seeds the random blinks, micro-movements, head drift and glances (the same seed gives
+    #: the same motion)
     seed: int = 0
+    #: mean seconds between blinks (log-normal; 3.5 s is about 17 blinks a minute at rest)
     blink_interval_mean: float = 3.5
+    #: spread of the time between blinks (log standard deviation)
     blink_interval_sigma: float = 0.6
+    #: shortest time between blinks, seconds
     blink_interval_min: float = 0.5
+    #: longest time between blinks, seconds
     blink_interval_max: float = 12.0
+    #: median length of a blink, seconds
     blink_duration_median: float = 0.2
+    #: spread of the blink length (log standard deviation)
     blink_duration_sigma: float = 0.3
+    #: shortest blink, seconds
     blink_duration_min: float = 0.1
+    #: longest blink, seconds
     blink_duration_max: float = 0.4
+    #: share of a blink spent closing the eyes (closing is faster than opening)
     blink_close_fraction: float = 0.35
+    #: how far a blink closes the eyes (AU45 at its peak, 0-1)
     blink_depth: float = 1.0
+    #: size of the slow drift on micro_aus (AU intensity, at most 0.05)
     micro_amplitude: float = 0.03
+    #: the AUs that drift slightly all the time (brows, lids, lips)
     micro_aus: tuple[str, ...] = field(default=DEFAULT_MICRO_AUS)
+    #: slowest rate of that drift, Hz
     micro_min_hz: float = 0.05
+    #: fastest rate of that drift, Hz
     micro_max_hz: float = 0.35
+    #: peak idle head turn, degrees
     head_idle_yaw: float = 2.0
+    #: peak idle nod up and down, degrees
     head_idle_pitch: float = 1.5
+    #: peak idle head tilt, degrees
     head_idle_roll: float = 1.0
+    #: slowest rate of the idle head drift, Hz
     head_idle_min_hz: float = 0.03
+    #: fastest rate of the idle head drift, Hz
     head_idle_max_hz: float = 0.25
+    #: degrees of the faster head motion while a line is spoken
     head_speech_amplitude: float = 2.5
+    #: degrees of the small downward nod on accented words
     head_nod: float = 2.0
+    #: scales the emotion postures of posture.toml (head and gaze set by the feeling; 0
+    #: turns them off)
     posture_gain: float = 1.0
+    #: mean seconds the eyes rest on one point of the viewer's face
     gaze_fixation_mean: float = 0.9
+    #: degrees within which those small eye movements stay (the viewer's eyes and mouth)
     gaze_face_radius: float = 2.0
+    #: mean seconds between glances away, idle
     gaze_glance_interval: float = 6.0
+    #: mean seconds between extra glances away while speaking
     gaze_speaking_glance_interval: float = 2.5
+    #: median seconds a glance away lasts
     gaze_glance_duration: float = 1.0
+    #: largest glance away, degrees
     gaze_glance_amplitude: float = 12.0
+    #: a glance due within this many seconds of a blink starts with the blink (0 turns that
+    #: off)
     gaze_blink_window: float = 0.4
+    #: syllables per second of a spoken line that gives no duration
     speech_rate: float = 4.5
+    #: seconds of pause at a comma
     speech_pause_comma: float = 0.25
+    #: seconds of pause at a sentence end
     speech_pause_sentence: float = 0.5
+    #: how far stressed vowels open the mouth (0-1)
     speech_gain: float = 0.9
+    #: unstressed vowels open this share of speech_gain
     speech_unstressed: float = 0.6
+    #: seconds over which neighbouring sounds blend into each other (time constant of the
+    #: dominance functions)
     speech_coarticulation: float = 0.04
+    #: seconds a new spoken line takes to cross-fade from the old one
     speech_crossfade: float = 0.12
+    #: how far the open vowels drop the jaw (AU26)
     speech_jaw: float = 0.5
 
     def __post_init__(self) -> None:
