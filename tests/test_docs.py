@@ -34,5 +34,9 @@ def test_the_manual_builds_strictly(tmp_path: Path) -> None:
         assert f"<code class=\"docutils literal notranslate\"><span class=\"pre\">{f.name}" \
             f"</span></code>" in animation, f.name
     assert "--seed" in animation
+    method = (out / "method.html").read_text(encoding="utf-8")
+    for figure in ("fig07_k_sweep", "fig09_alpha_sweep", "fig11_removal", "fig13_contexts"):
+        assert f"{figure}.png" in method and f"{figure}_default.png" in method, figure
+        assert (out / "_images" / f"{figure}.png").is_file(), figure
     cli = (out / "reference" / "cli.html").read_text(encoding="utf-8")
     assert "kansei serve" in cli and "--max-text-chars" in cli
