@@ -25,5 +25,18 @@ def test_the_manual_builds_strictly(tmp_path: Path) -> None:
         for option in spec.section.options:
             if option.flag:
                 assert option.flag in config, option.flag
+    import dataclasses
+
+    from streamer.animation import AnimationConfig
+
+    animation = config.split('id="config-animation"', 1)[1].split('<section', 1)[0]
+    for f in dataclasses.fields(AnimationConfig):  # every [animation] key, in its own section
+        assert f"<code class=\"docutils literal notranslate\"><span class=\"pre\">{f.name}" \
+            f"</span></code>" in animation, f.name
+    assert "--seed" in animation
+    method = (out / "method.html").read_text(encoding="utf-8")
+    for figure in ("fig07_k_sweep", "fig09_alpha_sweep", "fig11_removal", "fig13_contexts"):
+        assert f"{figure}.png" in method and f"{figure}_default.png" in method, figure
+        assert (out / "_images" / f"{figure}.png").is_file(), figure
     cli = (out / "reference" / "cli.html").read_text(encoding="utf-8")
     assert "kansei serve" in cli and "--max-text-chars" in cli
