@@ -4,7 +4,9 @@ Each check takes the raw value and ``what`` (the flag or key, for the message) a
 the value in its one internal type, or raises :class:`~streamer.errors.ConfigError` with a
 one-line message. One rule is written once here: a number is a finite ``int``/``float`` and
 never a ``bool`` (TOML and JSON both hand over ``true`` where a number was meant, and
-``nan``/``inf`` slip past ``<`` comparisons).
+``nan``/``inf`` slip past ``<`` comparisons). Code that answers in its own terms (a face model
+file, a text rule, a wire message) asks the predicates :func:`is_numeric`, :func:`is_number`
+and :func:`is_whole` rather than writing the rule again.
 """
 
 from __future__ import annotations
@@ -12,7 +14,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import Any, TypeGuard, TypeVar
 
 from streamer.endpoint import Endpoint
 from streamer.errors import ConfigError
@@ -24,6 +26,8 @@ __all__ = [
     "endpoint",
     "integer",
     "is_number",
+    "is_numeric",
+    "is_whole",
     "list_of",
     "nesting",
     "number",
@@ -42,14 +46,26 @@ def _shown(value: Any) -> str:
     return shown if len(shown) <= 40 else shown[:37] + "..."
 
 
-def is_number(value: Any) -> bool:
-    """A finite int or float, not a bool (ints beyond float range are not numbers here)."""
-    if isinstance(value, bool) or not isinstance(value, int | float):
+def is_numeric(value: Any) -> TypeGuard[float]:
+    """An int or float, not a bool (``True`` is an int to Python but a typo in a file) —
+    finite or not; for callers whose message tells "not a number" from "not finite"."""
+    return isinstance(value, int | float) and not isinstance(value, bool)
+
+
+def is_number(value: Any) -> TypeGuard[float]:
+    """A finite int or float, not a bool (ints beyond float range are not numbers here, so
+    ``float(value)`` is safe once this holds)."""
+    if not is_numeric(value):
         return False
     try:
         return math.isfinite(value)
     except OverflowError:
         return False
+
+
+def is_whole(value: Any) -> TypeGuard[int]:
+    """An int, not a bool."""
+    return isinstance(value, int) and not isinstance(value, bool)
 
 
 def number(value: Any, what: str, *, low: float | None = None, high: float | None = None,
@@ -81,7 +97,7 @@ def integer(value: Any, what: str, *, low: int | None = None, high: int | None =
             value = int(value)
         except ValueError:
             raise ConfigError(f"{what} must be a whole number, not {_shown(value)}") from None
-    if isinstance(value, bool) or not isinstance(value, int):
+    if not is_whole(value):
         raise ConfigError(f"{what} must be a whole number, not {_shown(value)}")
     if (low is not None and value < low) or (high is not None and value > high):
         lo = "" if low is None else f"{low}"

@@ -13,7 +13,6 @@ every vowel; rounded /u/ leaves them nearly together.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 from functools import cache
@@ -21,6 +20,7 @@ from pathlib import Path
 from types import MappingProxyType
 from typing import Any, Final
 
+from streamer import checks
 from streamer.errors import ConfigError
 from streamer.tomlfile import read_toml
 from streamer.vocab import VISEMES
@@ -56,8 +56,7 @@ class PhoneShape:
 
 
 def _unit(value: Any) -> bool:
-    return isinstance(value, int | float) and not isinstance(value, bool) \
-        and math.isfinite(value) and 0.0 <= value <= 1.0
+    return checks.is_number(value) and 0.0 <= value <= 1.0
 
 
 def _shape(value: Any, where: str) -> Shape:
@@ -85,11 +84,9 @@ def parse_phone_table(data: Mapping[str, Any], origin: str = "<phones>") -> dict
         duration = row.get("duration")
         dominance = row.get("dominance")
         closure = row.get("closure", 0.0)
-        if not (isinstance(duration, int | float) and not isinstance(duration, bool)
-                and math.isfinite(duration) and duration > 0):
+        if not (checks.is_number(duration) and duration > 0):
             raise ConfigError(f"{where}: duration must be a number of milliseconds > 0")
-        if not (isinstance(dominance, int | float) and not isinstance(dominance, bool)
-                and math.isfinite(dominance) and dominance > 0):
+        if not (checks.is_number(dominance) and dominance > 0):
             raise ConfigError(f"{where}: dominance must be a number > 0")
         if not _unit(closure):
             raise ConfigError(f"{where}: closure must be in [0, 1]")

@@ -56,11 +56,11 @@ Speech (see :mod:`streamer.animation.speech`)
 from __future__ import annotations
 
 import dataclasses
-import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
+from streamer import checks
 from streamer.animation.easing import EASINGS
 from streamer.errors import ConfigError
 
@@ -71,18 +71,13 @@ DEFAULT_MICRO_AUS: tuple[str, ...] = ("AU01", "AU02", "AU04", "AU05", "AU07", "A
                                       "AU25")
 
 
-def _finite(value: object) -> bool:
-    return isinstance(value, int | float) and not isinstance(value, bool) \
-        and math.isfinite(value)
-
-
 def _count(value: object) -> bool:
-    return isinstance(value, int) and not isinstance(value, bool) and value >= 0
+    return checks.is_whole(value) and value >= 0
 
 
 #: field annotation -> (accepts, what the message says it must be)
 _TYPE_RULES: dict[str, tuple[Callable[[object], bool], str]] = {
-    "float": (_finite, "a finite number"),
+    "float": (checks.is_number, "a finite number"),
     "int": (_count, "a whole number >= 0"),
     "bool": (lambda v: isinstance(v, bool), "true or false"),
     "str": (lambda v: isinstance(v, str), "a string"),

@@ -35,6 +35,7 @@ from typing import Any, Final
 import numpy as np
 import numpy.typing as npt
 
+from streamer import checks
 from streamer.animation.easing import get_easing
 from streamer.animation.target import Target
 from streamer.errors import ConfigError
@@ -80,8 +81,7 @@ class MoodConfig:
                 if not isinstance(value, bool):
                     raise ConfigError(f"mood.enabled must be true or false, not {value!r}")
                 continue
-            if isinstance(value, bool) or not isinstance(value, int | float) \
-                    or not math.isfinite(value) or value < 0:
+            if not checks.is_number(value) or value < 0:
                 raise ConfigError(f"mood.{f.name} must be a finite number >= 0, not {value!r}")
         if self.half_life <= 0:
             raise ConfigError("mood.half_life must be > 0")

@@ -7,13 +7,13 @@ event's emotion shares. The animator then blends events' postures by their envel
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 from functools import cache
 from pathlib import Path
 from typing import Any, Final
 
+from streamer import checks
 from streamer.errors import ConfigError
 from streamer.tomlfile import read_toml
 from streamer.vocab import EMOTIONS, GAZE_AXES, HEAD_AXES
@@ -65,8 +65,7 @@ def parse_postures(data: Mapping[str, Any], origin: str = "<postures>") -> dict[
         values = []
         for key in KEYS:
             v = row.get(key, 0.0)
-            if not (isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
-                    and abs(v) <= _LIMIT):
+            if not (checks.is_number(v) and abs(v) <= _LIMIT):
                 raise ConfigError(f"{origin} [{emotion}].{key} must be degrees within "
                                   f"±{_LIMIT:g}, got {v!r}")
             values.append(float(v))

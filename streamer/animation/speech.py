@@ -46,6 +46,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Final
 
+from streamer import checks
 from streamer.animation.articulation import PhoneShape, Shape, phone_table
 from streamer.animation.config import AnimationConfig
 from streamer.animation.easing import EASINGS
@@ -233,8 +234,7 @@ def check_duration(duration: float | None) -> None:
     :data:`MAX_SPEAK_SECONDS`."""
     if duration is None:
         return
-    if isinstance(duration, bool) or not isinstance(duration, int | float) \
-            or not math.isfinite(duration) or not 0.0 < duration <= MAX_SPEAK_SECONDS:
+    if not (checks.is_number(duration) and 0.0 < duration <= MAX_SPEAK_SECONDS):
         raise InputError(f"speech duration must be a number of seconds in "
                          f"(0, {MAX_SPEAK_SECONDS:g}], got {duration!r}")
 

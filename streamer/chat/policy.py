@@ -32,11 +32,11 @@ subscribes.
 from __future__ import annotations
 
 import dataclasses
-import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any, Final
 
+from streamer import checks
 from streamer.chat.twitch import ChatLine
 from streamer.engine.ratelimit import RateConfig, TokenBucket
 from streamer.errors import ConfigError
@@ -57,8 +57,7 @@ def _check_numbers(obj: Any, section: str) -> None:
     # Tables come from TOML: refuse bools, strings and nan/inf up front.
     for f in dataclasses.fields(obj):
         value = getattr(obj, f.name)
-        if isinstance(value, bool) or not isinstance(value, int | float) \
-                or not math.isfinite(value) or value < 0:
+        if not checks.is_number(value) or value < 0:
             raise ConfigError(f"{section}.{f.name} must be a finite number >= 0, "
                               f"not {value!r}")
 

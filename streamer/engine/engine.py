@@ -44,6 +44,7 @@ from collections import deque
 from collections.abc import Callable, Mapping, Sequence
 from typing import Any, Final
 
+from streamer import checks
 from streamer.animation import AnimationConfig, Animator, Target
 from streamer.animation.blend import psum2
 from streamer.animation.mood import MOOD_KEY, WEIGHT_KEY, MoodConfig, MoodMixer
@@ -364,8 +365,7 @@ class Engine:
         mixer = self._moods.get(group) if isinstance(group, str) else None
         if mixer is not None:
             weight = event.meta.get(WEIGHT_KEY, 1.0)
-            if not mixer.add(target, float(weight) if isinstance(weight, int | float)
-                             else 1.0, t):
+            if not mixer.add(target, float(weight) if checks.is_number(weight) else 1.0, t):
                 return  # folded into the group's mood
         if not target.is_neutral:
             self.animator.trigger(target, t)

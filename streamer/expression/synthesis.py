@@ -116,7 +116,7 @@ class SynthesisParams:
 def _check_number(spec: ParamSpec, value: Any) -> None:
     """:class:`ConfigError` unless ``value`` is a finite number inside ``spec``'s range."""
     name = f"{spec.key} ({spec.label})"
-    if isinstance(value, bool) or not isinstance(value, int | float):
+    if not checks.is_numeric(value):
         raise ConfigError(f"{name} must be a number, not {value!r}")
     finite = checks.is_number(value)  # also False for an int beyond float range
     number = float(value) if finite else math.inf

@@ -77,8 +77,7 @@ def parse_table(data: Mapping[str, Any], origin: str = "<table>") -> AUTable:
                     f"{origin}: [{au}] unknown emotion {key!r}; expected one of "
                     f"{', '.join(EMOTIONS)}"
                 )
-            # bool is an int subclass; `happiness = true` is a typo, not 1.0.
-            if isinstance(value, bool) or not isinstance(value, int | float):
+            if not checks.is_numeric(value):
                 raise ConfigError(f"{origin}: [{au}] {key} = {value!r} is not a number")
             if not checks.is_number(value) or value < 0:
                 raise ConfigError(

@@ -36,6 +36,7 @@ from typing import Any, Final
 import numpy as np
 import numpy.typing as npt
 
+from streamer import checks
 from streamer.errors import FaceModelError
 from streamer.vocab import AU_NAMES, GAZE_AXES, HEAD_AXES, VISEMES
 
@@ -305,13 +306,7 @@ def _rotate(
 
 
 def _finite_number(value: object) -> float | None:
-    if isinstance(value, bool) or not isinstance(value, int | float):
-        return None
-    try:
-        number = float(value)
-    except OverflowError:
-        return None
-    return number if math.isfinite(number) else None
+    return float(value) if checks.is_number(value) else None
 
 
 def clean_angles(angles: Mapping[str, Any], axes: tuple[str, ...]) -> dict[str, float]:
@@ -349,23 +344,18 @@ def clean_au(au: Mapping[str, Any]) -> dict[str, float]:
         if name is None:
             log.debug("ignoring unknown AU %r", key)
             continue
-        if isinstance(value, bool) or not isinstance(value, int | float):
+        if not checks.is_numeric(value):
             log.debug("ignoring non-numeric value for %s: %r", name, value)
-            continue
-        try:
-            number = float(value)
-        except OverflowError:  # an int beyond float range: clamped like any large value
-            number = 1.0 if value > 0 else 0.0
-        if not math.isfinite(number):
-            continue  # NaN and ±inf carry no level; the viewer (face.js clamp01) does the same
-        out[name] = min(1.0, max(0.0, number))
+        elif checks.is_number(value):
+            out[name] = min(1.0, max(0.0, float(value)))
+        elif isinstance(value, int):  # beyond float range: clamped like any large value
+            out[name] = 1.0 if value > 0 else 0.0
+        # else NaN or ±inf: no level (the viewer's face.js clamp01 does the same)
     return out
 
 
 def _au_key(key: object) -> str | None:
-    if isinstance(key, bool):
-        return None
-    if isinstance(key, int):
+    if checks.is_whole(key):
         text = str(key)
     elif isinstance(key, str):
         text = key.strip().upper()
@@ -455,15 +445,12 @@ class _Validator:
         return value
 
     def num(self, value: object, where: str) -> float:
-        if isinstance(value, bool) or not isinstance(value, int | float):
+        if checks.is_number(value):
+            return float(value)
+        if not checks.is_numeric(value):
             raise self.fail(where, f"expected a number, got {value!r}")
-        try:
-            number = float(value)
-        except OverflowError:
-            raise self.fail(where, "number out of range") from None
-        if not math.isfinite(number):
-            raise self.fail(where, "number must be finite")
-        return number
+        raise self.fail(where, "number out of range" if isinstance(value, int)
+                        else "number must be finite")
 
     def string(self, value: object, where: str) -> str:
         if not isinstance(value, str) or not value:
@@ -502,7 +489,7 @@ class _Validator:
             raise self.fail("$.coordinates.viewbox", "width and height must be positive")
         curve = self.obj(doc.get("curve", {"samples_per_segment": 8}), "$.curve")
         samples = curve.get("samples_per_segment", 8)
-        if not isinstance(samples, int) or isinstance(samples, bool) or not 1 <= samples <= 64:
+        if not checks.is_whole(samples) or not 1 <= samples <= 64:
             raise self.fail("$.curve.samples_per_segment", "expected an integer 1-64")
 
         raw_points = self.obj(doc.get("points"), "$.points")

@@ -17,6 +17,7 @@ import cv2
 import numpy as np
 import numpy.typing as npt
 
+from streamer import checks
 from streamer.errors import ConfigError
 from streamer.face.geometry import sample_curve
 from streamer.face.model import FaceModel, Motion, Shape, default_model
@@ -274,7 +275,7 @@ def _draw_labels(canvas: Image, labels: Mapping[str, float]) -> None:
     shares = []
     for name in EMOTIONS:
         value = labels.get(name, 0.0)
-        if isinstance(value, int | float) and math.isfinite(value) and value > 0:
+        if checks.is_number(value) and value > 0:
             shares.append((min(1.0, float(value)), name))
     shares.sort(reverse=True)
     rows: Sequence[tuple[float, str]] = shares[:_LABEL_ROWS]

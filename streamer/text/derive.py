@@ -15,6 +15,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Final, Generic, TypeVar
 
+from streamer import checks
 from streamer.errors import ConfigError
 from streamer.tomlfile import read_toml
 
@@ -47,7 +48,7 @@ class Derivation(Generic[T]):
 
 
 def _int(value: object, where: str, least: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, int) or value < least:
+    if not checks.is_whole(value) or value < least:
         raise ConfigError(f"{where} must be an integer >= {least}")
     return value
 

@@ -17,16 +17,16 @@ a user file can re-read a shipped emote. A malformed entry is a
 
 from __future__ import annotations
 
-import math
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Final
 
+from streamer import checks
 from streamer.errors import ConfigError
 from streamer.tomlfile import read_toml
 
-__all__ = ["MAX_PHRASE_WORDS", "ChatEntries", "Slang", "read_entries"]
+__all__ = ["MAX_PHRASE_WORDS", "ChatEntries", "Slang", "non_negative", "read_entries"]
 
 #: Longest phrase key, in words (bounds the phrase search at every token).
 MAX_PHRASE_WORDS: Final = 5
@@ -57,10 +57,11 @@ def _words(value: Any, where: str) -> tuple[str, ...]:
     return tuple(w.lower() for w in value)
 
 
-def _weight(value: Any, where: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float):
+def non_negative(value: Any, where: str) -> float:
+    """A weight or multiplier of a text-rule file: a finite number >= 0."""
+    if not checks.is_numeric(value):
         raise ConfigError(f"{where}: {value!r} is not a number")
-    if not (math.isfinite(value) and value >= 0):
+    if not (checks.is_number(value) and value >= 0):
         raise ConfigError(f"{where}: {value!r} must be finite and >= 0")
     return float(value)
 
@@ -77,7 +78,7 @@ def _entry(key: str, value: Any, where: str) -> Slang:
         raise ConfigError(f"{where} [{key}] source: expected text, got {source!r}")
     return Slang(
         words=_words(value.get("words"), f"{where} [{key}] words"),
-        weight=_weight(value.get("weight", 1.0), f"{where} [{key}] weight"),
+        weight=non_negative(value.get("weight", 1.0), f"{where} [{key}] weight"),
         source=source,
     )
 

@@ -16,7 +16,6 @@ override them key by key: :meth:`TextRules.load` ``(extra_files=[...])``.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from functools import cache
@@ -24,8 +23,9 @@ from pathlib import Path
 from types import MappingProxyType
 from typing import Any, Final
 
+from streamer import checks
 from streamer.errors import ConfigError
-from streamer.text.entries import ChatEntries, Slang, read_entries
+from streamer.text.entries import ChatEntries, Slang, non_negative, read_entries
 from streamer.tomlfile import read_toml
 
 __all__ = [
@@ -139,16 +139,8 @@ def _words(value: Any, where: str) -> tuple[str, ...]:
     return tuple(w.lower() for w in value)
 
 
-def _multiplier(value: Any, where: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float):
-        raise ConfigError(f"{where}: {value!r} is not a number")
-    if not (math.isfinite(value) and value >= 0):
-        raise ConfigError(f"{where}: {value!r} must be finite and >= 0")
-    return float(value)
-
-
 def _number(table: Mapping[str, Any], key: str, where: str) -> float:
-    return _multiplier(table.get(key), f"{where} {key}")
+    return non_negative(table.get(key), f"{where} {key}")
 
 
 def _table(data: Mapping[str, Any], key: str, where: str) -> Mapping[str, Any]:
@@ -171,7 +163,7 @@ def _sentence_rules(path: Path) -> tuple[SurpriseCues, ShoutRules, CalmRules]:
     )
     sh = _table(data, "shouting", where)
     letters = sh.get("min_letters")
-    if isinstance(letters, bool) or not isinstance(letters, int) or letters < 1:
+    if not checks.is_whole(letters) or letters < 1:
         raise ConfigError(f"{where} [shouting] min_letters must be an integer >= 1")
     shouting = ShoutRules(
         line_factor=_number(sh, "line_factor", f"{where} [shouting]"),
@@ -212,10 +204,10 @@ def load_rules(directory: Path = DATA_DIR, extra_files: Iterable[Path | str] = (
     mods = read_toml(directory / "modifiers.toml", "text rules")
     where = str(directory / "modifiers.toml")
     window = mods.get("negation_window")
-    if isinstance(window, bool) or not isinstance(window, int) or window < 1:
+    if not checks.is_whole(window) or window < 1:
         raise ConfigError(f"{where}: negation_window must be an integer >= 1")
     factor = mods.get("negation_factor")
-    if isinstance(factor, bool) or not isinstance(factor, int | float) or factor > 0:
+    if not checks.is_number(factor) or factor > 0:
         raise ConfigError(f"{where}: negation_factor must be a number <= 0")
     rule = mods.get("negation_rule", "antonym")
     if rule not in NEGATION_RULES:
@@ -223,20 +215,20 @@ def load_rules(directory: Path = DATA_DIR, extra_files: Iterable[Path | str] = (
     intensifiers: dict[str, float] = {}
     for table in ("intensifiers", "diminishers"):
         for word, value in dict(mods.get(table, {})).items():
-            intensifiers[word.lower()] = _multiplier(value, f"{where} [{table}] {word}")
+            intensifiers[word.lower()] = non_negative(value, f"{where} [{table}] {word}")
     phrases: dict[tuple[str, str], float] = {}
     for phrase, value in dict(mods.get("phrases", {})).items():
         parts = phrase.lower().split()
         if len(parts) != 2:
             raise ConfigError(f"{where} [phrases] {phrase!r}: phrases have two words")
-        phrases[(parts[0], parts[1])] = _multiplier(value, f"{where} [phrases] {phrase}")
+        phrases[(parts[0], parts[1])] = non_negative(value, f"{where} [phrases] {phrase}")
 
     post: dict[tuple[str, ...], float] = {}
     for phrase, value in dict(mods.get("post_intensifiers", {})).items():
         parts = tuple(phrase.lower().split())
         if not parts:
             raise ConfigError(f"{where} [post_intensifiers]: empty key")
-        post[parts] = _multiplier(value, f"{where} [post_intensifiers] {phrase}")
+        post[parts] = non_negative(value, f"{where} [post_intensifiers] {phrase}")
 
     files = [directory / name for name in CHAT_FILES]
     for extra in extra_files:
@@ -278,7 +270,7 @@ def load_rules(directory: Path = DATA_DIR, extra_files: Iterable[Path | str] = (
         phrases=MappingProxyType(phrases),
         slang=MappingProxyType(dict(chat.tokens)),
         emoticons=MappingProxyType(emoticons),
-        emoticon_repeat=_multiplier(emo.get("repeat_emphasis"), f"{emo_path} repeat_emphasis"),
+        emoticon_repeat=non_negative(emo.get("repeat_emphasis"), f"{emo_path} repeat_emphasis"),
         emoji_filler=frozenset(_words(emj.get("filler"), f"{emoji_path} filler")),
         emoji_overrides=MappingProxyType(overrides),
         chat_phrases=MappingProxyType(dict(chat.phrases)),

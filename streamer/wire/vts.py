@@ -33,6 +33,7 @@ from dataclasses import dataclass, field
 from enum import Enum, IntEnum
 from typing import Any, Final
 
+from streamer import checks
 from streamer.errors import ConfigError
 from streamer.vocab import EMOTIONS
 from streamer.wire.pacing import RateGate
@@ -711,7 +712,7 @@ class VtsClient:
                   now: float) -> list[Event]:
         error_id = data.get("errorID")
         message = data.get("message")
-        if isinstance(error_id, bool) or not isinstance(error_id, int):
+        if not checks.is_whole(error_id):
             return self._bad("APIError without an errorID", text, pending)
         error = ApiError(error_id, message if isinstance(message, str) else "",
                          pending.kind, _cut(text))
