@@ -9,7 +9,8 @@ import pytest
 
 from streamer.errors import ConfigError, InputError
 from streamer.expression.synthesis import SynthesisParams, synthesise
-from streamer.meaning.model import EmotionModel, Term
+from streamer.meaning.model import EmotionModel
+from streamer.meaning.term import Term
 from streamer.pipeline import Expression, Pipeline
 from streamer.vocab import AU_NAMES, EMOTIONS
 

@@ -29,7 +29,7 @@ from streamer.meaning.lexicon import (
     data_lexicon,
     parse_lexicon,
 )
-from streamer.meaning.model import MODES, EmotionModel, Term, load_model
+from streamer.meaning.model import MODES, EmotionModel, load_model
 from streamer.meaning.sentences import (
     LineReading,
     evaluate_lines,
@@ -39,6 +39,7 @@ from streamer.meaning.sentences import (
     summarise_lines,
 )
 from streamer.meaning.steering import AFFECT_FILE, affect_entries
+from streamer.meaning.term import Term
 from streamer.pipeline import Pipeline
 
 __all__ = ["register", "run"]

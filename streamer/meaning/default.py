@@ -59,7 +59,6 @@ from streamer.meaning.densify import DensifyParams, densified_matrix
 from streamer.meaning.items import SEED_WORDS
 from streamer.meaning.learn import learned_items
 from streamer.meaning.lexicon import BUNDLED_SPLITS, LexiconEntry, bundled_lexicon, data_lexicon
-from streamer.meaning.model import Term
 from streamer.meaning.space import FloatArray, SemanticSpace, build_space, semantic_centre
 from streamer.meaning.steering import (
     AFFECT_FILE,
@@ -74,6 +73,7 @@ from streamer.meaning.steering import (
     propagated,
     steering_targets,
 )
+from streamer.meaning.term import Term
 from streamer.meaning.vocabulary import DEFAULT_VOCABULARY, VOCABULARY_VERSION, make_vocabulary
 from streamer.meaning.wordnet import (
     POS_ORDER,

@@ -35,7 +35,8 @@ from typing import Any
 import numpy as np
 
 from streamer.meaning.lexicon import Lexicon
-from streamer.meaning.model import EmotionModel, Term
+from streamer.meaning.model import EmotionModel
+from streamer.meaning.term import Term
 from streamer.vocab import EMOTIONS
 
 __all__ = [

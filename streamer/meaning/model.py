@@ -1,8 +1,9 @@
 """The interface between text processing and the meaning models.
 
-Text processing (:mod:`streamer.text`) turns a line into weighted :class:`Term` s; an
-:class:`EmotionModel` turns those into six non-negative correlations keyed by
-:data:`streamer.vocab.EMOTIONS` (the paper's ``fev``, eq. 7).
+Text processing (:mod:`streamer.text`) turns a line into weighted
+:class:`~streamer.meaning.term.Term` s; an :class:`EmotionModel` turns those into six
+non-negative correlations keyed by :data:`streamer.vocab.EMOTIONS` (the paper's ``fev``,
+eq. 7).
 
 Two models exist, chosen by name with :func:`load_model`:
 
@@ -14,38 +15,15 @@ Two models exist, chosen by name with :func:`load_model`:
 
 from __future__ import annotations
 
-import importlib
-from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from types import MappingProxyType
 from typing import Final, Protocol
 
 from streamer.errors import ConfigError
+from streamer.meaning.term import Term
 
-__all__ = ["LOADERS", "MODES", "EmotionModel", "Term", "load_model"]
-
-#: Each mode's loader as ``"module:function"``, looked up only when that mode is loaded.
-#: Named rather than imported: the models import this module (for :class:`Term`), so
-#: importing them here would make a cycle, and a caller needs only one model's space builder.
-LOADERS: Final[Mapping[str, str]] = MappingProxyType({
-    "default": "streamer.meaning.default:load_default",
-    "paper": "streamer.meaning.paper:load_paper_model",
-})
-MODES: tuple[str, ...] = tuple(LOADERS)
-
-
-@dataclass(frozen=True, slots=True)
-class Term:
-    """One impression word of a context.
-
-    ``weight`` scales the word's contribution: 1 for a plain word, above 1 when intensified
-    ("very happy"), between 0 and 1 when softened ("slightly sad"), negative when negated
-    ("not happy").
-    """
-
-    lemma: str
-    weight: float = 1.0
+__all__ = ["LOADERS", "MODES", "EmotionModel", "load_model"]
 
 
 class EmotionModel(Protocol):
@@ -77,6 +55,29 @@ class EmotionModel(Protocol):
         ...
 
 
+# The models are imported when one is loaded, not with this module: they bring scipy and
+# the space builders (0.4-0.7 s, 20 MB), which `kansei au --help` or a flag error should not
+# wait for. Plain imports all the same, so the import graph (tests/test_layers.py) sees them.
+def _load_default(source: Path | None, progress: bool) -> EmotionModel:
+    from streamer.meaning.default import load_default
+
+    return load_default(source, progress=progress)
+
+
+def _load_paper(source: Path | None, progress: bool) -> EmotionModel:
+    from streamer.meaning.paper import load_paper_model
+
+    return load_paper_model(source, progress=progress)
+
+
+#: Each mode's loader: ``(source, progress) -> EmotionModel``.
+LOADERS: Final[Mapping[str, Callable[[Path | None, bool], EmotionModel]]] = MappingProxyType({
+    "default": _load_default,
+    "paper": _load_paper,
+})
+MODES: Final[tuple[str, ...]] = tuple(LOADERS)
+
+
 def load_model(
     mode: str = "default",
     *,
@@ -88,10 +89,7 @@ def load_model(
     ``source`` is a WordNet database directory (default: the bundled WordNet 3.0);
     ``progress`` shows a progress bar on stderr while a space is built.
     """
-    where = LOADERS.get(mode)
-    if where is None:
+    loader = LOADERS.get(mode)
+    if loader is None:
         raise ConfigError(f"unknown model mode {mode!r}; choose one of {', '.join(MODES)}")
-    module, _, function = where.partition(":")
-    loader = getattr(importlib.import_module(module), function)
-    model: EmotionModel = loader(source=source, progress=progress)
-    return model
+    return loader(source, progress)

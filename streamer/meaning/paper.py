@@ -17,7 +17,7 @@ Rows of M (see :mod:`streamer.meaning.space` for the space itself):
 
 The model (:class:`PaperModel`, name ``"paper"``): the six candidates are the rows of the
 emotion words (``happiness`` … ``sadness``) mapped into the space (precomputed); a context's
-terms are mapped, weighted (:class:`~streamer.meaning.model.Term` weight) into the semantic
+terms are mapped, weighted (:class:`~streamer.meaning.term.Term` weight) into the semantic
 centre G⁺, the subspace Λ = {j : G⁺_j > ε_s} is selected, and each candidate's published
 correlation η (eq. 7's ``cnᵢ``) is returned.
 
@@ -42,7 +42,6 @@ from tqdm import tqdm
 
 from streamer.errors import InputError, SpaceCacheError
 from streamer.meaning.cache import BuiltSpace, LoadedSpace, load_or_build
-from streamer.meaning.model import Term
 from streamer.meaning.space import (
     DEFAULT_EPSILON_S,
     FloatArray,
@@ -50,6 +49,7 @@ from streamer.meaning.space import (
     build_space,
     select_subspace,
 )
+from streamer.meaning.term import Term
 from streamer.meaning.vocabulary import (
     DEFAULT_SIZE,
     DEFAULT_VOCABULARY,

@@ -1,4 +1,4 @@
-"""A chat line -> weighted impression words (:class:`~streamer.meaning.model.Term` s).
+"""A chat line -> weighted impression words (:class:`~streamer.meaning.term.Term` s).
 
 A line opening with ``!`` and a letter is a bot command (``!discord``) and reads as nothing.
 Per word token, in order (tables in ``streamer/text/data/``):
@@ -59,7 +59,7 @@ from functools import cache, lru_cache
 from typing import Final
 
 from streamer.errors import InputError
-from streamer.meaning.model import Term
+from streamer.meaning.term import Term
 from streamer.text.derive import DerivationRules, Deriver, load_derivation
 from streamer.text.entries import MAX_PHRASE_WORDS, Slang
 from streamer.text.rules import CalmRules, TextRules, default_rules

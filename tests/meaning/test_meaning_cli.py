@@ -13,7 +13,7 @@ from conftest import ROOT
 
 from streamer.cli import main
 from streamer.cli.emotions_cmd import RECORD_SCHEMA
-from streamer.meaning.model import Term
+from streamer.meaning.term import Term
 from streamer.text import TextAnalyzer
 from streamer.vocab import EMOTIONS
 

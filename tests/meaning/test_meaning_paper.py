@@ -8,9 +8,10 @@ import numpy as np
 import pytest
 
 from streamer.errors import InputError
-from streamer.meaning.model import Term, load_model
+from streamer.meaning.model import load_model
 from streamer.meaning.paper import gloss_matrix, gloss_row, load_paper_model
 from streamer.meaning.space import correlation, select_subspace, semantic_centre
+from streamer.meaning.term import Term
 from streamer.meaning.vocabulary import Vocabulary, gloss_tokens
 from streamer.meaning.wordnet import load_wordnet
 from streamer.vocab import EMOTIONS

@@ -11,7 +11,8 @@ import pytest
 from streamer.meaning.default import DefaultModel
 from streamer.meaning.evaluate import evaluate_model
 from streamer.meaning.lexicon import bundled_lexicon
-from streamer.meaning.model import EmotionModel, Term
+from streamer.meaning.model import EmotionModel
+from streamer.meaning.term import Term
 from streamer.vocab import EMOTIONS
 
 

@@ -18,7 +18,7 @@ from streamer.meaning.evaluate import (
     score_lexicon,
 )
 from streamer.meaning.lexicon import bundled_lexicon, parse_lexicon, read_lexicon
-from streamer.meaning.model import Term
+from streamer.meaning.term import Term
 from streamer.vocab import EMOTIONS
 
 

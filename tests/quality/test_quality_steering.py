@@ -21,7 +21,7 @@ from streamer.meaning.lexicon import (
     bundled_lexicon,
     data_lexicon,
 )
-from streamer.meaning.model import EmotionModel, Term
+from streamer.meaning.model import EmotionModel
 from streamer.meaning.space import FloatArray, SemanticSpace, build_space
 from streamer.meaning.steering import (
     AFFECT_FILE,
@@ -32,6 +32,7 @@ from streamer.meaning.steering import (
     propagated,
     steering_targets,
 )
+from streamer.meaning.term import Term
 from streamer.pipeline import Pipeline
 from streamer.text.rules import DATA_DIR
 from streamer.vocab import EMOTIONS

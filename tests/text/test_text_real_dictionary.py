@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import pytest
 
-from streamer.meaning.model import EmotionModel, Term
+from streamer.meaning.model import EmotionModel
+from streamer.meaning.term import Term
 from streamer.text.analysis import TextAnalyzer
 from streamer.text.rules import default_rules
 
