@@ -16,6 +16,12 @@
 Every error the command line can meet is a :class:`KanseiError`; ``kansei`` prints its
 message (never a traceback) and exits non-zero. Each class carries ``code``, the ``error``
 code a wire client is answered with when one reaches it (``{"type": "error", "error": code}``).
+
+Outside the tree on purpose: :class:`~streamer.engine.fanout.FanoutClosed` is not an error
+but the end of a subscriber's stream, raised by ``Subscription.get`` the way
+``StopAsyncIteration`` ends an iterator. It reaches no user and carries no wire code, and
+deriving it from :class:`KanseiError` would let an ``except KanseiError`` meant for bad input
+swallow the signal that an output should stop.
 """
 
 from __future__ import annotations

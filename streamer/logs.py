@@ -27,6 +27,12 @@ def status(line: str, *args: Any) -> None:
     _status.info(line, *args)
 
 
+def _written(n: int, first: int, every: int) -> bool:
+    """Whether the ``n``-th occurrence (counted from 1) is logged: the first ``first``, then
+    one in ``every``."""
+    return n <= first or n % every == 0
+
+
 class RateLimitedLog:
     def __init__(self, logger: logging.Logger, what: str, *, first: int = 1,
                  every: int = 1000, level: int = logging.WARNING) -> None:
@@ -42,7 +48,7 @@ class RateLimitedLog:
         whether it was written."""
         self.count += 1
         n = self.count
-        if n > self._first and n % self._every:
+        if not _written(n, self._first, self._every):
             return False
         more = f"; from now on 1 in {self._every} is logged" if n == self._first else ""
         self._logger.log(self._level, "%s (%d so far%s): " + detail, self._what, n, more, *args,
@@ -70,7 +76,7 @@ class RateLimitedLogger(logging.LoggerAdapter):  # type: ignore[type-arg]
         if key not in self._counts and len(self._counts) >= self.MAX_KEYS:
             self._counts.clear()
         n = self._counts[key] = self._counts.get(key, 0) + 1
-        if n > self._first and n % self._every:
+        if not _written(n, self._first, self._every):
             return
         if n >= self._first:
             msg = f"{msg} [{n} so far; 1 in {self._every} is logged]"

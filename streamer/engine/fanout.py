@@ -16,7 +16,10 @@ T = TypeVar("T")
 
 
 class FanoutClosed(Exception):
-    """Raised by :meth:`Subscription.get` once the subscription or the fan-out is closed."""
+    """Raised by :meth:`Subscription.get` once the subscription or the fan-out is closed.
+
+    A signal, not an error: why it stays outside :mod:`streamer.errors`' tree is written there.
+    """
 
 
 class Subscription(Generic[T]):

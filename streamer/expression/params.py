@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import argparse
 
-from streamer.errors import ConfigError
 from streamer.expression.paramspec import PARAM_SPECS
 from streamer.expression.synthesis import SynthesisParams
 
@@ -43,20 +42,10 @@ def params_from_args(
 ) -> SynthesisParams:
     """Build :class:`SynthesisParams` from the flags of :func:`add_synthesis_flags`."""
     params = base or SynthesisParams()
-    k = getattr(args, "k", None)
-    alpha = getattr(args, "alpha", None)
-    removal = getattr(args, "removal", None)
-    epsilon = getattr(args, "epsilon", None)
-    if epsilon is not None and removal is None:
-        removal = "fixed"
-    if epsilon is not None and removal != "fixed":
-        raise ConfigError(f"--epsilon only applies to --removal fixed (not {removal})")
-    changes: dict[str, object] = {}
-    if k is not None:
-        changes["k"] = k
-    if alpha is not None:
-        changes["alpha"] = alpha
-    if removal is not None:
-        changes["removal"] = removal
-        changes["epsilon"] = epsilon
+    changes = {spec.key: value for spec in PARAM_SPECS
+               if (value := getattr(args, spec.key, None)) is not None}
+    if "removal" in changes:
+        # --removal names the whole rule: its threshold is --epsilon or none, never the
+        # config file's (``--removal fixed`` without ``--epsilon`` is an error).
+        changes.setdefault("epsilon", None)
     return params.with_changes(**changes) if changes else params

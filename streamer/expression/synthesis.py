@@ -99,7 +99,8 @@ class SynthesisParams:
 
     def with_changes(self, **changes: Any) -> SynthesisParams:
         """A copy with ``changes``; switching away from ``fixed`` drops ``epsilon``, and an
-        ``epsilon`` given without ``removal`` implies ``fixed`` (as ``--epsilon`` does)."""
+        ``epsilon`` given without ``removal`` implies ``fixed``. The one place of that rule:
+        the command line (``--epsilon`` alone), the wire and the config reload all come here."""
         if changes.get("epsilon") is not None and "removal" not in changes:
             changes["removal"] = "fixed"
         if changes.get("removal", "fixed") != "fixed" and "epsilon" not in changes:
@@ -110,7 +111,7 @@ class SynthesisParams:
         return replace(self, **changes)
 
     def to_dict(self) -> dict[str, Any]:
-        return {"k": self.k, "alpha": self.alpha, "removal": self.removal, "epsilon": self.epsilon}
+        return {key: getattr(self, key) for key in PARAM_KEYS}
 
 
 def _check_number(spec: ParamSpec, value: Any) -> None:
