@@ -8,7 +8,6 @@
     ├── InputError           user input that cannot be processed (empty, not UTF-8, too large)
     ├── LexiconError         an evaluation lexicon file that does not parse
     ├── ProtocolError        a wire message that does not parse or has the wrong shape
-    │   └── MessageTooLarge  a wire message over the configured size limit
     ├── ConfigError          a configuration file or flag that makes no sense
     ├── FaceModelError       a face model file that does not parse
     └── RecordingError       a recording that cannot be written or replayed
@@ -16,6 +15,8 @@
 Every error the command line can meet is a :class:`KanseiError`; ``kansei`` prints its
 message (never a traceback) and exits non-zero. Each class carries ``code``, the ``error``
 code a wire client is answered with when one reaches it (``{"type": "error", "error": code}``).
+(A WebSocket message over the size limit is no error of this tree: the websockets library
+closes that connection with 1009 before our code sees the message.)
 
 Outside the tree on purpose: :class:`~streamer.engine.fanout.FanoutClosed` is not an error
 but the end of a subscriber's stream, raised by ``Subscription.get`` the way
@@ -33,7 +34,6 @@ __all__ = [
     "InputError",
     "KanseiError",
     "LexiconError",
-    "MessageTooLarge",
     "ProtocolError",
     "RecordingError",
     "SpaceCacheError",
@@ -68,12 +68,6 @@ class ProtocolError(KanseiError):
     """A wire message that does not parse or has the wrong shape."""
 
     code = "bad_message"
-
-
-class MessageTooLarge(ProtocolError):
-    """A wire message over the configured size limit."""
-
-    code = "too_large"
 
 
 class ConfigError(KanseiError):

@@ -60,14 +60,14 @@ __all__ = [
 ]
 
 PROTOCOL_VERSION: Final = 1
-#: Every ``error`` code a client can receive.
+#: Every ``error`` code a client can receive. A message over the size limit gets none: the
+#: websockets library closes that connection with 1009 before we read it.
 ERROR_CODES: Final[tuple[str, ...]] = (
     "bad_json",  # not JSON / not UTF-8 / binary frame
     "bad_message",  # JSON, but the wrong shape or types
     "unknown_type",  # a "type" the server does not know
     "bad_params",  # params the pipeline refuses
     "bad_text",  # text the pipeline refuses (empty after cleaning, too long)
-    "too_large",  # over the message size limit (then the connection closes with 1009)
 )
 #: Deepest nesting a client message may have (none needs more than 2).
 MAX_DEPTH: Final = 8
