@@ -207,17 +207,29 @@ def _reject_constant(name: str) -> Any:
     raise ValueError(f"{name} in the cache metadata")
 
 
-def _read_meta(path: Path) -> dict[str, Any]:
+def _parse_meta(path: Path) -> dict[str, Any]:
+    """``meta.json`` of the entry at ``path`` as an object of sane depth, for the loader and
+    for :func:`inspect_entry` alike: :class:`SpaceCacheError` (saying what is wrong, without
+    the path) if it is not; OSError and ValueError (not JSON, NaN) pass through."""
+    text = (path / _META).read_text(encoding="utf-8")
     try:
-        meta = json.loads((path / _META).read_text(encoding="utf-8"),
-                          parse_constant=_reject_constant)
+        meta = json.loads(text, parse_constant=_reject_constant)
     except RecursionError:
-        raise SpaceCacheError(f"cache entry {path}: metadata nested too deeply") from None
+        # json's decoder recurses per level: a file of 100,000 "[" ends here, not as a crash.
+        raise SpaceCacheError("metadata nested too deeply") from None
     if not isinstance(meta, dict):
-        raise SpaceCacheError(f"cache entry {path}: metadata is not an object")
+        raise SpaceCacheError("metadata is not an object")
     try:
         checks.nesting(meta, "metadata", _META_DEPTH)
     except ConfigError as exc:
+        raise SpaceCacheError(str(exc)) from None
+    return meta
+
+
+def _read_meta(path: Path) -> dict[str, Any]:
+    try:
+        meta = _parse_meta(path)
+    except SpaceCacheError as exc:
         raise SpaceCacheError(f"cache entry {path}: {exc}") from None
     if meta.get("format") != CACHE_FORMAT:
         raise SpaceCacheError(f"cache entry {path} has another format")
@@ -225,7 +237,7 @@ def _read_meta(path: Path) -> dict[str, Any]:
     if not isinstance(specs, dict) or not all(
             isinstance(spec, dict) and isinstance(spec.get("dtype"), str)
             and isinstance(spec.get("crc32"), int) and isinstance(spec.get("shape"), list)
-            and all(isinstance(n, int) and not isinstance(n, bool) and n >= 0
+            and all(checks.is_whole(n) and n >= 0
                     for n in spec["shape"]) for spec in specs.values()):
         raise SpaceCacheError(f"cache entry {path}: metadata lists its arrays wrongly")
     extras = meta.get("extras", [])
@@ -357,10 +369,10 @@ def inspect_entry(path: Path) -> EntryState:
                           else "not built")
     size = entry_size(path)
     try:
-        meta = json.loads(meta_path.read_text(encoding="utf-8"))
+        meta = _parse_meta(path)
         specs: Mapping[str, Any] = meta["arrays"]
         seconds = meta.get("build_seconds")
-        build_seconds = float(seconds) if isinstance(seconds, int | float) else None
+        build_seconds = float(seconds) if checks.is_number(seconds) else None
         if meta.get("format") != CACHE_FORMAT:
             return EntryState(path, True, "written in another format", build_seconds, size)
         missing = [name for name in _CORE_ARRAYS if name not in specs]
@@ -371,7 +383,7 @@ def inspect_entry(path: Path) -> EntryState:
             problem = _array_problem(path, name, expected)
             if problem is not None:
                 return EntryState(path, True, problem, build_seconds, size)
-    except (OSError, ValueError, KeyError, TypeError, AttributeError) as exc:
+    except (SpaceCacheError, OSError, ValueError, KeyError, TypeError, AttributeError) as exc:
         return EntryState(path, True, f"meta.json is unreadable: {exc}", None, size)
     return EntryState(path, True, None, build_seconds, size)
 

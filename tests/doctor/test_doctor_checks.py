@@ -10,7 +10,7 @@ import sys
 import threading
 import time
 from pathlib import Path
-from typing import Any
+from typing import Any, Final
 
 import pytest
 from doctor_peers import fake_vts
@@ -127,6 +127,37 @@ def test_a_damaged_space_is_a_warning_and_fix_rebuilds_it(tiny: Path) -> None:
                                       fix=True)]
     assert paper.status == "ok"
     assert inspect_entry(loaded.path).usable
+
+
+_DEEP: Final = "[" * 100_000 + "]" * 100_000
+
+
+@pytest.mark.parametrize("text", [_DEEP, '{"a": ' * 50 + "1" + "}" * 50, "NaN", "[]"],
+                         ids=["deep_list", "deep_object", "nan", "list"])
+def test_a_corrupt_meta_json_is_a_warning_and_fix_rebuilds_it(tiny: Path, text: str) -> None:
+    # The loader refuses each of these; the doctor must say so, not fail itself
+    # (100,000 "[" made json raise RecursionError out of inspect_entry).
+    loaded = load_paper_space(progress=False)
+    (loaded.path / "meta.json").write_text(text, encoding="utf-8")
+    state = inspect_entry(loaded.path)
+    assert state.present and not state.usable
+    assert "meta.json is unreadable" in str(state.problem)
+    finding = _only(check_space("paper", SETUP))
+    assert finding.status == "warn" and "cannot be used (meta.json is unreadable" in finding.found
+    assert "--mode paper --force" in finding.fix
+    (paper,) = run_checks(SETUP, [c for c in CHECKS if c.name == "space.paper"], fix=True)
+    assert paper.status == "ok"
+    assert inspect_entry(loaded.path).usable
+
+
+def test_a_corrupt_older_entry_leaves_the_typical_build_estimate(tiny: Path) -> None:
+    loaded = load_paper_space(progress=False)
+    older = loaded.path.with_name("paper-0123456789abcdef")
+    loaded.path.rename(older)
+    (older / "meta.json").write_text(_DEEP, encoding="utf-8")
+    finding = _only(check_space("paper", SETUP))
+    assert finding.status == "info"
+    assert f"about {TYPICAL_BUILD_SECONDS['paper']:.0f} s" in finding.found
 
 
 def test_fix_builds_a_missing_default_space_but_leaves_the_paper_space(tiny: Path) -> None:
