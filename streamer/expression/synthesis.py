@@ -99,7 +99,8 @@ class SynthesisParams:
 
     def with_changes(self, **changes: Any) -> SynthesisParams:
         """A copy with ``changes``; switching away from ``fixed`` drops ``epsilon``, and an
-        ``epsilon`` given without ``removal`` implies ``fixed`` (as ``--epsilon`` does)."""
+        ``epsilon`` given without ``removal`` implies ``fixed``. The one place of that rule:
+        the command line (``--epsilon`` alone), the wire and the config reload all come here."""
         if changes.get("epsilon") is not None and "removal" not in changes:
             changes["removal"] = "fixed"
         if changes.get("removal", "fixed") != "fixed" and "epsilon" not in changes:
@@ -110,13 +111,13 @@ class SynthesisParams:
         return replace(self, **changes)
 
     def to_dict(self) -> dict[str, Any]:
-        return {"k": self.k, "alpha": self.alpha, "removal": self.removal, "epsilon": self.epsilon}
+        return {key: getattr(self, key) for key in PARAM_KEYS}
 
 
 def _check_number(spec: ParamSpec, value: Any) -> None:
     """:class:`ConfigError` unless ``value`` is a finite number inside ``spec``'s range."""
     name = f"{spec.key} ({spec.label})"
-    if isinstance(value, bool) or not isinstance(value, int | float):
+    if not checks.is_numeric(value):
         raise ConfigError(f"{name} must be a number, not {value!r}")
     finite = checks.is_number(value)  # also False for an int beyond float range
     number = float(value) if finite else math.inf
