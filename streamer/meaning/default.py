@@ -51,7 +51,6 @@ from typing import Any, Final
 
 import numpy as np
 from scipy import sparse
-from tqdm import tqdm
 
 from streamer.errors import ConfigError, InputError, SpaceCacheError
 from streamer.meaning.cache import BuiltSpace, LoadedSpace, load_or_build, read_rows
@@ -332,6 +331,8 @@ def load_default_space(
     key = default_space_params(directory, params)
 
     def builder() -> BuiltSpace:
+        from tqdm import tqdm  # a build's progress bar: a loaded engine never imports it
+
         with tqdm(total=4, desc="building the default space", unit="step",
                   disable=not progress) as bar:
             bar.set_postfix_str("parsing WordNet")

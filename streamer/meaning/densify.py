@@ -39,7 +39,6 @@ from typing import Any
 
 import numpy as np
 from scipy import sparse
-from tqdm import tqdm
 
 from streamer.meaning.paper import gloss_row
 from streamer.meaning.vocabulary import Vocabulary, canonical_lemma, gloss_tokens
@@ -110,6 +109,8 @@ def synset_matrix(
     examples: float = 0.0,
 ) -> sparse.csr_matrix:
     """``S``: each synset's definition row (paper rule) plus its own basic-word lemmas."""
+    from tqdm import tqdm  # a build's progress bar: a loaded engine never imports it
+
     memo: dict[str, str | None] = {}
 
     def lemma_of(token: str) -> str | None:

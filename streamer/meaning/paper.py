@@ -38,7 +38,6 @@ from typing import Any, Final
 import numpy as np
 import numpy.typing as npt
 from scipy import sparse
-from tqdm import tqdm
 
 from streamer.errors import InputError, SpaceCacheError
 from streamer.meaning.cache import BuiltSpace, LoadedSpace, load_or_build
@@ -144,6 +143,8 @@ def gloss_matrix(
 
     ``headwords`` default to every lemma of ``wordnet``.
     """
+    from tqdm import tqdm  # a build's progress bar: a loaded engine never imports it
+
     names = tuple(headwords) if headwords is not None else tuple(wordnet.lemmas())
     memo: dict[str, str | None] = {}
 
@@ -230,6 +231,8 @@ def load_paper_space(
     params = paper_space_params(directory, vocabulary, size)
 
     def builder() -> BuiltSpace:
+        from tqdm import tqdm  # a build's progress bar: a loaded engine never imports it
+
         with tqdm(total=3, desc="building the semantic space", unit="step",
                   disable=not progress) as bar:
             bar.set_postfix_str("parsing WordNet")
