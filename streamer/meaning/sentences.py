@@ -156,21 +156,22 @@ def read_sentences(path: Path) -> list[LabelledLine]:
 
 
 def looks_like_sentences(text: str) -> bool:
-    """True when every entry's first field is a label (a ``label<TAB>text`` file).
+    """True when the first entry's first field is a label and its second is not (a
+    ``label<TAB>text`` file).
 
-    A word lexicon puts the word first (``cheerful<TAB>happiness``), so its first fields
-    are not labels.
+    A word lexicon puts the word first (``cheerful<TAB>happiness``), so its first field is
+    not a label. Only the first entry decides: a sentence file with a misspelt label further
+    down (``suprise<TAB>no way``) is still read as sentences, and its parser names the bad
+    label and its line rather than the file being mistaken for a word lexicon.
     """
-    seen = False
     for raw in text.removeprefix("\ufeff").splitlines():
         line = raw.strip()
         if not line or line.startswith("#"):
             continue
-        head, tab, _ = line.partition("\t")
-        if not tab or _label(head) is None:
-            return False
-        seen = True
-    return seen
+        head, tab, body = line.partition("\t")
+        # "joy<TAB>happiness" is a word lexicon whose word happens to be an alias
+        return bool(tab) and _label(head) is not None and _label(body) is None
+    return False
 
 
 def _top(correlations: Mapping[str, float]) -> str | None:

@@ -38,6 +38,10 @@ def test_parse_labels_aliases_neutral_and_errors() -> None:
         parse_sentences("# only a comment\n")
     assert looks_like_sentences("sad\tso sad\nneutral\thi")
     assert not looks_like_sentences("cheerful\thappiness\n")
+    assert not looks_like_sentences("joy\thappiness\n")  # a word that is a label's alias
+    # the first entry decides: a later bad label is the parser's to report
+    assert looks_like_sentences("# c\nsurprise\tWAIT WHAT\nsuprise\tno way\n")
+    assert not looks_like_sentences("cheerful\thappiness\nsad\tso sad\n")
 
 
 def test_figures_follow_their_definitions() -> None:
@@ -72,6 +76,17 @@ def test_cli_evaluates_a_sentence_file(tmp_path: Path, capsys: pytest.CaptureFix
                                                        "neutral"]
     assert main(["evaluate", str(path)]) == 0
     assert "neutral calm" in capsys.readouterr().out
+
+
+def test_cli_names_a_bad_label_and_its_line(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    path = tmp_path / "chat.tsv"
+    path.write_text("# chat\nsurprise\tWAIT WHAT\nsuprise\tno way\nneutral\thi\n")
+    assert main(["evaluate", str(path)]) != 0
+    err = capsys.readouterr().err
+    assert f"{path}:3: unknown label 'suprise'" in err
+    assert "lexicon" not in err.replace("LexiconError", "")
 
 
 def test_bundled_chat_dev_set_stays_at_its_measured_level(
