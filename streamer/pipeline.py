@@ -247,14 +247,18 @@ class Pipeline:
 
 def build_speller(model: EmotionModel, rules: TextRules) -> Speller:
     """A :class:`Speller` whose candidates are the words ``model`` can score, preferring the
-    words of the chat lexicon and of :data:`AFFECT_FILES`."""
+    words of the chat lexicon and of :data:`AFFECT_FILES`; the names table
+    (``rules.names``: games, platforms, chat words) counts as real words, never corrected
+    or split."""
     affect = {w for item in rules.slang.values() for w in item.words}
     affect |= {w for item in rules.chat_phrases.values() for w in item.words}
     for name in AFFECT_FILES:
         affect.update(data_lexicon(name).words)
     glue = set(rules.stopwords) | set(rules.negators) | set(rules.intensifiers) | set(rules.slang)
     glue |= {w.replace("'", "") for key in rules.chat_phrases for w in key}
-    return Speller(lambda word: model.lemmatize(word) is not None, affect, glue=glue)
+    names = rules.names
+    return Speller(lambda word: model.lemmatize(word) is not None, affect, glue=glue,
+                   real=lambda word: names.lookup(word, in_dictionary=False))
 
 
 @dataclass(frozen=True)

@@ -61,7 +61,8 @@ def explain_empty(expr: Expression) -> str:
             f"no word in '{_quote(expr.text)}' is in the dictionary "
             f"(unknown: {', '.join(expr.unknown)})"
         )
-    return f"no impression word in '{_quote(expr.text)}' (only function words or neutral slang)"
+    return (f"no impression word in '{_quote(expr.text)}' "
+            "(only function words, names or neutral chat words)")
 
 
 def _weighted_words(expr: Expression) -> str:

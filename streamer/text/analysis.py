@@ -20,8 +20,10 @@ Per word token, in order (tables in ``streamer/text/data/``):
 4. the form is looked up as: negator, contrast word, intensifier/diminisher (multiplies the
    next content word; dropped if a stop word follows), stop word (ignored), chat slang
    (``lol`` -> ``laugh amused``, laughter like ``hahaha`` -> ``haha``), then the model's
-   dictionary (``lemmatize``); hyphenated words fall back to their parts, accented words to
-   their unaccented spelling;
+   dictionary (``lemmatize``), with the names table (``names.toml``: games, platforms,
+   streaming and internet words, known and neutral: ``fortnite``, ``vtubers``) before it
+   for its overriding names (``discord``) and after it for the rest; hyphenated words fall
+   back to their parts, accented words to their unaccented spelling;
 5. elongated forms (a letter 3+ times: ``sooo``, ``happyyy``) are tried with each such run
    cut to two letters, then to one, fewest cuts first, until one of the lookups in 4 knows
    the form; an elongated word counts x ``ELONGATION``;
@@ -29,8 +31,9 @@ Per word token, in order (tables in ``streamer/text/data/``):
    (:mod:`streamer.text.derive`: ``creepily`` -> creepy, ``unfunny`` -> not funny); then, if a
    :class:`~streamer.text.spelling.Speller` is given, words run together are split and read
    as words (``bestdayever``, ``cantstandit``, ``imdead``), else the form is read as the
-   known word it is a typo of (``hapy`` -> happy); derived and corrected words show as
-   ``<typed> (<read>)`` in ``words``;
+   known word it is a typo of (``hapy`` -> happy; a typo of an affect word is read before
+   any split: ``discusting`` is disgusting, not "discus ting"); derived and corrected words
+   show as ``<typed> (<read>)`` in ``words``;
 7. anything still unknown is reported in ``unknown`` (never silently dropped).
 
 Line cues (``sentence.toml``): ``?!`` and ``??`` runs add surprise; a line that is mostly
@@ -156,6 +159,7 @@ class _Kind(StrEnum):
     STOP = "stop"
     SLANG = "slang"
     LEMMA = "lemma"
+    NAME = "name"  # a game, platform or chat word (names.toml): known, no emotion
 
 
 @dataclass(frozen=True, slots=True)
@@ -294,9 +298,13 @@ class TextAnalyzer:
         slang = self._slang(form)
         if slang is not None:
             return _Lookup(_Kind.SLANG, self._lemmas(slang.words, unknown), slang.weight)
+        if rules.names.lookup(form, in_dictionary=True):  # "discord", "twitch"
+            return _Lookup(_Kind.NAME)
         lemma = self._lemmatize(form)
         if lemma is not None:
             return _Lookup(_Kind.LEMMA, (lemma,))
+        if rules.names.lookup(form, in_dictionary=False):  # "fortnite", "vtubers"
+            return _Lookup(_Kind.NAME)
         if "-" in form:
             parts = tuple(p for p in form.split("-") if p and p not in rules.stopwords)
             lemmas = [self._lemmatize(p) for p in parts]
@@ -333,11 +341,14 @@ class TextAnalyzer:
         best = max((found for found in splits if found), key=lambda f: f[1], default=None)
         return None if best is None else best[0]
 
-    def _corrected(self, form: str) -> _Lookup | None:
-        """The known word an unknown ``form`` is a typo of (needs a speller)."""
+    def _corrected(self, form: str, affect_only: bool = False) -> _Lookup | None:
+        """The known word an unknown ``form`` is a typo of (needs a speller); with
+        ``affect_only``, only if that word is one the speller prefers (an affect word)."""
         if self.speller is None:
             return None
         corrected = self.speller.correct(form)
+        if affect_only and (corrected is None or not self.speller.prefers(corrected)):
+            return None
         found = None if corrected is None else self._base(corrected)
         if found is None:
             return None
@@ -525,11 +536,14 @@ class TextAnalyzer:
             # a word with inner capitals is a channel's emote ("ourHype"), never split
             plain_case = raw.islower() or raw.isupper() or raw.istitle()
             if found is None and line.fallbacks <= FALLBACKS_PER_LINE and plain_case:
-                parts = self._segmented(lower)
+                # a typo of an affect word is likelier than rarer words run together
+                # ("discusting" is disgusting, not "discus ting")
+                found = self._corrected(lower, affect_only=True)
+                parts = self._segmented(lower) if found is None else None
                 if parts:  # words run together ("bestdayever"): read them as words
                     tokens[index:index] = [Token(TokenKind.WORD, part) for part in parts]
                     continue
-                found = self._corrected(lower)
+                found = found or self._corrected(lower)
             if found is None:
                 line.unknown.append(lower)
                 pending = 1.0
@@ -583,8 +597,11 @@ class TextAnalyzer:
             return 1.0
         letters = upper = 0
         for token in tokens:
-            # habitually capitalised chat items ("LOL", "KEKW") are not shouting
-            if token.kind != TokenKind.WORD or token.text.lower() in self.rules.slang:
+            # habitually capitalised chat items and names ("LOL", "KEKW", "GTA") are not
+            # shouting
+            lower = token.text.lower()
+            if token.kind != TokenKind.WORD or lower in self.rules.slang or (
+                    lower in self.rules.names.tokens):
                 continue
             letters += sum(ch.isalpha() for ch in token.text)
             upper += sum(ch.isupper() for ch in token.text)

@@ -6,7 +6,9 @@ that follow their word), the chat lexicon (:data:`CHAT_FILES`: ``slang.toml``,
 ``emotes.toml``, ``interjections.toml``, ``phrases.toml``; format in
 :mod:`streamer.text.entries`), ``emoticons.toml``, ``emoji.toml`` (name scaffolding to drop,
 misleading names to override), ``sentence.toml`` (line-level cues: surprise punctuation,
-shouting, calm readings of questions and game talk) and ``antonyms.tsv`` (generated from
+shouting, calm readings of questions and game talk), ``names.toml`` (games, platforms,
+streaming and internet words read as known and neutral; :mod:`streamer.text.names`) and
+``antonyms.tsv`` (generated from
 WordNet, see :mod:`streamer.text.antonyms`). Each file documents its own rules; a malformed
 file is a :class:`~streamer.errors.ConfigError`.
 
@@ -26,6 +28,7 @@ from typing import Any, Final
 
 from streamer.errors import ConfigError
 from streamer.text.entries import ChatEntries, Slang, read_entries
+from streamer.text.names import Names, read_names
 from streamer.tomlfile import read_toml
 
 __all__ = [
@@ -115,6 +118,10 @@ class TextRules:
     calm: CalmRules | None = None
     #: the chat lexicon files read, in order (shipped first, then the user's)
     lexicon_files: tuple[Path, ...] = ()
+    #: games, platforms, streaming and internet words: known, no emotion (names.toml)
+    names: Names = field(
+        default_factory=lambda: Names(MappingProxyType({}), frozenset())
+    )
 
     @classmethod
     def load(
@@ -245,6 +252,10 @@ def load_rules(directory: Path = DATA_DIR, extra_files: Iterable[Path | str] = (
             raise ConfigError(f"chat lexicon {path}: no such file")
         files.append(path)
     chat: ChatEntries = read_entries(files)
+    names = read_names(directory / "names.toml")
+    # a multi-word name is a neutral phrase; the chat tables' own phrases win
+    name_phrase = Slang((), 1.0, "names.toml")
+    phrases_read = {**dict.fromkeys(names.phrases, name_phrase), **chat.phrases}
 
     emo_path = directory / "emoticons.toml"
     emo = read_toml(emo_path, "text rules")
@@ -281,12 +292,13 @@ def load_rules(directory: Path = DATA_DIR, extra_files: Iterable[Path | str] = (
         emoticon_repeat=_multiplier(emo.get("repeat_emphasis"), f"{emo_path} repeat_emphasis"),
         emoji_filler=frozenset(_words(emj.get("filler"), f"{emoji_path} filler")),
         emoji_overrides=MappingProxyType(overrides),
-        chat_phrases=MappingProxyType(dict(chat.phrases)),
+        chat_phrases=MappingProxyType(phrases_read),
         post_intensifiers=MappingProxyType(post),
         surprise=surprise,
         shouting=shouting,
         calm=calm,
         lexicon_files=tuple(files),
+        names=names,
     )
 
 

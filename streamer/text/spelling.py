@@ -6,20 +6,27 @@ search) and the English frequency list it ships (``frequency_dictionary_en_82_76
 
 Rules (:class:`Speller`):
 
-* **real words are never corrected**: a word in the frequency list (or one ``known`` accepts)
-  is left alone, even if the dictionary has no meaning for it;
+* **real words are never corrected**: a word in the frequency list, or one ``real`` accepts
+  (the names and chat vocabulary of ``streamer/text/data/names.toml``: fortnite, valorant,
+  vtuber), is left alone, even if the dictionary has no meaning for it;
 * only plain lower-case, Capitalised or ALL-CAPS words of at least :data:`MIN_LENGTH` letters
   are tried; words with digits or inner capitals (``monkaHmm``, a channel's emote) are not;
-* the allowed distance grows with length (:data:`MAX_DISTANCE`: 1 up to 5 letters, 2 from
-  6), because short words have many neighbours;
+* the allowed distance grows with length (:data:`MAX_DISTANCE`: 1 up to 7 letters, 2 from
+  8), because short words have many neighbours: measured on random one- and two-edit typos
+  of the WordNet dev lexicon's words, a distance-2 correction of a 4-7 letter word found the
+  intended word 34 % of the time and another word 45 % (of 8+ letters: 57 % and 8 %), and it
+  turned unlisted chat names into emotion words (philza -> pizza, shylily -> shyly; see
+  docs/research/meaning-experiments.md);
 * candidates are the frequency list's words that ``known`` accepts (the model can score
   them); among the nearest, affect words (``affect``) are preferred, then frequent words.
 
 :meth:`Speller.segment` splits words run together (``bestdayever``, ``cantstandit``,
 ``sohappy``: lower-case hashtags and chat) with symspellpy's word segmentation, without
-correcting anything: every part must be a candidate or one of the :data:`GLUE_WORDS` most
-frequent words or of ``glue`` (the chat tables' function words and keys: ``im``, ``lol``),
-at least two letters long (``i`` and ``a`` aside); the caller picks the likeliest split.
+correcting anything and never a real word (roblox, warzone): every part must be a candidate
+or one of the :data:`GLUE_WORDS` most frequent words or of ``glue`` (the chat tables'
+function words and keys: ``im``, ``lol``), at least two letters long (``i`` and ``a``
+aside); the caller picks the likeliest split. :meth:`Speller.prefers` says whether a
+correction is an affect word (the caller reads such a typo before trying a split).
 """
 
 from __future__ import annotations
@@ -46,7 +53,7 @@ __all__ = [
 #: Shortest word tried (three-letter chat tokens are mostly abbreviations or names).
 MIN_LENGTH: Final = 4
 #: (shortest length, distance): the largest distance allowed for a word of that length.
-MAX_DISTANCE: Final[tuple[tuple[int, int], ...]] = ((4, 1), (6, 2))
+MAX_DISTANCE: Final[tuple[tuple[int, int], ...]] = ((4, 1), (8, 2))
 #: Most frequent words of the list that become candidates (rarer ones are mostly names).
 MAX_CANDIDATES: Final = 60_000
 #: An affect word's count is multiplied by this, so it wins ties of distance.
@@ -99,7 +106,9 @@ class Speller:
         words: Iterable[tuple[str, int]] | None = None,
         max_candidates: int = MAX_CANDIDATES,
         glue: Iterable[str] = (),
+        real: Callable[[str], bool] | None = None,
     ) -> None:
+        self._also_real = real
         listed = list(words) if words is not None else frequency_words()
         affect_words = frozenset(affect)
         self._index = SymSpell(max_dictionary_edit_distance=_allowed(99), prefix_length=_PREFIX)
@@ -119,17 +128,23 @@ class Speller:
             if candidate:
                 self._candidates.add(word)
                 self.candidates += 1
+        self._affect = frozenset(w for w in affect_words if w in self._candidates)
         # Real words: the index's and the rest of the list (not a third set of all of them).
         indexed = self._index.words
         self._unindexed = frozenset(w for w, _ in listed if w not in indexed)
         self.segment = lru_cache(maxsize=_SEGMENT_CACHE)(self._segment)
         self.correct = lru_cache(maxsize=_SEGMENT_CACHE)(self._correct)
 
+    def prefers(self, word: str) -> bool:
+        """Whether ``word`` is a candidate preferred as an affect word."""
+        return word in self._affect
+
     def is_real(self, word: str) -> bool:
         return self._real(word.lower())
 
     def _real(self, lower: str) -> bool:
-        return lower in self._index.words or lower in self._unindexed
+        return (lower in self._index.words or lower in self._unindexed
+                or (self._also_real is not None and self._also_real(lower)))
 
     def _correct(self, word: str) -> str | None:
         """The known word ``word`` was probably meant as, or None."""

@@ -95,6 +95,28 @@ def test_neutral_lines_stay_calm(chat: Pipeline, line: str) -> None:
     assert chat.analyse(line).gain <= 0.25
 
 
+@pytest.mark.parametrize(
+    "line",
+    ["fortnite", "valorant", "vtuber", "vtubers", "yeet", "rizz", "tiktok", "elden", "roblox",
+     "warzone", "delulu", "elden ring", "hollow knight", "minecraft", "join the discord"],
+)
+def test_chat_and_game_vocabulary_is_never_corrected_or_split(chat: Pipeline, line: str) -> None:
+    expression = chat.analyse(line)
+    assert not expression.unknown, line
+    assert not any("(" in word or " " in word for word in expression.words), expression.words
+    assert expression.gain <= 0.25, (line, expression.gain)
+
+
+@pytest.mark.parametrize(
+    ("typo", "meant"),
+    [("hapy", "happy"), ("amazng", "amazing"), ("terible", "terrible"),
+     ("discusting", "disgusting"), ("scraed", "scared"), ("anoyed", "annoyed"),
+     ("suprised", "surprised"), ("horrbile", "horrible")],
+)
+def test_typos_of_affect_words_are_still_corrected(chat: Pipeline, typo: str, meant: str) -> None:
+    assert chat.analyse(typo).words == (f"{typo} ({meant})",)
+
+
 def test_corrected_and_derived_words_are_shown(chat: Pipeline) -> None:
     assert "hapy (happy)" in chat.analyse("hapy").words or chat.speller is None
     assert chat.analyse("creepily").words == ("creepily (afraid)", "creepily (uneasy)")

@@ -70,3 +70,14 @@ def test_emote_like_words_are_not_split(speller: Speller) -> None:
     analyzer = TextAnalyzer(known.get, speller=Speller(known.__contains__))
     assert analyzer.analyse("bestdayever").words == ("best", "day", "ever")
     assert analyzer.analyse("bestDayEver").unknown == ("bestdayever",)  # inner capitals
+
+
+def test_distance_two_is_allowed_from_eight_letters_only() -> None:
+    known = {"nervous", "horrible", "fortunate"}
+    speller = Speller(known.__contains__, affect=known,
+                      words=[("nervous", 10), ("horrible", 10), ("fortunate", 10)])
+    assert speller.correct("nervus") == "nervous"  # distance 1
+    assert speller.correct("nrvus") is None  # distance 2, five letters: a name as likely
+    assert speller.correct("horibel") is None  # distance 2, seven letters
+    assert speller.correct("horriblle") == "horrible"  # distance 1
+    assert speller.correct("horibble") == "horrible"  # distance 2, eight letters
