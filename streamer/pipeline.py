@@ -10,13 +10,14 @@ unknown words (the Expression then has no words and all-zero intensity) and rais
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from functools import lru_cache
 from pathlib import Path
 from types import MappingProxyType
 from typing import Any, Final
 
+from streamer.errors import InputError
 from streamer.expression.synthesis import (
     FACS_MAX,
     SynthesisParams,
@@ -25,7 +26,7 @@ from streamer.expression.synthesis import (
 )
 from streamer.expression.table import AUTable, default_table
 from streamer.meaning.lexicon import data_lexicon
-from streamer.meaning.model import EmotionModel, load_model
+from streamer.meaning.model import EmotionModel, Term, load_model
 from streamer.text.analysis import (
     DEFAULT_MAX_CHARS,
     Lemmatizer,
@@ -39,10 +40,13 @@ from streamer.vocab import AU_NAMES, EMOTIONS
 
 __all__ = [
     "AFFECT_FILES",
+    "AFFECT_SALIENCE",
+    "AFFECT_VOCABULARY_FILES",
     "LEMMA_CACHE_SIZE",
     "Expression",
     "ParamsOnly",
     "Pipeline",
+    "affect_vocabulary",
     "build_speller",
     "load_pipeline",
 ]
@@ -56,6 +60,14 @@ AFFECT_FILES: Final[tuple[str, ...]] = (
     "empath_train.tsv",
     "wordnet_gloss_train.tsv",
 )
+
+#: Labelled word lists whose words are the affect vocabulary of the ``fact`` calm rule
+#: (streamer/text/analysis.py): :data:`AFFECT_FILES` and the authored affect lexicon.
+AFFECT_VOCABULARY_FILES: Final[tuple[str, ...]] = (*AFFECT_FILES, "kansei_affect.tsv")
+
+#: A headword the model alone reads at least this salient counts as an affect word for the
+#: ``fact`` calm rule ("gone" 0.48 does; "fire" 0.26, "big" 0.34 do not: round 7).
+AFFECT_SALIENCE: Final = 0.45
 
 #: Distinct tokens whose lemma is remembered per model (bounded: chat floods invent words).
 LEMMA_CACHE_SIZE: Final = 65_536
@@ -169,6 +181,7 @@ class Pipeline:
         max_chars: int = DEFAULT_MAX_CHARS,
         speller: Speller | None = None,
         _lemmatize: Lemmatizer | None = None,
+        _affect: Callable[[str], bool] | None = None,
     ) -> None:
         self.model = model
         self.params = params or SynthesisParams()
@@ -179,7 +192,20 @@ class Pipeline:
             model.lemmatize
         )
         self.speller = speller
-        self._analyzer = TextAnalyzer(self._lemmatize, rules, max_chars, speller=speller)
+        self._affect = _affect or lru_cache(maxsize=LEMMA_CACHE_SIZE)(self._is_affect)
+        self._analyzer = TextAnalyzer(self._lemmatize, rules, max_chars, speller=speller,
+                                      affect=self._affect)
+
+    def _is_affect(self, lemma: str) -> bool:
+        """An affect word: listed in :func:`affect_vocabulary`, or one the model alone reads
+        with salience of at least :data:`AFFECT_SALIENCE`."""
+        if lemma in affect_vocabulary():
+            return True
+        try:
+            correlations = self.model.correlations((Term(lemma, 1.0),))
+        except InputError:
+            return False
+        return self.model.salience(correlations) >= AFFECT_SALIENCE
 
     def with_params(self, **changes: Any) -> Pipeline:
         """The same model with changed synthesis parameters (``k``, ``alpha``, ``removal``,
@@ -192,6 +218,7 @@ class Pipeline:
             max_chars=self.max_chars,
             speller=self.speller,
             _lemmatize=self._lemmatize,
+            _affect=self._affect,
         )
 
     def check(self, text: str) -> None:
@@ -243,6 +270,15 @@ class Pipeline:
             salience=self.model.salience(synthesis.correlations),
             register=reading.register,
         )
+
+
+@lru_cache(maxsize=1)
+def affect_vocabulary() -> frozenset[str]:
+    """The words of :data:`AFFECT_VOCABULARY_FILES`, whatever their label."""
+    words: set[str] = set()
+    for name in AFFECT_VOCABULARY_FILES:
+        words.update(data_lexicon(name).words)
+    return frozenset(words)
 
 
 def build_speller(model: EmotionModel, rules: TextRules) -> Speller:

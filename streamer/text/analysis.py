@@ -32,8 +32,10 @@ Per word token, in order (tables in ``streamer/text/data/``):
    :class:`~streamer.text.spelling.Speller` is given, words run together are split and read
    as words (``bestdayever``, ``cantstandit``, ``imdead``), else the form is read as the
    known word it is a typo of (``hapy`` -> happy; a typo of an affect word is read before
-   any split: ``discusting`` is disgusting, not "discus ting"); derived and corrected words
-   show as ``<typed> (<read>)`` in ``words``;
+   any split: ``discusting`` is disgusting, not "discus ting"); derived, corrected and split
+   words show as ``<typed> (<read>)`` in ``words`` (``hapy (happy)``, ``bestdayever
+   (best)``), through a chat item as ``<typed> (<item>: <read>)`` (``creepily (creepy:
+   afraid)``);
 7. anything still unknown is reported in ``unknown`` (never silently dropped).
 
 Line cues (``sentence.toml``): ``?!`` and ``??`` runs add surprise; a line that is mostly
@@ -55,11 +57,11 @@ from __future__ import annotations
 import itertools
 import re
 import unicodedata
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from enum import StrEnum
 from functools import cache, lru_cache
-from typing import Final
+from typing import Final, TypeVar
 
 from streamer.errors import InputError
 from streamer.meaning.model import Term
@@ -101,7 +103,7 @@ FALLBACK_CACHE: Final = 16_384
 #: little more than its tokens.
 FALLBACKS_PER_LINE: Final = 48
 #: What kind of line it was (:attr:`TextAnalysis.register`).
-REGISTERS: Final = ("statement", "command", "question", "instruction", "naming")
+REGISTERS: Final = ("statement", "command", "question", "instruction", "naming", "fact")
 _FOLD: Final = re.compile(r"(\w)\1{2,}")
 _COMMAND: Final = re.compile(r"^\s*![^\W\d_]")
 
@@ -114,7 +116,9 @@ _LAUGHTER: Final[tuple[tuple[re.Pattern[str], str], ...]] = (
     (re.compile(r"^l+o+l+(?:o+l+)*z?$"), "lol"),
     (re.compile(r"^l+m+f*a+o+$"), "lmao"),
     (re.compile(r"^k+e+k+w*$"), "kek"),
+    (re.compile(r"^l+u+l+w*$"), "lul"),
 )
+_DOUBLE: Final = re.compile(r"(\w)\1+")
 
 
 @dataclass(frozen=True, slots=True)
@@ -167,8 +171,11 @@ class _Lookup:
     kind: _Kind
     lemmas: tuple[str, ...] = ()
     multiplier: float = 1.0  # modifier factor, or the slang item's weight
-    #: the typed form, shown as "<shown> (<lemma>)" when derived or corrected
+    #: the typed form, shown as "<shown> (<lemma>)" when derived, corrected or split
     shown: str | None = None
+    #: the chat item a derived or corrected form was read through, shown as
+    #: "<shown> (<via>: <lemma>)" ("creepily (creepy: afraid)")
+    via: str | None = None
     #: a negating prefix was stripped ("unfunny")
     negated: bool = False
 
@@ -201,14 +208,31 @@ def _phrase_form(word: str) -> str:
     return _FOLD.sub(r"\1", word.lower().replace("'", ""))
 
 
-@cache
-def _phrase_index(rules: TextRules) -> dict[tuple[str, ...], Slang]:
-    return {tuple(_phrase_form(w) for w in key): v for key, v in rules.chat_phrases.items()}
+@lru_cache(maxsize=FALLBACK_CACHE)
+def _loose_form(word: str) -> str:
+    """A phrase word with every doubled letter folded too ("noo way" is "no way")."""
+    return _DOUBLE.sub(r"\1", _phrase_form(word))
+
+
+V = TypeVar("V")
+#: A phrase table indexed twice: by :func:`_phrase_form`, then by :func:`_loose_form` (tried
+#: when the first finds nothing, so "good morning" is matched as written before "god").
+_Tables = tuple[dict[tuple[str, ...], V], dict[tuple[str, ...], V]]
+
+
+def _tables(table: Mapping[tuple[str, ...], V]) -> _Tables[V]:
+    return ({tuple(_phrase_form(w) for w in key): v for key, v in table.items()},
+            {tuple(_loose_form(w) for w in key): v for key, v in table.items()})
 
 
 @cache
-def _post_index(rules: TextRules) -> dict[tuple[str, ...], float]:
-    return {tuple(_phrase_form(w) for w in key): v for key, v in rules.post_intensifiers.items()}
+def _phrase_index(rules: TextRules) -> _Tables[Slang]:
+    return _tables(rules.chat_phrases)
+
+
+@cache
+def _post_index(rules: TextRules) -> _Tables[float]:
+    return _tables(rules.post_intensifiers)
 
 
 @cache
@@ -230,13 +254,20 @@ class _Line:
     markers: int = 0  # affect markers (see sentence.toml [calm])
     question: bool = False
     fallbacks: int = 0  # unknown words given the fallbacks so far
+    #: token indices read as names or neutral phrases (no words: "elden ring", "weak to")
+    neutral: set[int] = field(default_factory=set)
+    #: token index -> the run-together word it was split from (shown "bestdayever (best)")
+    split_from: dict[int, str] = field(default_factory=dict)
+    #: token index -> the headwords its content item was read as (for the calm rules)
+    read: dict[int, tuple[str, ...]] = field(default_factory=dict)
 
 
 class TextAnalyzer:
     """Turns lines into :class:`TextAnalysis` using ``lemmatize`` (the model's dictionary).
 
     ``speller`` (optional) corrects typos of unknown words; ``derivation`` replaces the
-    shipped derivation rules.
+    shipped derivation rules; ``affect`` (optional) says whether a headword is an affect word
+    (the ``fact`` calm rule needs it and is off without it).
     """
 
     def __init__(
@@ -247,8 +278,10 @@ class TextAnalyzer:
         *,
         speller: Speller | None = None,
         derivation: DerivationRules | None = None,
+        affect: Callable[[str], bool] | None = None,
     ) -> None:
         self._lemmatize = lemmatize
+        self._affect = affect
         self._rules = rules
         self.max_chars = max_chars
         self.speller = speller
@@ -275,16 +308,18 @@ class TextAnalyzer:
                 found.append(lemma)
         return tuple(found)
 
-    def _slang(self, form: str) -> Slang | None:
+    def _slang(self, form: str, caps: bool = False) -> Slang | None:
+        """A chat item: a key, or laughter ("hahaha", "LULLL"); a dictionary word in lower
+        case ("lull") is not taken for laughter, in capitals ("LULL") it is."""
         rules = self.rules
         slang = rules.slang.get(form)
         if slang is None:
             for pattern, key in _LAUGHTER:
-                if pattern.match(form):
+                if pattern.match(form) and (caps or self._lemmatize(form) is None):
                     return rules.slang.get(key)
         return slang
 
-    def _classify(self, form: str, unknown: list[str]) -> _Lookup | None:
+    def _classify(self, form: str, unknown: list[str], caps: bool = False) -> _Lookup | None:
         rules = self.rules
         if form in rules.negators:
             return _Lookup(_Kind.NEGATOR)
@@ -295,7 +330,7 @@ class TextAnalyzer:
             return _Lookup(_Kind.MODIFIER, multiplier=factor)
         if form in rules.stopwords:
             return _Lookup(_Kind.STOP)
-        slang = self._slang(form)
+        slang = self._slang(form, caps)
         if slang is not None:
             return _Lookup(_Kind.SLANG, self._lemmas(slang.words, unknown), slang.weight)
         if rules.names.lookup(form, in_dictionary=True):  # "discord", "twitch"
@@ -328,8 +363,10 @@ class TextAnalyzer:
         derived = self._deriver.derive(form)
         if derived is None:
             return None
-        return _Lookup(derived.found.kind, derived.found.lemmas, derived.found.multiplier,
-                       shown=form, negated=derived.negated)
+        found = derived.found
+        return _Lookup(found.kind, found.lemmas, found.multiplier, shown=form,
+                       via=derived.stem if found.kind == _Kind.SLANG else None,
+                       negated=derived.negated)
 
     def _segmented(self, form: str) -> tuple[str, ...] | None:
         """The words an unknown ``form`` runs together ("bestdayever"), runs folded."""
@@ -352,20 +389,29 @@ class TextAnalyzer:
         found = None if corrected is None else self._base(corrected)
         if found is None:
             return None
-        return _Lookup(found.kind, found.lemmas, found.multiplier, shown=form)
+        return _Lookup(found.kind, found.lemmas, found.multiplier, shown=form,
+                       via=corrected if found.kind == _Kind.SLANG else None)
 
     def _resolve(
-        self, form: str, unknown: list[str], line: _Line | None = None
+        self, form: str, unknown: list[str], line: _Line | None = None, caps: bool = False
     ) -> tuple[_Lookup | None, bool]:
-        found = self._classify(form, unknown)
+        found = self._classify(form, unknown, caps)
         if found is not None:
             return found, False
         candidates = list(_elongation_candidates(form))
-        for candidate in candidates:
-            found = self._classify(candidate, unknown)
-            # an elongated negator is an interjection of dismay ("nooo"), never a negation
-            if found is not None and found.kind != _Kind.NEGATOR:
-                return found, True
+        # chat items first ("LULLLL" is LUL, not lull), then any reading, fewest cuts first
+        for chat_only in (True, False):
+            for candidate in candidates:
+                if chat_only and self._slang(candidate, caps) is None:
+                    continue
+                found = self._classify(candidate, unknown, caps)
+                # an elongated negator is an interjection of dismay ("nooo"), never a negation
+                if found is not None and found.kind != _Kind.NEGATOR:
+                    return found, True
+        # doubled letters of an unknown word folded onto a chat key ("Sadgee", "KEKWW")
+        folded = _DOUBLE.sub(r"\1", form)
+        if folded != form and folded in self.rules.slang:
+            return self._classify(folded, unknown, caps), True
         if line is not None:
             line.fallbacks += 1
             if line.fallbacks > FALLBACKS_PER_LINE:
@@ -400,25 +446,29 @@ class TextAnalyzer:
         )
 
     def _match(
-        self, tokens: Sequence[Token], index: int, table: dict[tuple[str, ...], Slang]
-        | dict[tuple[str, ...], float]
-    ) -> int:
-        """Length of the longest key of ``table`` at ``index`` (consecutive words), or 0."""
-        forms: list[str] = []
+        self, tokens: Sequence[Token], index: int,
+        tables: tuple[Mapping[tuple[str, ...], V], Mapping[tuple[str, ...], V]],
+    ) -> tuple[int, V | None]:
+        """The longest key of ``tables`` at ``index`` (consecutive words): its length and
+        value, or (0, None)."""
+        words = []
         for token in tokens[index : index + MAX_PHRASE_WORDS]:
             if token.kind != TokenKind.WORD:
                 break
-            forms.append(_phrase_form(token.text))
-        for size in range(len(forms), 0, -1):
-            if tuple(forms[:size]) in table:
-                return size
-        return 0
+            words.append(token.text)
+        for table, form in zip(tables, (_phrase_form, _loose_form), strict=True):
+            forms = [form(w) for w in words]
+            for size in range(len(forms), 0, -1):
+                value = table.get(tuple(forms[:size]))
+                if value is not None:
+                    return size, value
+        return 0, None
 
     # -- the scan --------------------------------------------------------------------------
 
     def _add(
         self, line: _Line, lemmas: tuple[str, ...], emphasis: float, share: float,
-        negated: bool, shown: str | None = None,
+        negated: bool, shown: str | None = None, via: str | None = None,
     ) -> None:
         sign = self.rules.negation_factor if negated else 1.0
         weight = sign * emphasis * share / len(lemmas) if lemmas else 0.0
@@ -428,6 +478,8 @@ class TextAnalyzer:
         for lemma in lemmas:
             line.terms.append(Term(lemma, weight))
             shown_lemma = f"not {lemma}" if negated else lemma
+            if via is not None and via != lemma:
+                shown_lemma = f"{via}: {shown_lemma}"
             line.words.append(shown_lemma if shown is None else f"{shown} ({shown_lemma})")
         line.emphases.append(emphasis * share)
 
@@ -497,20 +549,20 @@ class TextAnalyzer:
                 continue
 
             raw = token.text
-            size = self._match(tokens, index - 1, phrases)
-            if size:
-                entry = phrases[tuple(_phrase_form(t.text) for t in tokens[index - 1 :
-                                                                            index - 1 + size])]
+            size, entry = self._match(tokens, index - 1, phrases)
+            if entry is not None:
                 lemmas = self._lemmas(entry.words, line.unknown)
-                self._add(line, lemmas, pending, entry.weight, negated=False)
+                self._add(line, lemmas, pending, entry.weight, negated=False,
+                          shown=line.split_from.get(index - 1))
                 line.markers += bool(lemmas)
+                if not entry.words:
+                    line.neutral.update(range(index - 1, index - 1 + size))
                 index += size - 1
                 pending, negation_left = 1.0, 0
                 continue
-            size = self._match(tokens, index - 1, posts)
-            if size:
-                key = tuple(_phrase_form(t.text) for t in tokens[index - 1 : index - 1 + size])
-                self._boost_last(line, posts[key])
+            size, factor = self._match(tokens, index - 1, posts)
+            if factor is not None:
+                self._boost_last(line, factor)
                 index += size - 1
                 continue
             lower = raw.lower()
@@ -532,7 +584,7 @@ class TextAnalyzer:
                 negation_left = rules.negation_window
                 continue
             lower = _CLITIC.sub("", lower)
-            found, elongated = self._resolve(lower, line.unknown, line)
+            found, elongated = self._resolve(lower, line.unknown, line, raw.isupper())
             # a word with inner capitals is a channel's emote ("ourHype"), never split
             plain_case = raw.islower() or raw.isupper() or raw.istitle()
             if found is None and line.fallbacks <= FALLBACKS_PER_LINE and plain_case:
@@ -542,6 +594,8 @@ class TextAnalyzer:
                 parts = self._segmented(lower) if found is None else None
                 if parts:  # words run together ("bestdayever"): read them as words
                     tokens[index:index] = [Token(TokenKind.WORD, part) for part in parts]
+                    line.split_from.update(dict.fromkeys(range(index, index + len(parts)),
+                                                         lower))
                     continue
                 found = found or self._corrected(lower)
             if found is None:
@@ -550,6 +604,8 @@ class TextAnalyzer:
                 negation_left = max(negation_left - 1, 0)
                 continue
             stretch = ELONGATION if elongated else 1.0
+            if found.kind == _Kind.NAME:
+                line.neutral.add(index - 1)
             if found.kind == _Kind.NEGATOR:
                 negation_left = rules.negation_window
             elif found.kind == _Kind.CONTRAST:
@@ -560,6 +616,7 @@ class TextAnalyzer:
             elif found.kind == _Kind.STOP:
                 pending = 1.0
             else:
+                line.read[index - 1] = found.lemmas
                 shout = found.kind == _Kind.LEMMA and raw.isupper() and letters >= 3
                 shouted_items += shout
                 emphasis = pending * stretch * (SHOUT if shout else 1.0)
@@ -574,7 +631,8 @@ class TextAnalyzer:
                     line.words.append(f"not {found.lemmas[0]} ({opposite})")
                     line.emphases.append(emphasis)
                 else:
-                    self._add(line, found.lemmas, emphasis, share, negated, found.shown)
+                    self._add(line, found.lemmas, emphasis, share, negated,
+                              found.shown or line.split_from.get(index - 1), found.via)
                 negation_left = max(negation_left - 1, 0)
                 pending = 1.0
 
@@ -623,6 +681,8 @@ class TextAnalyzer:
         exclamative = opener == "what" and any(w in ("a", "an") for w in words[1:2])
         if (line.question or opener in calm.question_openers) and not exclamative:
             return "question", calm.question
+        if not exclamative and self._fact(tokens, line, calm):
+            return "fact", calm.fact
         if exclamative or any(w in calm.first_person or w in calm.evaluative for w in words):
             return "statement", 1.0
         if words[0] in calm.instruction_verbs or (
@@ -633,6 +693,55 @@ class TextAnalyzer:
         if self._naming(words, calm):
             return "naming", calm.naming
         return "statement", 1.0
+
+    def _fact(self, tokens: Sequence[Token], line: _Line, calm: CalmRules) -> bool:
+        """Every clause reports facts (``sentence.toml [calm] fact``): its affect words are
+        named things before the predicate, and nothing affective is predicated of them."""
+        if self._affect is None:
+            return False
+        clauses: list[list[tuple[str, bool] | None]] = [[]]  # None: a name, neutral phrase
+        for i, token in enumerate(tokens):
+            word = token.text.lower()
+            if token.kind != TokenKind.WORD or word in calm.clause_breaks:
+                clauses.append([])
+            elif i in line.neutral:
+                clauses[-1].append(None)
+            else:
+                lemmas = line.read.get(i, ())
+                clauses[-1].append((word, any(self._affect(lemma) for lemma in lemmas)))
+        return any(clauses) and all(self._fact_clause(c, calm) for c in clauses if c)
+
+    def _fact_clause(self, words: Sequence[tuple[str, bool] | None], calm: CalmRules) -> bool:
+        rules = self.rules
+        read = [w for w in words if w is not None]
+        verb = next((i for i, (w, _) in enumerate(read)
+                     if w in calm.linking or w in calm.predicates), len(read))
+        names = next((i for i, w in enumerate(words) if w is None), len(words))
+        named_first = names < len(words) and sum(w is not None for w in words[:names]) <= verb
+        named = False  # inside a phrase opened by a naming determiner
+        for word, affect in read[:verb]:
+            if word in calm.naming_determiners:
+                named = True
+            elif rules.is_function_word(word):
+                named = False
+            elif affect and not named:
+                return False
+        complement = read[verb + 1:]
+        head = next(((w, a) for w, a in complement
+                     if w.endswith("ing") or not rules.is_function_word(w)), None)
+        if head is not None and self._activity(*head, calm):
+            return True  # "eating pizza", "doing a charity stream": the activity's object
+        subject = [w for w, _ in read[:verb]
+                   if not rules.is_function_word(w) and w not in calm.evaluative]
+        if (not subject and not named_first and complement
+                and not rules.is_function_word(complement[0][0])):
+            return False  # "that's crazy": a judgement of the moment; the model decides
+        return not any(affect for _, affect in complement)
+
+    @staticmethod
+    def _activity(word: str, affect: bool, calm: CalmRules) -> bool:
+        return (word.endswith("ing") and not affect and word not in calm.linking
+                and word not in calm.predicates)
 
     def _naming(self, words: Sequence[str], calm: CalmRules) -> bool:
         """A determiner + word + content word, with no linking verb after it."""

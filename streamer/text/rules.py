@@ -80,6 +80,7 @@ class CalmRules:
     question: float
     instruction: float
     naming: float
+    fact: float
     question_openers: frozenset[str]
     instruction_verbs: frozenset[str]
     modals: frozenset[str]
@@ -87,6 +88,12 @@ class CalmRules:
     first_person: frozenset[str]
     evaluative: frozenset[str]
     linking: frozenset[str]
+    #: verbs (beyond ``linking``) and contractions that predicate something of a subject
+    predicates: frozenset[str] = frozenset()
+    #: determiners that name a thing ("the horror dlc"); possessives ("my") are not among them
+    naming_determiners: frozenset[str] = frozenset()
+    #: words that end a clause ("and", "but")
+    clause_breaks: frozenset[str] = frozenset()
 
 
 @dataclass(frozen=True, eq=False)
@@ -194,6 +201,7 @@ def _sentence_rules(path: Path) -> tuple[SurpriseCues, ShoutRules, CalmRules]:
         question=_number(c, "question", f"{where} [calm]"),
         instruction=_number(c, "instruction", f"{where} [calm]"),
         naming=_number(c, "naming", f"{where} [calm]"),
+        fact=_number(c, "fact", f"{where} [calm]"),
         question_openers=words("question_openers"),
         instruction_verbs=words("instruction_verbs"),
         modals=words("modals"),
@@ -201,6 +209,9 @@ def _sentence_rules(path: Path) -> tuple[SurpriseCues, ShoutRules, CalmRules]:
         first_person=words("first_person"),
         evaluative=words("evaluative"),
         linking=words("linking"),
+        predicates=words("predicates"),
+        naming_determiners=words("naming_determiners"),
+        clause_breaks=words("clause_breaks"),
     )
     return surprise, shouting, calm
 

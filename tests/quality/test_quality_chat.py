@@ -89,6 +89,12 @@ def test_issue_lines_read_right_and_show(chat: Pipeline, line: str, expected: st
         "good morning",
         "the sad ending needs all the gems",
         "kill the healer first",
+        # game talk phrased as statements (round 7)
+        "the boss fight is at the end of the level",
+        "the horror dlc is out now",
+        "we are doing a charity stream today",
+        "i am eating pizza",
+        "hollow knight",
     ],
 )
 def test_neutral_lines_stay_calm(chat: Pipeline, line: str) -> None:
@@ -117,9 +123,21 @@ def test_typos_of_affect_words_are_still_corrected(chat: Pipeline, typo: str, me
     assert chat.analyse(typo).words == (f"{typo} ({meant})",)
 
 
+@pytest.mark.parametrize(
+    ("line", "expected"),
+    [("this is so scary", "fear"), ("that boss is terrifying", "fear"), ("i am so sad", "sadness"),
+     ("this game is disgusting", "disgust"), ("the basement is scary", "fear"),
+     ("LULLLL", "happiness"), ("noo way", "surprise")],
+)
+def test_emotional_statements_still_show(chat: Pipeline, line: str, expected: str) -> None:
+    assert leader(chat, line) == expected
+    assert chat.analyse(line).gain >= 0.5, line
+
+
 def test_corrected_and_derived_words_are_shown(chat: Pipeline) -> None:
     assert "hapy (happy)" in chat.analyse("hapy").words or chat.speller is None
-    assert chat.analyse("creepily").words == ("creepily (afraid)", "creepily (uneasy)")
+    assert chat.analyse("creepily").words == ("creepily (creepy: afraid)",
+                                              "creepily (creepy: uneasy)")
 
 
 def test_plain_line_correlates_low(chat: Pipeline) -> None:

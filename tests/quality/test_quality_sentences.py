@@ -93,12 +93,14 @@ def test_bundled_chat_dev_set_stays_at_its_measured_level(
     capsys: pytest.CaptureFixture[str],
 ) -> None:
     # Measured (docs/research/meaning-experiments.md): round 5 top-1 94.0, balanced 94.0,
-    # calm 95.8, visible 84.2 %; round 6 (steering) 94.4, 94.6, 96.9, 91.6 %. The guard sits a
-    # few lines below so that a regression fails, noise does not.
+    # calm 95.8, visible 84.2 %; round 6 (steering) 94.4, 94.6, 96.9, 91.6 %; round 7 added 64
+    # lines (statements of game talk, chat vocabulary, LULL) on which round 6's code scored
+    # 92.9, 93.3, 84.4, 90.0 % and round 7's 93.3, 93.7, 97.8, 90.8 %. The guard sits a few
+    # lines below so that a regression fails, noise does not.
     assert main(["evaluate", "bundled:chat-dev", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
-    assert out["n"] == 311
+    assert out["n"] == 375
     assert out["top1"] >= 0.91
     assert out["balanced_accuracy"] >= 0.91
-    assert out["neutral_calm"] >= 0.94
+    assert out["neutral_calm"] >= 0.95
     assert out["visible"] >= 0.88

@@ -113,3 +113,51 @@ def test_a_mostly_capital_line_is_shouted_as_a_whole() -> None:
     assert loud.strength > quiet.strength * shouting.line_factor * 0.99
     # habitually capitalised chat items alone are not shouting
     assert read("LOL").strength == read("lol").strength
+
+
+_AFFECT = frozenset({"horror", "dragon", "scary", "disgusting", "sad", "cry", "kill", "furious",
+                     "creepy", "afraid", "happy", "pizza", "charity", "weak", "anxiety"})
+_FACT_WORDS = {w: w for w in ("dlc", "out", "now", "boss", "fight", "end", "level", "fire",
+                              "eating", "pizza", "doing", "charity", "stream", "today", "weak",
+                              "anxiety", "back", "basement", "cat", "sleeping", "crazy", "home")}
+
+
+def read_facts(text: str) -> TextAnalysis:
+    lexicon = LEXICON | _FACT_WORDS
+    return TextAnalyzer(lexicon.get, affect=_AFFECT.__contains__).analyse(text)
+
+
+@pytest.mark.parametrize("line", [
+    "the horror dlc is out now",  # affect words only in the named thing
+    "the boss fight is at the end of the level",
+    "the dragon is weak to fire",  # "weak to": game-stat talk, a neutral phrase
+    "i am eating pizza",  # an activity: its object is not predicated
+    "we are doing a charity stream today",
+    "my cat is sleeping",
+    "elden ring dlc is out",  # a name is a named thing
+])
+def test_statements_of_fact_are_calm(line: str) -> None:
+    calm = default_rules().calm
+    assert calm is not None
+    reading = read_facts(line)
+    assert reading.register == "fact", line
+    assert reading.strength == pytest.approx(calm.fact)
+
+
+@pytest.mark.parametrize("line", [
+    "this is so scary",  # a marker (intensifier)
+    "the basement is scary",  # an affect word predicated
+    "this game is disgusting",
+    "i am sad",
+    "my anxiety is back",  # a possessive does not name a thing
+    "i hate the dragon",  # hate: an affect word before any predicate, not named
+    "the boss is out and i am furious",  # every clause must be a fact
+    "that's crazy",  # a bare judgement of the moment: left to the model
+])
+def test_feelings_and_judgements_are_not_taken_for_facts(line: str) -> None:
+    assert read_facts(line).register == "statement", line
+
+
+def test_the_fact_rule_needs_an_affect_vocabulary() -> None:
+    lexicon = LEXICON | _FACT_WORDS
+    assert TextAnalyzer(lexicon.get).analyse("the horror dlc is out now").register == "statement"

@@ -76,3 +76,26 @@ def test_a_malformed_table_names_the_file_and_section(tmp_path: Path) -> None:
     with pytest.raises(ConfigError, match="unknown field"):
         read_names(bad)
     assert NAMES_PATH.is_file()
+
+
+def test_elongated_emotes_and_folded_phrases_read_as_chat() -> None:
+    lexicon = {w: w for w in ("lull", "laugh", "amused", "hilarious", "sad", "sorrow", "way",
+                              "amazed", "astonished", "dismay", "fight")}
+    analyzer = TextAnalyzer(lexicon.get)
+    laugh = analyzer.analyse("LUL").words
+    assert analyzer.analyse("LULL").words == laugh  # capitals: the emote, not "lull"
+    assert analyzer.analyse("LULLLL").words == laugh  # chat items first among elongations
+    assert analyzer.analyse("lulll").words == laugh
+    assert analyzer.analyse("a lull in the fight").words == ("lull", "fight")
+    assert analyzer.analyse("Sadgee").words == analyzer.analyse("Sadge").words
+    assert analyzer.analyse("noo way").words == analyzer.analyse("no way").words
+
+
+def test_derived_and_split_words_show_what_they_were_read_as() -> None:
+    lexicon = {w: w for w in ("afraid", "uneasy", "best", "day", "ever")}
+    speller = Speller(lexicon.__contains__, words=[("best", 9), ("day", 8), ("ever", 7)])
+    analyzer = TextAnalyzer(lexicon.get, speller=speller)
+    assert analyzer.analyse("creepily").words == ("creepily (creepy: afraid)",
+                                                  "creepily (creepy: uneasy)")
+    assert analyzer.analyse("bestdayever").words == (
+        "bestdayever (best)", "bestdayever (day)", "bestdayever (ever)")

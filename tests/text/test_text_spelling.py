@@ -68,7 +68,8 @@ def test_emote_like_words_are_not_split(speller: Speller) -> None:
 
     known = {"best": "best", "day": "day", "ever": "ever"}
     analyzer = TextAnalyzer(known.get, speller=Speller(known.__contains__))
-    assert analyzer.analyse("bestdayever").words == ("best", "day", "ever")
+    assert analyzer.analyse("bestdayever").words == (
+        "bestdayever (best)", "bestdayever (day)", "bestdayever (ever)")
     assert analyzer.analyse("bestDayEver").unknown == ("bestdayever",)  # inner capitals
 
 
