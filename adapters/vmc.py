@@ -3,6 +3,9 @@ VMagicMirror, Warudo, VNyan: they listen on 39539 by convention).
 
 The rig (``--vmc-shapes``: the VRM 0.x presets by default, VRM 1.0, ARKit perfect sync, or a
 file) turns each frame into shape values; :mod:`streamer.wire.vmc` packs them into bundles.
+VMC blendshape values are weights 0..1, so only those rigs are taken — the shipped VTube
+Studio and VRChat mappings (FaceAngleX -30..30, an emotion index 0..6) and files with ranges
+beyond 0..1 are a one-line error when the settings are read.
 Sending never blocks the tick: a datagram the kernel will not take, or that bounces because
 the receiver is gone, is dropped and counted (:mod:`adapters._udp`).
 """
@@ -22,13 +25,16 @@ from streamer.engine.ports import EngineInfo
 from streamer.engine.registry import AdapterSpec, BuildContext
 from streamer.errors import ConfigError
 from streamer.options import Option, Section
-from streamer.rigs import Rig, load_rig, rig_spec
+from streamer.rigs import BUILTIN_RIGS, Rig, load_rig, rig_spec
 from streamer.wire import vmc
 from streamer.wire.pacing import RateGate
 
-__all__ = ["SPEC", "VmcOutput", "bone_groups"]
+__all__ = ["SHAPE_RIGS", "SPEC", "VmcOutput", "bone_groups", "load_shapes", "shapes_spec"]
 
 DEFAULT_SHAPES: Final = "vrm0"
+#: The shipped rigs made of blendshapes (values 0..1), the only ones VMC can carry.
+SHAPE_RIGS: Final[tuple[str, ...]] = ("vrm0", "vrm1", "arkit")
+_SHAPE_RANGE: Final = (0.0, 1.0)
 DEFAULT_BONES: Final[tuple[str, ...]] = tuple(vmc.BONE_GROUPS)
 #: As the option's default is shown in --help (the check turns it into DEFAULT_BONES).
 _DEFAULT_BONES_TEXT: Final = ",".join(DEFAULT_BONES)
@@ -106,10 +112,37 @@ def bone_groups(value: Any, what: str) -> tuple[str, ...]:
     return tuple(dict.fromkeys(out))
 
 
+def shapes_spec(value: Any, what: str) -> str | Path:
+    """A check for ``--vmc-shapes``: one of :data:`SHAPE_RIGS` or a rig file (``.toml``)."""
+    spec = value if isinstance(value, Path) else checks.text(value, what, max_len=1000)
+    if isinstance(spec, str) and spec not in SHAPE_RIGS and Path(spec).suffix.lower() != ".toml":
+        other = f" ({spec} maps another output's parameters)" if spec in BUILTIN_RIGS else ""
+        raise ConfigError(f"{what} must be {', '.join(SHAPE_RIGS)} or a rig file (.toml) of "
+                          f"0-1 blendshapes, not {spec!r}{other}"[:300])
+    return rig_spec(spec, what)
+
+
+def load_shapes(spec: str | Path) -> Rig:
+    """The rig for ``--vmc-shapes``; :class:`ConfigError` (one line) for a parameter whose
+    range leaves 0..1 (a VMC receiver reads every value as a blendshape weight)."""
+    rig = load_rig(spec)
+    low, high = _SHAPE_RANGE
+    for p in rig.parameters:
+        if p.minimum < low or p.maximum > high:
+            raise ConfigError(f"rig {rig.origin}: parameter {p.name!r} ranges over "
+                              f"[{p.minimum:g}, {p.maximum:g}], but VMC blendshapes take "
+                              f"{low:g}-{high:g} (--vmc-shapes wants a blendshape rig)")
+    return rig
+
+
+def _check(values: Mapping[str, Any]) -> None:
+    load_shapes(values["shapes"])
+
+
 def _build(values: Mapping[str, Any], ctx: BuildContext) -> VmcOutput:
     target: Endpoint = values["target"]
     shapes: str | Path = values["shapes"]
-    return VmcOutput(target.host, target.port, load_rig(shapes), rate=values["rate"],
+    return VmcOutput(target.host, target.port, load_shapes(shapes), rate=values["rate"],
                      bones=bone_groups(values["bones"], "outputs.vmc.bones"))
 
 
@@ -120,9 +153,10 @@ SPEC: Final = AdapterSpec(
         Option("target", checks.endpoint,
                "send the face to a VMC receiver at this address (they listen on port 39539)",
                None, flag="--vmc", metavar="HOST:PORT"),
-        Option("shapes", rig_spec,
+        Option("shapes", shapes_spec,
                "which blendshapes: vrm0 (the VRM 0.x presets every model has), vrm1, arkit "
-               "(perfect sync: the 52 ARKit shapes) or a rig mapping file",
+               "(perfect sync: the 52 ARKit shapes) or a rig mapping file of blendshapes "
+               "(values 0-1)",
                DEFAULT_SHAPES, flag="--vmc-shapes", metavar="vrm0|vrm1|arkit|FILE.toml",
                relative_path=True),
         Option("rate", lambda v, what: checks.number(v, what, low=0.0, low_open=True,
@@ -138,4 +172,5 @@ SPEC: Final = AdapterSpec(
     describe=lambda out: out.describe(),
     commands=("serve", "replay"),
     order=20,
+    check=_check,
 )

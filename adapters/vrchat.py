@@ -82,6 +82,10 @@ class VrchatOutput:
                 f"{self.refresh:g} s")
 
 
+def _check(values: Mapping[str, Any]) -> None:
+    load_rig(values["map"])
+
+
 def _build(values: Mapping[str, Any], ctx: BuildContext) -> VrchatOutput:
     target: Endpoint = values["target"]
     mapping: str | Path = values["map"]
@@ -112,4 +116,5 @@ SPEC: Final = AdapterSpec(
     describe=lambda out: out.describe(),
     commands=("serve", "replay"),
     order=25,
+    check=_check,
 )

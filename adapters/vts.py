@@ -133,6 +133,18 @@ def face_icon(face: str = "default") -> str | None:
     return base64.b64encode(png.tobytes()).decode("ascii") if ok else None
 
 
+def _custom_parameters(rig: Rig) -> tuple[CustomParameter, ...]:
+    """The rig's custom parameters as VTS creates them; :class:`ConfigError` (one line) for
+    a name, range or count VTS would refuse."""
+    return vts.check_custom([CustomParameter(p.name, p.minimum, p.maximum, p.rest,
+                                             p.comment[:vts.EXPLANATION_LIMIT])
+                             for p in rig.parameters if p.custom])
+
+
+def _rig_hotkeys(rig: Rig) -> tuple[Hotkey, ...]:
+    return tuple(Hotkey(emotion, name) for emotion, name in rig.hotkeys.items())
+
+
 class VtsOutput:
     """An :class:`~streamer.engine.ports.Output` driving VTube Studio as a plugin."""
 
@@ -146,10 +158,8 @@ class VtsOutput:
         self.rig = rig
         self.rate = rate
         self.store_token = store_token
-        custom = [CustomParameter(p.name, p.minimum, p.maximum, p.rest,
-                                  p.comment[:vts.EXPLANATION_LIMIT])
-                  for p in rig.parameters if p.custom]
-        self.hotkeys = tuple(Hotkey(emotion, name) for emotion, name in rig.hotkeys.items())
+        custom = _custom_parameters(rig)
+        self.hotkeys = _rig_hotkeys(rig)
         self.client = VtsClient(plugin or PluginInfo(), rig.names, custom=custom,
                                 interval=1.0 / rate if rate else 0.0, face_found=face_found,
                                 reply_timeout=reply_timeout)
@@ -374,6 +384,14 @@ def _developer(value: Any, what: str) -> str:
     return text
 
 
+def _check(values: Mapping[str, Any]) -> None:
+    rig = load_rig(values["map"])
+    _custom_parameters(rig)
+    _rig_hotkeys(rig)
+    if values["icon"] is not None:
+        icon_base64(values["icon"])
+
+
 def _build(values: Mapping[str, Any], ctx: BuildContext) -> VtsOutput:
     icon_path: Path | None = values["icon"]
     icon = icon_base64(icon_path) if icon_path is not None else face_icon(ctx.face)
@@ -413,4 +431,5 @@ SPEC: Final = AdapterSpec(
     describe=lambda out: out.describe(),
     commands=("serve", "replay"),
     order=25,
+    check=_check,
 )

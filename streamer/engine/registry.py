@@ -4,8 +4,10 @@ from a table instead of knowing each adapter.
 An adapter module (in the ``adapters`` package) defines ``SPEC = AdapterSpec(...)``: its
 config-file :class:`~streamer.options.Section` (whose options are also its flags), whether it
 is an input or an output, how it is built from its settings, and the start-up line that says
-what it is doing. :mod:`adapters.registry` collects every module's ``SPEC``; adding an
-adapter is writing one module.
+what it is doing, and (``check``) what must hold of its settings beyond each option's own
+check — the files they name read and checked when the settings are read, so a broken rig file
+is a one-line error before the meaning model loads, not a minute later. :mod:`adapters.registry`
+collects every module's ``SPEC``; adding an adapter is writing one module.
 """
 
 from __future__ import annotations
@@ -63,6 +65,9 @@ class AdapterSpec:
     listens: tuple[str, ...] = ()
     #: order among adapters of its role (start-up lines, help)
     order: int = 100
+    #: raises :class:`~streamer.errors.ConfigError` for settings it cannot build from (reads
+    #: the files they name); run by :func:`streamer.engine.settings.load_settings`
+    check: Callable[[Mapping[str, Any]], None] | None = None
 
     def enabled(self, values: Mapping[str, Any], command: str) -> bool:
         if command in self.always:

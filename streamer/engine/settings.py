@@ -206,6 +206,9 @@ def load_settings(config: Path | None, args: argparse.Namespace | None,
                 if spec.enabled(merged[spec.section.name], command)}
     settings = ServeSettings(**core, adapters=adapters)
     _check_listeners(settings, specs)
+    for spec in specs:  # the files adapters name (rig mappings), before any model loads
+        if spec.check is not None and spec.name in adapters:
+            spec.check(adapters[spec.name])
     return settings
 
 

@@ -20,6 +20,7 @@ from pythonosc.osc_bundle import OscBundle
 from websockets.asyncio.client import connect
 
 from adapters.registry import for_command
+from streamer.cli import main
 from streamer.engine import EngineInfo, Frame
 from streamer.engine.settings import load_settings
 from streamer.pipeline import Pipeline
@@ -136,6 +137,37 @@ async def test_a_bad_mapping_file_is_one_line_at_start(tmp_path: Path) -> None:
     assert lines[-1] == (f"kansei: error: rig {bad}: parameter 'Joy': range [1, 0] is "
                          "impossible (the minimum must be below the maximum)")
     assert "Traceback" not in err.decode()
+
+
+_OUTPUT_OF = {"--vmc-shapes": ("--vmc", "127.0.0.1:39539"),
+              "--vrchat-map": ("--vrchat", "127.0.0.1:9000"), "--vts-map": ("--vts",)}
+
+
+@pytest.mark.parametrize("flag", sorted(_OUTPUT_OF))
+def test_a_bad_mapping_file_is_reported_before_the_model_loads(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str],
+        flag: str) -> None:
+    """On a first run the model takes a minute to build: a broken rig file must not wait
+    for it. The loader fails the test if it is reached at all."""
+    import streamer.pipeline
+
+    def no_model(*args: object, **kwargs: object) -> None:
+        pytest.fail("the meaning model was loaded before the mapping file was checked")
+
+    monkeypatch.setattr(streamer.pipeline, "load_pipeline", no_model)
+    bad = tmp_path / "model.toml"
+    bad.write_text("[parameters.Joy]\ninputs = { AU12 = 1.0 }\nrange = [1, 0]\n",
+                   encoding="utf-8")
+    argv = ["serve", "--ws", "127.0.0.1:0", *_OUTPUT_OF[flag], flag, str(bad)]
+    assert main(argv) == 1
+    assert capsys.readouterr().err == (
+        f"kansei: error: rig {bad}: parameter 'Joy': range [1, 0] is impossible (the "
+        "minimum must be below the maximum)\n")
+    argv = ["serve", "--ws", "127.0.0.1:0", "--vmc", "127.0.0.1:39539", "--vmc-shapes", "vts"]
+    assert main(argv) == 1  # the VTS rig is no set of VMC blendshapes
+    err = capsys.readouterr().err
+    assert err.startswith("kansei: error: --vmc-shapes must be vrm0, vrm1, arkit")
+    assert len(err.splitlines()) == 1
 
 
 def test_config_file_sections_and_relative_mapping_files(tmp_path: Path) -> None:

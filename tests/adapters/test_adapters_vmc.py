@@ -21,7 +21,7 @@ from pythonosc.osc_bundle import OscBundle
 from pythonosc.osc_message import OscMessage
 from scipy.spatial.transform import Rotation
 
-from adapters.vmc import SPEC, VmcOutput, bone_groups
+from adapters.vmc import SHAPE_RIGS, SPEC, VmcOutput, bone_groups, load_shapes, shapes_spec
 from streamer.endpoint import Endpoint
 from streamer.engine import EngineInfo, Frame
 from streamer.errors import ConfigError
@@ -161,6 +161,31 @@ def test_build_loads_the_rig_and_refuses_a_bad_mapping_file(tmp_path: Path) -> N
     bad.write_text("[parameters.Joy]\ninputs = { glee = 1.0 }\n", encoding="utf-8")
     with pytest.raises(ConfigError, match="unknown input 'glee'"):
         SPEC.build({**values, "shapes": bad}, None)  # type: ignore[arg-type]
+
+
+def test_vmc_takes_blendshape_rigs_only(tmp_path: Path) -> None:
+    """VMC values are blendshape weights 0..1: the VTS and VRChat rigs (FaceAngleX -30..30,
+    an emotion index 0..6) and files with wider ranges are refused in one line."""
+    for name in SHAPE_RIGS:
+        rig = load_shapes(shapes_spec(name, "--vmc-shapes"))
+        assert all(0.0 <= p.minimum < p.maximum <= 1.0 for p in rig.parameters), name
+    for other in ("vts", "vrchat", "vrm2"):
+        with pytest.raises(ConfigError, match="must be vrm0, vrm1, arkit or a rig file"):
+            shapes_spec(other, "--vmc-shapes")
+    wide = tmp_path / "wide.toml"
+    wide.write_text('[rig]\nextends = "vts"\n', encoding="utf-8")
+    with pytest.raises(ConfigError, match=r"'FaceAngleX' ranges over \[-30, 30\], but VMC"):
+        load_shapes(shapes_spec(str(wide), "--vmc-shapes"))
+    narrow = tmp_path / "narrow.toml"
+    narrow.write_text('[rig]\nextends = "vrm0"\n[parameters.Joy]\nrange = [0.0, 0.7]\n',
+                      encoding="utf-8")
+    assert load_shapes(narrow).parameter("Joy").maximum == 0.7
+    dominant = tmp_path / "dominant.toml"  # an int 0..2 is not a blendshape weight either
+    dominant.write_text('[parameters.Mood]\nkind = "dominant"\n'
+                        'inputs = { happiness = 1.0, sadness = 1.0 }\n', encoding="utf-8")
+    with pytest.raises(ConfigError, match="'Mood' ranges over \\[0, 2\\]"):
+        SPEC.build({**SPEC.settings({"target": Endpoint("127.0.0.1", 39539)}),
+                    "shapes": dominant}, None)  # type: ignore[arg-type]
 
 
 # -- real peers ----------------------------------------------------------------------------
