@@ -187,8 +187,12 @@ def _describe(src: OscInput) -> str:
 SPEC: Final = AdapterSpec(
     name="osc_in",
     role="input",
-    section=Section("inputs.osc", "OSC in (/kansei/text)", (
-        Option("listen", checks.endpoint, "listen for /kansei/text s [f] over UDP here", None,
+    section=Section("inputs.osc", "OSC in (/kansei/text, /kansei/speak, /kansei/params)", (
+        Option("listen", checks.endpoint,
+               "take texts over OSC (UDP) at this address: /kansei/text s [f] (a text, an "
+               "optional gain 0-2), /kansei/speak s [f] (a line to mouth, an optional "
+               "duration in seconds), /kansei/params s x ... (settings, as from the viewer) "
+               "and, from remote hosts, /kansei/auth s (the token)", None,
                flag="--osc-in", metavar="HOST:PORT"),
         Option("rate", lambda v, w: checks.number(v, w, low=1.0, high=100_000.0),
                "datagrams a second one host may send (bursts of twice as many; the rest is "

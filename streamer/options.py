@@ -52,6 +52,9 @@ class Option:
     relative_path: bool = False
     #: the TOML type, for the reference ("string", "number", "boolean", "array of strings"…)
     toml: str = "string"
+    #: the flag's own help where it reads differently from the key's (a ``negate`` flag
+    #: says what turning the setting off does); None: ``help``
+    flag_help: str | None = None
 
     def __post_init__(self) -> None:
         if self.takes not in TAKES:
@@ -147,9 +150,10 @@ def _relative_to(base: Path, value: Any) -> Any:
 
 
 def _flag_help(option: Option) -> str:
+    text = option.help if option.flag_help is None else option.flag_help
     if option.default is None or option.takes in ("switch", "negate") or option.default == ():
-        return option.help
-    return f"{option.help} (default {option.default})".replace("%", "%%")
+        return text
+    return f"{text} (default {option.default})".replace("%", "%%")
 
 
 def _lookup(data: Mapping[str, Any], name: str) -> tuple[bool, Any]:

@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+import re
 import subprocess
 import sys
 
+import pytest
 from conftest import ROOT
 
 from adapters.registry import for_command, specs
@@ -64,3 +66,33 @@ def test_status_lines_print_once_and_still_reach_log_capture(
     err = capsys.readouterr().err  # type: ignore[attr-defined]
     assert err.count("kansei: vts: driving 15 parameters") == 1
     assert "driving 15 parameters" in caplog.text  # type: ignore[attr-defined]
+
+
+_HELP_PAGES = [[name] for name in COMMANDS] + [["space", "build"], ["space", "info"]]
+
+
+@pytest.mark.parametrize("words", _HELP_PAGES, ids=" ".join)
+def test_every_help_says_what_it_does_then_ends_with_examples(
+        words: list[str], capsys: pytest.CaptureFixture[str]) -> None:
+    with pytest.raises(SystemExit):
+        main([*words, "--help"])
+    out = capsys.readouterr().out
+    head, examples_heading, examples = out.partition("\nexamples:\n")
+    assert examples_heading, f"kansei {' '.join(words)} --help has no examples"
+    lines = [line for line in examples.splitlines() if line.strip()]
+    assert lines and all(line.startswith("  ") for line in lines)
+    assert any(f"kansei {' '.join(words)}" in line for line in lines)
+    description = head.split("\n\n")[1]  # after the usage block
+    # Plain words first: the paper's terms, if any, come later in brackets.
+    assert not re.search(r"eq\.|ε|G⁺|correlation", description.split(".")[0]), description
+
+
+def test_serve_says_where_to_read_next_and_the_pages_exist() -> None:
+    from streamer.cli.serve_cmd import NEXT_STEPS
+
+    assert NEXT_STEPS.startswith("next: ") and "\n" not in NEXT_STEPS
+    assert "kansei doctor" in NEXT_STEPS
+    pages = re.findall(r"docs/\S+\.md", NEXT_STEPS)
+    assert "docs/streaming/obs.md" in pages
+    for page in pages:
+        assert (ROOT / page).is_file(), page

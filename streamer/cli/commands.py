@@ -17,7 +17,7 @@ COMMANDS: Final[Mapping[str, str]] = {
     "replay": "play a recording back to the viewer and avatar apps",
     "render": "draw the face for a text as an image, a video or a GIF",
     "au": "show what the face does for a text: emotions and Action Units",
-    "emotions": "the six emotion correlations of impression words (the paper's eq. 7)",
+    "emotions": "how strongly words relate to each basic emotion (correlations, eq. 7)",
     "evaluate": "measure the meaning model on a labelled word or chat-line file",
     "space": "build or describe the cached semantic space",
     "doctor": "check the set-up (dictionary, cache, ports, avatar apps) and say how to fix it",

@@ -36,7 +36,7 @@ from pathlib import Path
 from typing import IO, Any, Final
 
 from streamer import checks
-from streamer.cli.commands import summary
+from streamer.cli.commands import HelpFormatter, summary
 from streamer.cli.textflags import add_text_flags, text_setup
 from streamer.errors import ConfigError, InputError
 from streamer.expression.params import add_synthesis_flags, params_from_args
@@ -246,15 +246,27 @@ def register(subparsers: Any) -> None:
     parser = subparsers.add_parser(
         "emotions",
         help=summary("emotions"),
-        description="Correlations of a context with the six basic emotions in the semantic "
-        "space (paper eq. 7), as a ranked table, JSON, or JSON lines for a batch.",
+        description="Show how strongly some words relate to each of the six basic emotions "
+        "(happiness, surprise, fear, anger, disgust, sadness), strongest first — what Kansei "
+        "Face reads in them before it makes a face (`kansei au` shows the face). As a table, "
+        "as JSON, or one JSON line per line of a file. (In the paper's terms: the "
+        "correlations of a context with the six emotion words in the semantic space, eq. 7.)",
+        epilog="""examples:
+  kansei emotions joy merry                        a ranked table
+  kansei emotions --json cheerful exciting         one JSON object
+  kansei emotions --batch lines.txt > out.jsonl    one JSON line per line of a file
+  printf 'joy merry\\nsad\\n' | kansei emotions --batch -
+  kansei emotions --mode paper joy merry           the paper's method, faithfully
+""",
+        formatter_class=HelpFormatter,
     )
-    parser.add_argument("words", nargs="*", metavar="WORD", help="the context (impression words)")
+    parser.add_argument("words", nargs="*", metavar="WORD",
+                        help="the words to read, e.g. joy merry (the paper's context)")
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     parser.add_argument(
         "--batch",
         metavar="FILE",
-        help="read one context per line from FILE ('-' = stdin); one JSON object per line",
+        help="read one text per line from FILE ('-' = stdin); one JSON object per line",
     )
     parser.add_argument(
         "--mode", choices=MODES, default="default", help="meaning model (default: default)"
@@ -267,13 +279,14 @@ def register(subparsers: Any) -> None:
     )
     parser.add_argument(
         "--epsilon-s", type=float, default=None, metavar="EPS",
-        help=f"subspace threshold ε_s of the paper model (--mode paper; default "
-        f"{DEFAULT_EPSILON_S:g}): axes with G⁺_j > ε_s form the context's subspace",
+        help=f"with --mode paper: how strongly a meaning must fit the words to count "
+        f"(default {DEFAULT_EPSILON_S:g}; the paper's subspace threshold ε_s: axes with "
+        f"G⁺_j > ε_s form the context's subspace)",
     )
     parser.add_argument(
         "--vocabulary", default=None, metavar="NAME|FILE",
-        help="basic vocabulary of the paper space (--mode paper; default "
-        f"{DEFAULT_VOCABULARY}; built and cached on first use)",
+        help="with --mode paper: the word list the paper space is built on (default "
+        f"{DEFAULT_VOCABULARY}; built and cached on first use; the paper's basic vocabulary)",
     )
     add_text_flags(parser)
     add_synthesis_flags(parser)

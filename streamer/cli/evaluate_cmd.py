@@ -54,13 +54,15 @@ def register(subparsers: Any) -> None:
         "evaluate",
         help=summary("evaluate"),
         description=(
-            "Evaluate a meaning model on a lexicon of 'word<TAB>emotion' lines (emotion one of "
-            "happiness, surprise, fear, anger, disgust, sadness; 'joy' means happiness; '#' "
-            "starts a comment), or on chat lines 'label<TAB>text' (label an emotion or "
-            "'neutral'): top-1, balanced accuracy, how often neutral lines stay calm and "
-            "emotional ones show clearly. Use bundled:train|dev|test for the WordNet-derived "
-            "word splits, bundled:affect-dev for the held-out part of Kansei Face's own affect "
-            "lexicon (with --held-out-affect) and bundled:chat-dev for the chat dev set."
+            "Measure how well Kansei Face reads emotions, on a file of labelled words "
+            "('word<TAB>emotion' lines, emotion one of happiness, surprise, fear, anger, "
+            "disgust, sadness; 'joy' means happiness; '#' starts a comment) or of chat lines "
+            "('label<TAB>text', label an emotion or 'neutral'): how often its strongest "
+            "emotion is the label (top-1, balanced accuracy), how often neutral lines stay "
+            "calm and emotional ones show clearly. Use bundled:train|dev|test for the "
+            "WordNet-derived word splits, bundled:affect-dev for the held-out part of Kansei "
+            "Face's own affect lexicon (with --held-out-affect) and bundled:chat-dev for the "
+            "chat dev set."
         ),
         epilog="""examples:
   kansei evaluate bundled:chat-dev              the chat lines shipped with Kansei Face

@@ -17,7 +17,7 @@ import functools
 import sys
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any, TextIO, cast
+from typing import Any, Final, TextIO, cast
 
 from streamer.animation.pronunciation import default_lexicon
 from streamer.cli.commands import HelpFormatter, summary
@@ -28,7 +28,13 @@ from streamer.engine.ratelimit import RateConfig
 from streamer.engine.registry import AdapterSpec, BuildContext
 from streamer.engine.settings import INPUTS, TEXT, TOP, ServeSettings, load_settings
 
-__all__ = ["analysis", "register", "remote_token", "run", "serve", "settings_from_args"]
+__all__ = ["NEXT_STEPS", "analysis", "register", "remote_token", "run", "serve",
+           "settings_from_args"]
+
+#: The last start-up line: where a newcomer reads on (pages of the manual, by their path in
+#: the checkout, since the manual has no published address).
+NEXT_STEPS: Final = ("next: put the face in OBS: docs/streaming/obs.md; avatar apps: "
+                     "docs/streaming/index.md; something not working: kansei doctor")
 
 _EXAMPLES = """\
 examples:
@@ -185,6 +191,7 @@ async def serve(settings: ServeSettings, analyser: Analyser, *,
         where = "a child process" if isinstance(engine.worker, ProcessWorker) else "a thread"
         say(f"engine: {settings.fps:g} fps on the {loops.current()} event loop; texts "
             f"analysed in {where}")
+        say(NEXT_STEPS)
         if config is not None:
             from streamer.cli.reload import ConfigWatcher
 

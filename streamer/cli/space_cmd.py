@@ -40,12 +40,12 @@ def _common(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument(
         "--vocabulary", default=DEFAULT_VOCABULARY, metavar="NAME|FILE",
-        help=f"basic vocabulary: {', '.join(VOCABULARIES)} or a word list file "
-        f"(default {DEFAULT_VOCABULARY})",
+        help=f"the words the paper space is built on: {', '.join(VOCABULARIES)} or a word "
+        f"list file (default {DEFAULT_VOCABULARY}; the paper's basic vocabulary)",
     )
     parser.add_argument(
         "--size", type=int, default=DEFAULT_SIZE, metavar="N",
-        help=f"basic vocabulary size (default {DEFAULT_SIZE})",
+        help=f"how many of those words (default {DEFAULT_SIZE})",
     )
     parser.add_argument(
         "--mode", choices=MODES, default="default",
@@ -71,11 +71,37 @@ def register(subparsers: Any) -> None:
         formatter_class=HelpFormatter,
     )
     actions = parser.add_subparsers(dest="space_action", metavar="ACTION", required=True)
-    build = actions.add_parser("build", help="build the space (cached; --force to rebuild)")
+    build = actions.add_parser(
+        "build", help="build the space (cached; --force to rebuild)",
+        description="Build the semantic space now and keep it in your cache folder, so the "
+        "first `kansei serve` or `kansei au` starts at once (building takes about a minute, "
+        "once; later runs load it in a fraction of a second). Says whether it was built or "
+        "already there. (The space is the paper's Mathematical Model of Meaning over "
+        "WordNet's definitions.)",
+        epilog="""examples:
+  kansei space build                          the default model's space
+  kansei space build --force                  build it again, even if cached
+  kansei space build --mode paper             the paper-faithful space
+  kansei space build --no-progress            in a script: no progress bar
+""",
+        formatter_class=HelpFormatter,
+    )
     _common(build)
     build.add_argument("--force", action="store_true", help="rebuild even if cached")
     build.set_defaults(func=run_build)
-    info = actions.add_parser("info", help="describe the cached space")
+    info = actions.add_parser(
+        "info", help="describe the cached space",
+        description="Say where the cached space is, how big it is, how long it took to "
+        "build and which dictionary it was built from (building it first if it is not "
+        "there). (Also: its headwords, basic words and rank ν, and the parameters it was "
+        "built with.)",
+        epilog="""examples:
+  kansei space info                           a short table
+  kansei space info --json                    everything, as JSON
+  kansei space info --mode paper              the paper-faithful space
+""",
+        formatter_class=HelpFormatter,
+    )
     _common(info)
     info.add_argument("--json", action="store_true", help="print JSON")
     info.set_defaults(func=run_info)

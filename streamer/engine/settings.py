@@ -116,9 +116,11 @@ TEXT: Final = Section("text", "reading text", (
            "read after the shipped one; in a config file, relative to the file", (),
            flag="--lexicon", metavar="FILE", takes="append", relative_path=True,
            toml="array of strings"),
-    Option("spelling", checks.boolean, "correct typos of unknown words (hapy -> happy); the "
-           "flag turns it off, saving about a second and 30 MB at start", True,
-           flag="--no-spelling", takes="negate", toml="boolean"),
+    Option("spelling", checks.boolean, "correct typos of unknown words (hapy -> happy); "
+           "false starts about a second sooner and holds 30 MB less", True,
+           flag="--no-spelling", takes="negate", toml="boolean",
+           flag_help="do not correct typos of unknown words (hapy -> happy): starts about a "
+                     "second sooner and holds 30 MB less"),
 ))
 
 

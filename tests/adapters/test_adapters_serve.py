@@ -19,6 +19,7 @@ from pythonosc.osc_message_builder import OscMessageBuilder
 from websockets.asyncio.client import connect
 
 from adapters.registry import for_command
+from streamer.cli.serve_cmd import NEXT_STEPS
 from streamer.engine.settings import ServeSettings, load_settings
 from streamer.errors import ConfigError
 from streamer.pipeline import Pipeline
@@ -62,6 +63,8 @@ async def test_serve_reacts_to_all_inputs_and_stops_cleanly_on_sigterm(tmp_path:
     async with kansei_serve("--record", str(record), "--stdin", "--osc-in", "127.0.0.1:0",
                             "--fps", "50", "--preview", "127.0.0.1:0") as (proc, said):
         url = _ws_url(said)
+        assert said["viewer"].endswith("?transparent=1")  # the viewer and the OBS address
+        assert said["next"] == NEXT_STEPS.removeprefix("next: ")  # then where to read on
         preview = said["preview"]
         assert re.fullmatch(r"http://127\.0\.0\.1:[1-9]\d*/preview\.mjpg", preview), preview
         jpeg = await asyncio.to_thread(_fetch, preview.replace(".mjpg", ".jpg"))
