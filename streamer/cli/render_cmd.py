@@ -5,6 +5,10 @@ envelope over time (attack, hold, release, blinks, head and eyes) sampled from
 :class:`Animator` at ``--fps``: H.264 ``.mp4``, VP9 ``.webm`` (transparent with
 ``--transparent``) or ``.gif``, all of which play in a browser.
 
+``--speak`` mouths the text through the clip as the engine does for a spoken line (visemes
+from the pronouncing dictionary, at a natural rate or over ``--duration`` seconds), so a clip
+of a spoken line moves its mouth; a still cannot, and ``--au`` has no words to say.
+
 A text with no known word is an error (exit 1), with the same one-line message as
 ``kansei au``: a neutral clip would look like a success.
 """
@@ -75,7 +79,8 @@ def register(subparsers: Any) -> None:
             "Draw the face a text would show: a picture of the expression at its peak\n"
             "(.png, .jpg, .webp) or a video of it coming and going (.mp4 H.264, .webm VP9,\n"
             ".gif) that plays in any browser, OBS and chat apps. --transparent gives a PNG\n"
-            "or WebM with an alpha channel for overlays. A text with no known word is an\n"
+            "or WebM with an alpha channel for overlays; --speak makes the mouth say the\n"
+            "text, as for a line read out by a voice. A text with no known word is an\n"
             "error (exit 1), as with `kansei au`; --au draws chosen Action Units instead."
         ),
         epilog=(
@@ -83,6 +88,8 @@ def register(subparsers: Any) -> None:
             "  kansei render 'joy merry' -o happy.png\n"
             "  kansei render 'what a surprise' --face anime -o surprise.mp4\n"
             "  kansei render 'sorrow' --face anime --transparent -o sad.webm\n"
+            "  kansei render 'so happy to see you all' --speak -o hello.mp4\n"
+            "  kansei render 'what a day' --speak --duration 2.5 -o line.webm\n"
             "  kansei render --au 6+12 --size 320 -o smile.gif"
         ),
         formatter_class=HelpFormatter,
@@ -133,6 +140,19 @@ def register(subparsers: Any) -> None:
         help=f"face style ({faces}; default: default) or a face model file",
     )
     p.add_argument(
+        "--speak",
+        action="store_true",
+        help="the mouth says TEXT through the clip (videos only; mouth shapes A I U E O "
+        "from the words' pronunciation)",
+    )
+    p.add_argument(
+        "--duration",
+        type=float,
+        metavar="S",
+        help="with --speak: say it over S seconds, to end with a voice clip (default: a "
+        "natural speaking rate)",
+    )
+    p.add_argument(
         "--progress",
         action="store_true",
         help="show a progress bar for videos even when not on a terminal",
@@ -165,6 +185,7 @@ def run(args: argparse.Namespace) -> int:
         raise ConfigError("give either TEXT or --au")
     suffix = args.output.suffix.lower()
     still = suffix in IMAGE_SUFFIXES
+    _check_speech(args, still)
     fmt = None if still else video_format(args.output, args.transparent)
     fps = args.fps if args.fps is not None else (fmt and fmt.default_fps) or DEFAULT_FPS
     model = load_face(args.face)
@@ -185,15 +206,34 @@ def run(args: argparse.Namespace) -> int:
         print(f"wrote {args.output} ({spec.size[0]}x{spec.size[1]}; {summary})", file=sys.stderr)
         return 0
     assert fmt is not None and suffix in VIDEO_FORMATS
-    states = clip_states(target, spec.fps)
+    spoken = args.text if args.speak else None
+    states = clip_states(target, spec.fps, speak=spoken, duration=args.duration)
     with _progress_bar(len(states), args.progress, sys.stderr) as bar:
         frames = write_clip(states, args.output, spec, model=model, progress=bar.update)
+    said = "; spoken" if spoken is not None else ""
     print(
         f"wrote {args.output} ({frames} frames at {spec.fps:g} fps, "
-        f"{frames / spec.fps:.2f} s, {fmt.label}; {summary})",
+        f"{frames / spec.fps:.2f} s, {fmt.label}; {summary}{said})",
         file=sys.stderr,
     )
     return 0
+
+
+def _check_speech(args: argparse.Namespace, still: bool) -> None:
+    """--speak / --duration make sense together, for a video of a text (before any model
+    or file is touched)."""
+    from streamer.animation.speech import check_duration
+
+    if args.duration is not None and not args.speak:
+        raise ConfigError("--duration is the length of a spoken line: add --speak")
+    if not args.speak:
+        return
+    if args.au is not None:
+        raise ConfigError("--speak says TEXT; --au has no words to say")
+    if still:
+        raise ConfigError(f"{args.output}: a picture cannot speak; --speak needs a video "
+                          "(.mp4, .webm or .gif)")
+    check_duration(args.duration)
 
 
 def _progress_bar(total: int, forced: bool, stream: TextIO) -> Any:

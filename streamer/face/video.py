@@ -1,9 +1,10 @@
 """Stills and clips of the face: the expression's peak as an image, its envelope as a video.
 
 A clip is sampled from the engine's own animation code (:class:`streamer.animation.Animator`):
-the target is triggered at t=0 and the animator sampled at ``i / fps`` until ``busy_until``
-plus a short tail, so a clip shows exactly what a live viewer would see — expression, blinks,
-head motion, gaze and speech mouth shapes.
+the target is triggered at t=0 — and, for a spoken clip, the text is spoken from t=0 as the
+engine does for a text marked ``speak`` — and the animator sampled at ``i / fps`` until the
+expression and the speech have ended, plus a short tail. So a clip shows what a live viewer
+would see: expression, blinks, head motion, gaze and, when spoken, the mouth shapes of speech.
 
 Videos are encoded by PyAV, whose wheels ship FFmpeg with libx264 and libvpx (no system
 ffmpeg needed): ``.mp4`` is H.264 in yuv420p with the index at the front (``faststart``), so
@@ -114,16 +115,26 @@ class ClipStates:
 
 
 def clip_states(
-    target: Target, fps: float, config: AnimationConfig | None = None, tail: float = DEFAULT_TAIL
+    target: Target,
+    fps: float,
+    config: AnimationConfig | None = None,
+    tail: float = DEFAULT_TAIL,
+    *,
+    speak: str | None = None,
+    duration: float | None = None,
 ) -> ClipStates:
-    """Animator states at ``i / fps`` from the trigger (t=0) until ``busy_until + tail``.
+    """Animator states at ``i / fps`` from the trigger (t=0) until the expression and any
+    speech have ended, plus ``tail``. With ``speak``, that text is mouthed from t=0 — over
+    ``duration`` seconds if given, else at the configured speaking rate.
 
-    A bad rate or length is refused here, before a video file is opened.
+    A bad rate, speech duration or length is refused here, before a video file is opened.
     """
     _check_fps(fps)
     animator = Animator(config)
+    if speak is not None:
+        animator.speak(speak, 0.0, duration)  # as the engine: the line, then its expression
     animator.trigger(target, 0.0)
-    end = animator.busy_until + max(0.0, tail)
+    end = max(animator.busy_until, animator.speech.speaking_until) + max(0.0, tail)
     if end > MAX_CLIP_SECONDS:
         raise ConfigError(f"clip would last {end:.0f} s (limit {MAX_CLIP_SECONDS:.0f} s)")
     return ClipStates(animator, fps, math.floor(end * fps) + 1)

@@ -12,10 +12,10 @@ import cv2
 import numpy as np
 import pytest
 
-from streamer.animation import Animator, Target
-from streamer.errors import ConfigError, RecordingError
-from streamer.face.model import Motion
-from streamer.face.render import render_face
+from streamer.animation import AnimationState, Animator, Target
+from streamer.errors import ConfigError, InputError, RecordingError
+from streamer.face.model import Motion, default_model
+from streamer.face.render import Transform, render_face
 from streamer.face.video import DEFAULT_TAIL, ClipSpec, clip_states, write_clip, write_still
 
 FFPROBE = "/usr/bin/ffprobe"
@@ -157,6 +157,78 @@ def test_unwritable_and_unknown_outputs_are_clear(tmp_path: Path) -> None:
     assert not (tmp_path / "clip.mp4").exists()
 
 
+LINE = "hello there, so happy to see you all"
+
+
+def lip_gap(state: AnimationState) -> float:
+    """How far the lips part in a clip's state (face-model units)."""
+    points = default_model().pose(state.au, Motion.of(state)).points
+    return float(points["lli_mid"][1] - points["uli_mid"][1])
+
+
+def swings(values: np.ndarray, step: float) -> int:
+    """How many times ``values`` turns from rising to falling by at least ``step``."""
+    turns, low, high, rising = 0, values[0], values[0], True
+    for v in values[1:]:
+        if rising:
+            high = max(high, v)
+            if high - v >= step:
+                turns, rising, low = turns + 1, False, v
+        else:
+            low = min(low, v)
+            if v - low >= step:
+                rising, high = True, v
+    return turns
+
+
+def test_a_spoken_clip_opens_and_closes_the_mouth_through_the_line() -> None:
+    silent = list(clip_states(HAPPY, 30.0))
+    spoken = list(clip_states(HAPPY, 30.0, speak=LINE))
+    assert all(v == 0.0 for state in silent for v in state.visemes.values())
+    quiet = np.array([lip_gap(s) for s in silent])
+    talking = np.array([lip_gap(s) for s in spoken])
+    step = 0.02  # a clearly visible part of the lips
+    assert swings(quiet, step) == 0
+    assert talking.max() > quiet.max() + 0.2  # wide open at times
+    assert swings(talking, step) >= 4, talking.round(3)  # opens and closes, word by word
+    assert talking[-1] == pytest.approx(quiet[-1], abs=step / 4)  # closed again at the end
+    timed = clip_states(HAPPY, 30.0, speak=LINE, duration=6.0)
+    assert len(timed) == math.floor((6.0 + DEFAULT_TAIL) * 30.0) + 1  # the line sets the length
+    with pytest.raises(InputError, match="speech duration"):
+        clip_states(HAPPY, 30.0, speak=LINE, duration=-1.0)
+
+
+def mouth_openings(frames: np.ndarray, size: int) -> np.ndarray:
+    """Per frame, the pixels of the dark mouth opening around the mouth."""
+    model = default_model()
+    tf = Transform.fit(model.viewbox, size, size)
+    rest = model.pose({}).points
+    xs = [rest[n][0] * tf.scale + tf.dx for n in ("mouth_l", "mouth_r")]
+    y = rest["uli_mid"][1] * tf.scale + tf.dy
+    box = frames[:, int(y - 0.1 * size):int(y + 0.15 * size),
+                 int(xs[0] - 0.05 * size):int(xs[1] + 0.05 * size)].astype(np.int16)
+    dark = np.array([0x14, 0x14, 0x3D], np.int16)  # the opening's fill (BGR)
+    return np.asarray((np.abs(box - dark).sum(axis=3) < 60).sum(axis=(1, 2)), float)
+
+
+def test_cli_speak_renders_a_talking_clip(tmp_path: Path) -> None:
+    size = 128
+    openings = {}
+    for name, extra in (("silent", ()), ("spoken", ("--speak",))):
+        clip = tmp_path / f"{name}.mp4"
+        result = kansei("render", LINE, *extra, "-o", str(clip), "--size", str(size),
+                        "--fps", "30")
+        assert result.returncode == 0, result.stderr
+        openings[name] = mouth_openings(decode(clip, "bgr24", (size, size)), size)
+    assert "spoken" in result.stderr
+    # The text's smile parts the lips a little (~20 px here) and closes them at the end (one
+    # swing); said aloud, the mouth opens several times as wide and shuts between words.
+    step = 0.001 * size * size  # 16 px: far above the codec's and the idle motion's flicker
+    assert swings(openings["silent"], step) <= 1, openings["silent"]
+    assert swings(openings["spoken"], step) >= 4, openings["spoken"]
+    assert openings["spoken"].max() > 3 * openings["silent"].max()
+
+
 def kansei(*args: str) -> subprocess.CompletedProcess[str]:
     return subprocess.run(
         [sys.executable, "-m", "streamer", *args], capture_output=True, text=True, timeout=300
@@ -231,6 +303,10 @@ def test_cli_text_without_a_known_word_fails_like_kansei_au(tmp_path: Path) -> N
         (["--au", "AU12=3", "-o", "face.png"], "within 0-1"),
         (["joy", "--au", "12", "-o", "face.png"], "either TEXT or --au"),
         (["--au", "12", "-o", "face.mp4", "--fps", "0"], "fps must be within"),
+        (["--au", "12", "--speak", "-o", "face.mp4"], "--au has no words to say"),
+        (["joy", "--speak", "-o", "face.png"], "a picture cannot speak"),
+        (["joy", "--duration", "2", "-o", "face.mp4"], "add --speak"),
+        (["joy", "--speak", "--duration", "0", "-o", "face.mp4"], "speech duration"),
     ],
 )
 def test_cli_errors_are_one_line(tmp_path: Path, args: list[str], message: str) -> None:
