@@ -182,7 +182,8 @@ async def _report(seconds: float) -> dict[str, Any]:
     out: dict[str, Any] = {"mode": mode, "rate_lines_per_s": RATE, "users": USERS,
                            "flood_seconds": seconds, "cycle_seconds": cycle,
                            "load_before": _load()}
-    wide = Rates(user=1000.0, user_burst=1000, channel=10_000.0, channel_burst=10_000)
+    wide = Rates(user=1000.0, user_burst=1000, channel=10_000.0, channel_burst=10_000,
+                 total=10_000.0, total_burst=10_000)
     try:
         for name, policy in (("policy", PolicyConfig()),
                              ("every_line", PolicyConfig(rates=wide))):

@@ -32,7 +32,7 @@ __all__ = ["ngircd"]
 SIC = shutil.which("sic") or "/usr/bin/sic"
 #: Rates no test line runs into.
 OPEN = PolicyConfig(rates=Rates(user=100.0, user_burst=100, channel=1000.0,
-                                channel_burst=1000))
+                                channel_burst=1000, total=1000.0, total_burst=1000))
 FAST = ChatSettings(policy=OPEN, backoff_base=0.05, backoff_cap=0.2)
 
 
@@ -374,7 +374,8 @@ async def test_a_burst_is_handled_in_small_steps_so_the_loop_keeps_turning() -> 
             turns += 1
             await asyncio.sleep(0)
 
-    wide = replace(FAST, policy=PolicyConfig(rates=Rates(channel=1e6, channel_burst=10**6)))
+    wide = replace(FAST, policy=PolicyConfig(rates=Rates(channel=1e6, channel_burst=10**6,
+                                                             total=1e6, total_burst=10**6)))
     async with ReplayServer(lambda: lines, gate=gate) as server, \
             reading(f"irc://127.0.0.1:{server.port}/#kanseitest", settings=wide) as (
                 _, sink, reports):
