@@ -1,12 +1,16 @@
 """Issue 12, rows 7b, 13, 14 and 15: files from outside — recordings into ``kansei replay``,
-config files into ``kansei serve``, corrupt entries of the space cache. Each is a one-line
-error (or a rebuild), never a traceback, and a long recording is streamed, not loaded."""
+config files into ``kansei serve``, corrupt entries of the space cache (in-process, and under
+a starting ``kansei au``). Each is a one-line error (or a rebuild), never a traceback, and a
+long recording is streamed, not loaded."""
 
 from __future__ import annotations
 
 import json
 import logging
+import os
 import struct
+import subprocess
+import sys
 from collections.abc import Callable
 from pathlib import Path
 
@@ -133,3 +137,31 @@ def test_14_a_corrupt_cache_entry_is_rebuilt_with_a_warning(
     assert again.built, "rebuilt, not loaded and not a traceback"
     assert any("rebuilding" in r.getMessage() for r in caplog.records)
     assert cache.load_or_build("t", {"n": 1}, _tiny, root=tmp_path).built is False
+
+
+@pytest.mark.parametrize("corrupt", [_meta("null"), _claims_745_gib],
+                         ids=["meta_null", "mapped_745_gib"])
+def test_14_kansei_au_starting_on_a_corrupt_entry_warns_rebuilds_and_answers(
+        corrupt: Callable[[Path], None], tiny_wordnet_dir: Path, tmp_path: Path,
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    """A real ``kansei au`` on a corrupt entry of the default model's space (built from the
+    eight-synset test dictionary: real layout, a memory-mapped basis, a build of milliseconds)
+    warns once, rebuilds, answers, and leaves a whole entry behind."""
+    from streamer.meaning.default import load_default_space
+    from streamer.meaning.wordnet import ENV_WORDNET_DIR
+
+    env = {cache.ENV_CACHE_DIR: str(tmp_path / "cache"), ENV_WORDNET_DIR: str(tiny_wordnet_dir)}
+    for key, value in env.items():
+        monkeypatch.setenv(key, value)
+    entry = load_default_space(progress=False).path
+    corrupt(entry)
+    assert not cache.inspect_entry(entry).usable, "a corruption a load must notice"
+    done = subprocess.run([sys.executable, "-m", "streamer", "au", "--json", "joy"],
+                          capture_output=True, text=True, timeout=120, env=os.environ.copy())
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert "Traceback" not in done.stderr, done.stderr[-2000:]
+    warnings = [line for line in done.stderr.splitlines() if "rebuilding the space" in line]
+    assert len(warnings) == 1 and " WARNING " in warnings[0], done.stderr[-2000:]
+    answer = json.loads(done.stdout)
+    assert answer["words"] == ["joy"] and answer["correlations"]["happiness"] > 0.5, answer
+    assert cache.inspect_entry(entry).usable, "the rebuilt entry replaced the corrupt one"
