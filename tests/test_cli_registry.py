@@ -5,6 +5,7 @@ from __future__ import annotations
 import subprocess
 import sys
 
+import pytest
 from conftest import ROOT
 
 from adapters.registry import for_command, specs
@@ -64,3 +65,20 @@ def test_status_lines_print_once_and_still_reach_log_capture(
     err = capsys.readouterr().err  # type: ignore[attr-defined]
     assert err.count("kansei: vts: driving 15 parameters") == 1
     assert "driving 15 parameters" in caplog.text  # type: ignore[attr-defined]
+
+
+def test_ctrl_c_outside_the_event_loop_is_exit_130_without_a_traceback(
+        capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch) -> None:
+    """Where no stop handler is installed yet (loading the model, reading a file) Ctrl-C is
+    a KeyboardInterrupt: ``main`` ends with the shell's 130, at most one line, no traceback."""
+    from streamer.cli import au_cmd
+
+    def interrupted(_args: object) -> int:
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(au_cmd, "run", interrupted)
+    assert main(["au", "so happy"]) == 130
+    captured = capsys.readouterr()
+    assert "Traceback" not in captured.err and "KeyboardInterrupt" not in captured.err
+    assert len(captured.err.splitlines()) <= 1, captured.err
+    assert captured.out == ""

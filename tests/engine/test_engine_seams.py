@@ -207,6 +207,55 @@ def test_serve_stops_on_ctrl_c_on_a_loop_without_signal_handlers(pipeline: Any) 
     assert signal.getsignal(signal.SIGINT) is previous, "handlers removed after serve"
 
 
+def test_replay_stops_on_ctrl_c_on_a_loop_without_signal_handlers(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """``kansei replay`` asleep until a frame an hour away (a long pause in the recording)
+    stops at once on Ctrl-C, where the loop has no signal handlers (Windows)."""
+    import dataclasses
+    import json
+    import time
+
+    from adapters.registry import for_command
+    from streamer.bench.attack import frame_line, header_line
+    from streamer.cli import replay_cmd, serve_cmd
+    from streamer.endpoint import Endpoint
+    from streamer.engine.settings import load_settings
+
+    path = tmp_path / "pause.jsonl"
+    lines = [header_line(), frame_line(0), frame_line(1), frame_line(2, t=3600.0)]
+    path.write_text("".join(json.dumps(line) + "\n" for line in lines), encoding="utf-8")
+    specs = for_command("replay")
+    ws = dict(next(spec for spec in specs if spec.name == "ws").settings({}))
+    ws["listen"] = Endpoint("127.0.0.1", 0)
+    settings = dataclasses.replace(load_settings(None, None, specs, "replay"),
+                                   adapters={"ws": ws})
+    said: list[str] = []
+    monkeypatch.setattr(serve_cmd, "say", said.append)
+    loop = _NoSignalsLoop()
+    previous = signal.getsignal(signal.SIGINT)
+
+    async def main() -> float:
+        with recording.RecordingReader(path) as reader:
+            replay = asyncio.ensure_future(replay_cmd._replay(settings, specs, reader, 1.0))
+            while not said and not replay.done():  # the listening line: stop handlers are in
+                await asyncio.sleep(0.01)
+            await asyncio.sleep(0.1)  # the first frames go out; the player sleeps
+            t0 = time.monotonic()
+            signal.raise_signal(signal.SIGINT)  # what Ctrl-C does
+            await asyncio.wait_for(replay, 10)
+            return time.monotonic() - t0
+
+    try:
+        stopped_in = loop.run_until_complete(main())
+    finally:
+        signal.signal(signal.SIGINT, previous)
+        loop.close()
+    assert stopped_in < 2, f"{stopped_in:.1f} s to stop: it waited for the far frame"
+    assert said[0].startswith("listening"), said
+    assert said[-1] == "replayed 2 frames", said
+    assert signal.getsignal(signal.SIGINT) is previous, "handlers removed after replay"
+
+
 async def test_texts_that_waited_too_long_are_dropped_as_stale() -> None:
     clock, out, analyser = FakeClock(), ListOutput(), GatedAnalyser()
     engine = Engine(analyser, clock=clock, animation=AnimationConfig(idle=False),
