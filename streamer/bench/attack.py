@@ -9,7 +9,9 @@ it receives. Per attack the report holds:
 ``lag_ms``
     how far behind the stream fell (frame arrival minus frame time, above its best);
 ``rss_mb`` / ``rss_growth_mb``
-    the server's peak resident memory during the attack and its growth over it;
+    the server's peak resident memory during the attack and its growth over it (read from
+    /proc on Linux, through psutil elsewhere if it is installed, else null: the report's
+    ``memory_source`` says which);
 ``log_kb``
     what the server wrote to stderr meanwhile;
 ``alive``
@@ -18,8 +20,11 @@ it receives. Per attack the report holds:
 plus what the attack itself observed (replies, closed connections, exit codes). Offline
 attacks (corrupt recordings, config files and cache entries) report what the command did
 instead. A server that stops answering is killed and a new one started, so the battery
-always ends; it takes about three minutes. Nothing here is asserted: the figures go into
-docs (``Security and limits``) so that the next regression shows as a number.
+always ends; it takes about four minutes. Nothing here is asserted: the figures go into
+docs (``Security and limits``) so that the next regression shows as a number. It runs on
+Linux, macOS and Windows: the server is stopped as Ctrl-C stops it (SIGINT; on Windows
+Ctrl-Break, the server started in a process group of its own); the open-file-limit and
+full-disk rows need Unix and a Linux tmpfs, and report why they were skipped elsewhere.
 
     kansei bench attack            the whole battery
     kansei bench attack --quick    shorter attacks (smoke run)
@@ -31,6 +36,7 @@ from __future__ import annotations
 import argparse
 import asyncio
 import contextlib
+import importlib
 import json
 import math
 import os
@@ -62,8 +68,10 @@ __all__ = [
     "frame_line",
     "header_line",
     "http_get",
+    "interrupt",
     "is_reset",
     "main",
+    "memory_source",
     "mjpeg_viewer_ok",
     "osc_message",
     "osc_send",
@@ -318,22 +326,72 @@ def closed_count(socks: list[socket.socket]) -> int:
 
 
 # -- the server under attack -------------------------------------------------------------------
-def _rss_mb(pid: int) -> float | None:
+_PROC: Final = Path("/proc")
+
+
+def _psutil() -> Any:
+    """psutil where it is installed (macOS, Windows: no /proc), else None."""
     try:
-        status = Path(f"/proc/{pid}/status").read_text()
-    except OSError:
+        return importlib.import_module("psutil")
+    except ImportError:
         return None
-    match = re.search(r"VmRSS:\s+(\d+) kB", status)
-    return int(match.group(1)) / 1024 if match else None
+
+
+def memory_source() -> str | None:
+    """Where the battery reads a process's memory and CPU time: "/proc" (Linux),
+    "psutil" (if installed), or None (the figures are then reported as null)."""
+    if _PROC.is_dir():
+        return "/proc"
+    return "psutil" if _psutil() is not None else None
+
+
+def _rss_mb(pid: int) -> float | None:
+    if _PROC.is_dir():
+        try:
+            status = (_PROC / str(pid) / "status").read_text()
+        except OSError:
+            return None
+        match = re.search(r"VmRSS:\s+(\d+) kB", status)
+        return int(match.group(1)) / 1024 if match else None
+    psutil = _psutil()
+    if psutil is None:
+        return None
+    try:
+        return float(psutil.Process(pid).memory_info().rss) / 2**20
+    except psutil.Error:
+        return None
 
 
 def _cpu_seconds(pid: int) -> float | None:
-    """User + system CPU time of a process (Linux /proc)."""
-    try:
-        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
-    except (OSError, IndexError):
+    """User + system CPU time of a process."""
+    if _PROC.is_dir():
+        try:
+            fields = (_PROC / str(pid) / "stat").read_text().rsplit(")", 1)[1].split()
+        except (OSError, IndexError):
+            return None
+        return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+    psutil = _psutil()
+    if psutil is None:
         return None
-    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+    try:
+        times = psutil.Process(pid).cpu_times()
+    except psutil.Error:
+        return None
+    return float(times.user + times.system)
+
+
+#: Windows has no SIGINT to send to another process: a child started in a new process group
+#: gets Ctrl-Break instead (``SIGBREAK``, which kansei stops on like Ctrl-C).
+_WINDOWS: Final = sys.platform == "win32"
+_NEW_GROUP: Final = getattr(subprocess, "CREATE_NEW_PROCESS_GROUP", 0) if _WINDOWS else 0
+_CTRL_C: Final = getattr(signal, "CTRL_BREAK_EVENT", signal.SIGINT) if _WINDOWS else signal.SIGINT
+
+
+def interrupt(proc: subprocess.Popen[Any]) -> None:
+    """What Ctrl-C does to ``proc`` (started with ``creationflags=_NEW_GROUP``)."""
+    if proc.poll() is None:
+        with contextlib.suppress(ProcessLookupError):
+            proc.send_signal(_CTRL_C)
 
 
 def _limit_nofile(n: int) -> Callable[[], None]:
@@ -356,6 +414,7 @@ class Server:
         self.proc = subprocess.Popen(
             [*KANSEI, "serve", "--ws", f"{HOST}:0", *args], stdin=subprocess.DEVNULL,
             stdout=subprocess.DEVNULL, stderr=self._log, preexec_fn=preexec,
+            creationflags=_NEW_GROUP,
             env={**os.environ, "PYTHONUNBUFFERED": "1", **(env or {})})
         self.said = self._wait_started(len([a for a in args if a in _DESCRIBED]) + 1)
         self.port = int(re.search(r":(\d+)/ws", self.said["listening"]).group(1))  # type: ignore[union-attr]
@@ -459,11 +518,10 @@ class Server:
         finally:
             ws.close()
 
-    def stop(self, sig: int = signal.SIGINT, timeout: float = 10.0) -> dict[str, Any]:
-        """Signal it; how it ended (seconds, exit code, the stopped line)."""
+    def stop(self, timeout: float = 10.0) -> dict[str, Any]:
+        """Ctrl-C it (:func:`interrupt`); how it ended (seconds, exit code, the stopped line)."""
         t0 = time.monotonic()
-        if self.proc.poll() is None:
-            self.proc.send_signal(sig)
+        interrupt(self.proc)
         try:
             code: int | None = self.proc.wait(timeout)
             seconds: float | None = round(time.monotonic() - t0, 2)
@@ -831,9 +889,9 @@ def run_cli(args: list[str], workdir: Path, timeout: float = 30.0,
     memory (Unix)."""
     t0 = time.monotonic()
     proc = subprocess.Popen([*KANSEI, *args], stdout=subprocess.DEVNULL,
-                            stderr=subprocess.PIPE, cwd=workdir,
+                            stderr=subprocess.PIPE, cwd=workdir, creationflags=_NEW_GROUP,
                             env={**os.environ, **(env or {})})
-    timer = threading.Timer(timeout, lambda: proc.send_signal(signal.SIGINT))
+    timer = threading.Timer(timeout, interrupt, (proc,))
     timer.start()
     assert proc.stderr is not None
     err = proc.stderr.read().decode(errors="replace")
@@ -841,7 +899,8 @@ def run_cli(args: list[str], workdir: Path, timeout: float = 30.0,
     if hasattr(os, "wait4"):
         _, status, usage = os.wait4(proc.pid, 0)
         proc.returncode = os.waitstatus_to_exitcode(status)
-        peak_mb = round(usage.ru_maxrss / 1024, 1)
+        # ru_maxrss is in KiB on Linux, in bytes on macOS.
+        peak_mb = round(usage.ru_maxrss / (2**20 if sys.platform == "darwin" else 1024), 1)
     else:  # pragma: no cover
         proc.wait()
     timer.cancel()
@@ -1092,6 +1151,8 @@ def _special_server(kind: str, workdir: Path) -> tuple[Server | None, str, Calla
     if kind == "tinyfps":
         return Server(workdir, ("--fps", "0.0001"), watch=False), "", lambda: None
     if kind == "diskfull":
+        if not sys.platform.startswith("linux"):
+            return None, "needs a small tmpfs (Linux, as root)", lambda: None
         mount = workdir / "tiny-fs"
         mount.mkdir(exist_ok=True)
         done = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=64k", "tmpfs", str(mount)],
@@ -1172,7 +1233,11 @@ def report(args: argparse.Namespace) -> dict[str, Any]:
     quick = bool(getattr(args, "quick", False))
     seconds = 2.5 if quick else 5.0
     only = tuple(getattr(args, "attacks", ()) or ())
-    return {"seconds_per_attack": seconds, "attacks": _battery(seconds, only)}
+    out: dict[str, Any] = {"seconds_per_attack": seconds, "memory_source": memory_source()}
+    if out["memory_source"] is None:
+        out["note"] = ("no /proc and no psutil here: memory and CPU figures are null "
+                       "(pip install psutil to have them)")
+    return {**out, "attacks": _battery(seconds, only)}
 
 
 def main(argv: list[str]) -> int:

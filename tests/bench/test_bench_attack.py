@@ -5,7 +5,17 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
+import subprocess
+import sys
+import time
+import types
+from pathlib import Path
+from typing import Any
 
+import pytest
+
+from streamer.bench import attack
 from streamer.bench.attack import ATTACKS, report
 from streamer.pipeline import Pipeline
 
@@ -22,3 +32,58 @@ def test_battery_smoke_run_reports_figures(pipeline: Pipeline) -> None:
     assert len(names) == len(set(names))
     assert {n.split()[0].rstrip("abcde") for n in names} >= {str(i) for i in range(16)}, \
         "every row of issue 12 is in the battery"
+    assert out["memory_source"] is not None or "note" in out, "null figures say why"
+
+
+def test_memory_and_cpu_come_from_proc_else_psutil_else_null(
+        monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
+    """Without /proc (macOS, Windows) psutil is asked, and without it the figures are None."""
+    me = os.getpid()
+    if attack.memory_source() == "/proc":
+        assert attack._rss_mb(me) > 1 and attack._cpu_seconds(me) > 0  # type: ignore[operator]
+    monkeypatch.setattr(attack, "_PROC", tmp_path / "no-proc")
+
+    class Process:
+        def __init__(self, pid: int) -> None:
+            if pid != me:
+                raise Error(pid)
+
+        def memory_info(self) -> Any:
+            return types.SimpleNamespace(rss=300 * 2**20)
+
+        def cpu_times(self) -> Any:
+            return types.SimpleNamespace(user=1.5, system=0.25)
+
+    class Error(Exception):
+        pass
+
+    fake = types.SimpleNamespace(Process=Process, Error=Error)
+    monkeypatch.setitem(sys.modules, "psutil", fake)
+    assert attack.memory_source() == "psutil"
+    assert (attack._rss_mb(me), attack._cpu_seconds(me)) == (300.0, 1.75)
+    assert attack._rss_mb(me + 1) is None, "a process that is gone has no figure"
+    monkeypatch.setitem(sys.modules, "psutil", None)  # not installed: import fails
+    assert attack.memory_source() is None
+    assert (attack._rss_mb(me), attack._cpu_seconds(me)) == (None, None)
+
+
+def test_ctrl_c_reaches_a_child_the_portable_way(tmp_path: Path) -> None:
+    """:func:`attack.interrupt` is SIGINT on Unix, Ctrl-Break to the child's own process
+    group on Windows: either way Python in the child stops as on Ctrl-C."""
+    ready = tmp_path / "ready"
+    child = subprocess.Popen(
+        [sys.executable, "-c", "import pathlib, signal, sys, time\n"
+         "signal.signal(getattr(signal, 'SIGBREAK', signal.SIGINT), signal.default_int_handler)\n"
+         f"pathlib.Path({str(ready)!r}).touch()\n"
+         "try:\n    time.sleep(60)\nexcept KeyboardInterrupt:\n    sys.exit(7)\n"],
+        creationflags=attack._NEW_GROUP)
+    try:
+        deadline = time.monotonic() + 30
+        while not ready.exists() and time.monotonic() < deadline:
+            time.sleep(0.02)
+        attack.interrupt(child)
+        assert child.wait(10) == 7, "the child got Ctrl-C, not a kill"
+    finally:
+        child.kill()
+        child.wait()
+    attack.interrupt(child)  # a child that has ended: nothing to do, no error
