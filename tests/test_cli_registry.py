@@ -96,3 +96,20 @@ def test_serve_says_where_to_read_next_and_the_pages_exist() -> None:
     assert "docs/streaming/obs.md" in pages
     for page in pages:
         assert (ROOT / page).is_file(), page
+
+
+def test_ctrl_c_outside_the_event_loop_is_exit_130_without_a_traceback(
+        capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch) -> None:
+    """Where no stop handler is installed yet (loading the model, reading a file) Ctrl-C is
+    a KeyboardInterrupt: ``main`` ends with the shell's 130, one line, no traceback."""
+    from streamer.cli import au_cmd
+
+    def interrupted(_args: object) -> int:
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(au_cmd, "run", interrupted)
+    assert main(["au", "so happy"]) == 130
+    captured = capsys.readouterr()
+    assert "Traceback" not in captured.err and "KeyboardInterrupt" not in captured.err
+    assert captured.err.splitlines() == ["kansei: interrupted"], captured.err
+    assert captured.out == ""

@@ -120,6 +120,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"kansei: error: {exc}", file=sys.stderr)
         return 1
     except KeyboardInterrupt:
+        # Ctrl-C before the command's own stop handling (loading the model, reading a file).
+        print("kansei: interrupted", file=sys.stderr)
         return 130
     except BrokenPipeError:
         # Output piped into `head` and closed: not an error worth a traceback.
