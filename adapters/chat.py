@@ -556,8 +556,10 @@ def _describe(chat: ChatInput) -> str:
     s = chat.settings
     mood = f"mood after lines < {s.mood.quiet_gap:g} s apart" if s.mood.enabled else "no mood"
     delay = f", held {s.delay:g} s for moderators" if s.delay > 0 else ""
-    lines.append(f"chat policy: {mood}; at most {s.policy.rates.channel:g} lines/s per "
-                 f"channel, {s.policy.rates.user:g}/s per user{delay}")
+    rates = s.policy.rates
+    total = f", {rates.total:g}/s in all" if len(chat.connections) > 1 else ""
+    lines.append(f"chat policy: {mood}; at most {rates.channel:g} lines/s per "
+                 f"channel, {rates.user:g}/s per user{total}{delay}")
     return "\n".join(lines)
 
 
