@@ -26,7 +26,7 @@ from streamer import checks
 from streamer.errors import ConfigError
 from streamer.tomlfile import read_toml
 
-__all__ = ["MAX_PHRASE_WORDS", "ChatEntries", "Slang", "non_negative", "read_entries"]
+__all__ = ["MAX_PHRASE_WORDS", "ChatEntries", "Slang", "non_negative", "read_entries", "table_of"]
 
 #: Longest phrase key, in words (bounds the phrase search at every token).
 MAX_PHRASE_WORDS: Final = 5
@@ -66,13 +66,19 @@ def non_negative(value: Any, where: str) -> float:
     return float(value)
 
 
-def _entry(key: str, value: Any, where: str) -> Slang:
+def table_of(value: Any, fields: frozenset[str], where: str, holds: str) -> dict[str, Any]:
+    """``value`` as a table of a text-rule file whose keys are all in ``fields``."""
     if not isinstance(value, dict):
-        raise ConfigError(f"{where} [{key}] must be a table with words and weight")
-    unknown = set(value) - _FIELDS
+        raise ConfigError(f"{where} must be a table with {holds}")
+    unknown = set(value) - fields
     if unknown:
-        raise ConfigError(f"{where} [{key}]: unknown field(s) {', '.join(sorted(unknown))}; "
-                          f"use {', '.join(sorted(_FIELDS))}")
+        raise ConfigError(f"{where}: unknown field(s) {', '.join(sorted(unknown))}; "
+                          f"use {', '.join(sorted(fields))}")
+    return value
+
+
+def _entry(key: str, value: Any, where: str) -> Slang:
+    value = table_of(value, _FIELDS, f"{where} [{key}]", "words and weight")
     source = value.get("source", "")
     if not isinstance(source, str):
         raise ConfigError(f"{where} [{key}] source: expected text, got {source!r}")

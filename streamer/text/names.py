@@ -16,7 +16,7 @@ from types import MappingProxyType
 from typing import Final
 
 from streamer.errors import ConfigError
-from streamer.text.entries import MAX_PHRASE_WORDS
+from streamer.text.entries import MAX_PHRASE_WORDS, table_of
 from streamer.tomlfile import read_toml
 
 __all__ = ["NAMES_PATH", "Names", "read_names"]
@@ -48,12 +48,7 @@ def read_names(path: Path = NAMES_PATH) -> Names:
     phrases: set[tuple[str, ...]] = set()
     for section, table in read_toml(path, "names table").items():
         where = f"{path} [{section}]"
-        if not isinstance(table, dict):
-            raise ConfigError(f"{where} must be a table with words")
-        unknown = set(table) - _FIELDS
-        if unknown:
-            raise ConfigError(f"{where}: unknown field(s) {', '.join(sorted(unknown))}; "
-                              f"use {', '.join(sorted(_FIELDS))}")
+        table = table_of(table, _FIELDS, where, "words")
         words = table.get("words")
         if not isinstance(words, list) or not all(isinstance(w, str) and w.strip()
                                                   for w in words):
