@@ -11,6 +11,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
+from fixtures.doubles import ListOutput
 from pythonosc.osc_bundle_builder import IMMEDIATELY, OscBundleBuilder
 from pythonosc.osc_message_builder import OscMessageBuilder
 
@@ -54,29 +55,8 @@ class _Neutral:
         return self
 
 
-class _Frames:
-    def __init__(self) -> None:
-        self.frames: list[Frame] = []
-        self.events: list[Any] = []
-
-    async def start(self, info: Any) -> None:
-        pass
-
-    def send_frame(self, frame: Frame) -> None:
-        self.frames.append(frame)
-
-    def send_event(self, event: Any) -> None:
-        self.events.append(event)
-
-    def send_params(self, event: Any) -> None:
-        return None
-
-    async def close(self) -> None:
-        pass
-
-
-async def _session(events: list[tuple[int, TextEvent]], frames: int, **kw: Any) -> _Frames:
-    clock, out = FakeClock(), _Frames()
+async def _session(events: list[tuple[int, TextEvent]], frames: int, **kw: Any) -> ListOutput:
+    clock, out = FakeClock(), ListOutput()
     engine = Engine(_Neutral(), clock=clock, fps=FPS, animation=AnimationConfig(idle=False),
                     outputs=[out], **kw)
     task = asyncio.create_task(engine.run())
@@ -116,7 +96,7 @@ async def test_unmarked_lines_are_not_mouthed_unless_speak_all() -> None:
 
 
 async def test_a_bad_duration_is_refused_and_the_clock_keeps_ticking() -> None:
-    clock, out = FakeClock(), _Frames()
+    clock, out = FakeClock(), ListOutput()
     engine = Engine(_Neutral(), clock=clock, fps=FPS, animation=AnimationConfig(idle=False),
                     outputs=[out])
     task = asyncio.create_task(engine.run())
@@ -164,7 +144,7 @@ async def test_a_spoken_line_is_recorded_and_replays_with_the_mouth_moving(
     mouthing = [f for f in original.frames if _open(f) > 0.05]
     assert len(mouthing) > 30
 
-    replay_clock, sink = FakeClock(start=50.0), _Frames()
+    replay_clock, sink = FakeClock(start=50.0), ListOutput()
     player = Player(original, [sink], replay_clock)
     play = asyncio.create_task(player.run())
     await asyncio.sleep(0)
