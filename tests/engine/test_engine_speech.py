@@ -5,13 +5,11 @@ from __future__ import annotations
 
 import asyncio
 import math
-from collections.abc import Mapping
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import pytest
-from fixtures.doubles import ListOutput
+from fixtures.doubles import Expr, ListOutput
 from pythonosc.osc_bundle_builder import IMMEDIATELY, OscBundleBuilder
 from pythonosc.osc_message_builder import OscMessageBuilder
 
@@ -28,18 +26,6 @@ from streamer.wire.recording import read_recording
 FPS = 60
 
 
-@dataclass(frozen=True)
-class _Expr:
-    text: str
-    intensity: Mapping[str, float]
-    emotions: Mapping[str, float]
-    strength: float = 1.0
-    gain: float = 1.0
-
-    def to_dict(self) -> dict[str, Any]:
-        return {"text": self.text}
-
-
 class _Neutral:
     """Every line is emotionally neutral: only speech can move the mouth."""
 
@@ -48,8 +34,8 @@ class _Neutral:
     def check(self, text: str) -> None:
         return None
 
-    def analyse(self, text: str) -> _Expr:
-        return _Expr(text, dict.fromkeys(AU_NAMES, 0.0), dict.fromkeys(EMOTIONS, 0.0))
+    def analyse(self, text: str) -> Expr:
+        return Expr(text, dict.fromkeys(AU_NAMES, 0.0), dict.fromkeys(EMOTIONS, 0.0))
 
     def with_params(self, **changes: Any) -> _Neutral:
         return self
