@@ -37,6 +37,7 @@ __all__ = [
     "format_lexicon",
     "parse_lexicon",
     "read_lexicon",
+    "read_text",
 ]
 
 #: Names of the bundled WordNet-derived splits.
@@ -113,17 +114,22 @@ def parse_lexicon(text: str, name: str = "<lexicon>") -> Lexicon:
     return Lexicon(tuple(entries), name)
 
 
-def read_lexicon(path: Path) -> Lexicon:
-    """Read a lexicon file (UTF-8)."""
+def read_text(path: Path, kind: str = "lexicon file") -> str:
+    """An evaluation file's UTF-8 text; a missing, unreadable or non-UTF-8 file is a
+    :class:`LexiconError` naming it (``kind`` says what was missing)."""
     try:
-        text = path.read_text(encoding="utf-8")
+        return path.read_text(encoding="utf-8")
     except FileNotFoundError as exc:
-        raise LexiconError(f"{path}: no such lexicon file") from exc
+        raise LexiconError(f"{path}: no such {kind}") from exc
     except UnicodeDecodeError as exc:
         raise LexiconError(f"{path}: not UTF-8 text ({exc.reason})") from exc
     except OSError as exc:
         raise LexiconError(f"{path}: cannot read ({exc.strerror})") from exc
-    return parse_lexicon(text, str(path))
+
+
+def read_lexicon(path: Path) -> Lexicon:
+    """Read a lexicon file (UTF-8)."""
+    return parse_lexicon(read_text(path), str(path))
 
 
 def bundled_lexicon(split: str) -> Lexicon:

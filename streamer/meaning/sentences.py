@@ -38,6 +38,7 @@ from pathlib import Path
 from typing import Any, Final
 
 from streamer.errors import LexiconError
+from streamer.meaning.lexicon import read_text
 from streamer.vocab import EMOTIONS, canonical_emotion
 
 __all__ = [
@@ -144,15 +145,7 @@ def parse_sentences(text: str, name: str = "<sentences>") -> list[LabelledLine]:
 
 
 def read_sentences(path: Path) -> list[LabelledLine]:
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError as exc:
-        raise LexiconError(f"{path}: no such file") from exc
-    except UnicodeDecodeError as exc:
-        raise LexiconError(f"{path}: not UTF-8 text ({exc.reason})") from exc
-    except OSError as exc:
-        raise LexiconError(f"{path}: cannot read ({exc.strerror})") from exc
-    return parse_sentences(text, str(path))
+    return parse_sentences(read_text(path, "file"), str(path))
 
 
 def looks_like_sentences(text: str) -> bool:

@@ -9,12 +9,11 @@ import re
 import signal
 import socket
 from pathlib import Path
-from typing import Any
 
 import jsonschema
 import pytest
 from conftest import ROOT
-from fixtures.serve_process import KANSEI, kansei_serve
+from fixtures.serve_process import KANSEI, kansei_serve, messages_for
 from pythonosc.osc_message_builder import OscMessageBuilder
 from websockets.asyncio.client import connect
 
@@ -45,16 +44,6 @@ def _ws_url(said: dict[str, str]) -> str:
     return match.group(1)
 
 
-async def _frames_for(ws: Any, seconds: float) -> list[dict[str, Any]]:
-    out: list[dict[str, Any]] = []
-    loop = asyncio.get_running_loop()
-    end = loop.time() + seconds
-    while (left := end - loop.time()) > 0:
-        try:
-            out.append(json.loads(await asyncio.wait_for(ws.recv(), left)))
-        except TimeoutError:
-            break
-    return out
 
 
 @pytest.mark.usefixtures("_space_cached")
@@ -81,7 +70,7 @@ async def test_serve_reacts_to_all_inputs_and_stops_cleanly_on_sigterm(tmp_path:
             msg.add_arg("angry")
             with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as tx:
                 tx.sendto(msg.build().dgram, ("127.0.0.1", osc_port))
-            msgs = await _frames_for(ws, 1.0)
+            msgs = await messages_for(ws, 1.0)
         proc.send_signal(signal.SIGTERM)
         assert await asyncio.wait_for(proc.wait(), 10) == 0
     frames = [m for m in msgs if m["type"] == "frame"]
@@ -101,7 +90,7 @@ async def test_recording_survives_sigkill(tmp_path: Path) -> None:
         async with connect(_ws_url(said)) as ws:
             await ws.recv()
             await ws.send(json.dumps({"type": "text", "text": "happy"}))
-            frames = [m for m in await _frames_for(ws, 2.5) if m["type"] == "frame"]
+            frames = [m for m in await messages_for(ws, 2.5) if m["type"] == "frame"]
         proc.kill()  # SIGKILL: no chance to flush
         await proc.wait()
     rec = read_recording(record)
@@ -128,9 +117,9 @@ async def test_replay_rerecorded_is_identical_and_reaches_websocket(tmp_path: Pa
         async with connect(_ws_url(said)) as ws:
             await ws.recv()
             await ws.send(json.dumps({"type": "text", "text": "so happy"}))
-            await _frames_for(ws, 0.5)
+            await messages_for(ws, 0.5)
             await ws.send(json.dumps({"type": "text", "text": "surprised"}))
-            await _frames_for(ws, 0.5)
+            await messages_for(ws, 0.5)
         proc.send_signal(signal.SIGINT)
         assert await asyncio.wait_for(proc.wait(), 10) == 0
     again = tmp_path / "b.jsonl"
@@ -143,7 +132,7 @@ async def test_replay_rerecorded_is_identical_and_reaches_websocket(tmp_path: Pa
     assert url, line
     async with connect(url.group(0)) as ws:
         assert json.loads(await ws.recv())["type"] == "hello"
-        seen = [m for m in await _frames_for(ws, 0.3) if m["type"] == "frame"]
+        seen = [m for m in await messages_for(ws, 0.3) if m["type"] == "frame"]
     assert seen, "replay streams frames over WebSocket"
     assert await asyncio.wait_for(replay.wait(), 30) == 0
     a, b = read_recording(original), read_recording(again)
@@ -276,7 +265,7 @@ async def test_live_text_over_the_limit_is_refused_and_the_clock_keeps_ticking()
             json.loads(await ws.recv())  # hello
             await ws.send(json.dumps({"type": "text", "text": "happy " * 20}))  # 120 chars
             await ws.send(json.dumps({"type": "text", "text": "so happy"}))
-            msgs = await _frames_for(ws, 0.8)
+            msgs = await messages_for(ws, 0.8)
         proc.send_signal(signal.SIGTERM)
         assert await asyncio.wait_for(proc.wait(), 10) == 0
     errors = [m for m in msgs if m["type"] == "error"]

@@ -13,11 +13,11 @@ import signal
 import subprocess
 import sys
 from pathlib import Path
-from typing import Any
 
 import pytest
 from chatpeers import Ngircd, ngircd, twitch_chat
 from conftest import ROOT
+from fixtures.serve_process import messages_for
 from test_chat_servers import Reports, _say, sic
 from websockets.asyncio.client import connect
 
@@ -68,7 +68,7 @@ async def test_kansei_serve_chat_moves_the_face(ngircd: Ngircd, tmp_path: Path) 
         async with connect(url) as ws, sic(ngircd, "erin", "#live") as erin:
             assert json.loads(await ws.recv())["type"] == "hello"
             await _say(erin, "#live", "I am so happy and joyful today")
-            messages = await _messages(ws, 2.0)
+            messages = await messages_for(ws, 2.0)
         proc.send_signal(signal.SIGTERM)
         assert await asyncio.wait_for(proc.wait(), 15) == 0
     finally:
@@ -86,16 +86,6 @@ async def test_kansei_serve_chat_moves_the_face(ngircd: Ngircd, tmp_path: Path) 
     assert event.event.meta["channel"] == "#live" and event.event.meta["login"] == "erin"
 
 
-async def _messages(ws: Any, seconds: float) -> list[dict[str, Any]]:
-    out: list[dict[str, Any]] = []
-    loop = asyncio.get_running_loop()
-    end = loop.time() + seconds
-    while (left := end - loop.time()) > 0:
-        try:
-            out.append(json.loads(await asyncio.wait_for(ws.recv(), left)))
-        except TimeoutError:
-            break
-    return out
 
 
 def test_chat_settings_from_a_config_file_and_flags(tmp_path: Path) -> None:
