@@ -71,13 +71,17 @@ DEFAULT_MICRO_AUS: tuple[str, ...] = ("AU01", "AU02", "AU04", "AU05", "AU07", "A
                                       "AU25")
 
 
+def _number(value: object) -> bool:
+    return checks.is_number(value)
+
+
 def _count(value: object) -> bool:
     return checks.is_whole(value) and value >= 0
 
 
 #: field annotation -> (accepts, what the message says it must be)
 _TYPE_RULES: dict[str, tuple[Callable[[object], bool], str]] = {
-    "float": (checks.is_number, "a finite number"),
+    "float": (_number, "a finite number"),
     "int": (_count, "a whole number >= 0"),
     "bool": (lambda v: isinstance(v, bool), "true or false"),
     "str": (lambda v: isinstance(v, str), "a string"),

@@ -44,10 +44,10 @@ from typing import Any, Final
 
 import numpy as np
 import platformdirs
-from scipy import sparse
 
 from streamer import checks
 from streamer.errors import ConfigError, SpaceCacheError
+from streamer.meaning.rows import SparseRows
 from streamer.meaning.space import SemanticSpace
 
 __all__ = [
@@ -401,9 +401,8 @@ def load_space(
             for name in specs
         }
         m, n = meta["shape"]
-        matrix = sparse.csr_matrix(
-            (arrays["m_data"], arrays["m_indices"], arrays["m_indptr"]), shape=(m, n)
-        )
+        matrix = SparseRows(arrays["m_data"], arrays["m_indices"], arrays["m_indptr"],
+                            (int(m), int(n)))
         headwords = tuple(arrays["headwords"].tobytes().decode("utf-8").split("\n"))
         space = SemanticSpace(
             headwords=headwords if m else (),

@@ -50,11 +50,10 @@ from pathlib import Path
 from typing import Any, Final
 
 import numpy as np
-from scipy import sparse
 
 from streamer.errors import ConfigError, InputError, SpaceCacheError
 from streamer.meaning.cache import BuiltSpace, LoadedSpace, load_or_build, read_rows
-from streamer.meaning.densify import DensifyParams, densified_matrix
+from streamer.meaning.densify_params import DensifyParams
 from streamer.meaning.items import SEED_WORDS
 from streamer.meaning.learn import learned_items
 from streamer.meaning.lexicon import BUNDLED_SPLITS, LexiconEntry, bundled_lexicon, data_lexicon
@@ -331,7 +330,10 @@ def load_default_space(
     key = default_space_params(directory, params)
 
     def builder() -> BuiltSpace:
-        from tqdm import tqdm  # a build's progress bar: a loaded engine never imports it
+        # Building only: a loaded engine imports neither the progress bar nor scipy.
+        from tqdm import tqdm
+
+        from streamer.meaning.densify import densified_matrix
 
         with tqdm(total=4, desc="building the default space", unit="step",
                   disable=not progress) as bar:
@@ -577,10 +579,7 @@ def _compact(space: SemanticSpace) -> SemanticSpace:
     relative, far below any score difference that changes a ranking, and both scoring paths
     read the same values, so they still agree to float64 precision.
     """
-    matrix = space.matrix
-    compact = sparse.csr_matrix(
-        (matrix.data.astype(np.float32), matrix.indices, matrix.indptr), shape=matrix.shape
-    )
+    compact = space.matrix.with_data(space.matrix.data.astype(np.float32))
     return dataclasses.replace(space, matrix=compact)
 
 

@@ -292,7 +292,7 @@ class PaperModel:
         # A machine-int array: Python-int indexing (fast) without 147k int objects (memory).
         self._indptr = array("q", np.ascontiguousarray(matrix.indptr, dtype=np.int64).tobytes())
         self._indices: npt.NDArray[np.int32] = matrix.indices
-        self._data: FloatArray = matrix.data
+        self._data: FloatArray = np.asarray(matrix.data, dtype=np.float64)
         # η's numerator is sqrt(Σ_Λ G_j² x̂_j²) = sqrt(x̂² · (G·1_Λ)²): one 6 × ν product.
         self._squares: FloatArray = self.candidates**2
         norms = np.linalg.norm(self.candidates, axis=1)

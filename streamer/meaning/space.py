@@ -25,21 +25,25 @@ Operators (pure functions of arrays; tests check them against hand-computed valu
 * :func:`select_subspace` — ``Λ = { j : G⁺_j > ε_s }``;
 * :func:`correlation` — ``η(x; s) = sqrt(Σ_{j∈Λ} (G⁺_j · x̂_j)²) / ‖x̂‖``, the published form.
 
-Storage: M stays sparse (CSR), Q dense float64 (n × ν); rows are mapped at query time.
+Storage: M stays sparse (CSR, :class:`~streamer.meaning.rows.SparseRows`), Q dense float64
+(n × ν); rows are mapped at query time. Only building imports scipy (see :mod:`.rows` why).
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Final
+from typing import TYPE_CHECKING, Final
 
 import numpy as np
 import numpy.typing as npt
-from scipy import sparse
 
 from streamer.errors import DictionaryError, InputError
 from streamer.expression.synthesis import sensation
+from streamer.meaning.rows import SparseRows
+
+if TYPE_CHECKING:
+    from scipy import sparse
 
 __all__ = [
     "DEFAULT_EPSILON_S",
@@ -65,6 +69,8 @@ DEFAULT_EPSILON_S: Final = 0.0
 
 def normalise_columns(matrix: sparse.csr_matrix) -> sparse.csr_matrix:
     """Scale every column to unit 2-norm (all-zero columns stay zero)."""
+    from scipy import sparse  # building only: see streamer.meaning.rows
+
     m = sparse.csr_matrix(matrix, dtype=np.float64)
     norms = np.sqrt(np.asarray(m.multiply(m).sum(axis=0)).ravel())
     norms[norms == 0.0] = 1.0
@@ -89,7 +95,7 @@ class SemanticSpace:
 
     headwords: tuple[str, ...]
     basic_words: tuple[str, ...]
-    matrix: sparse.csr_matrix
+    matrix: SparseRows
     basis: FloatArray
     eigenvalues: FloatArray
     _index: dict[str, int] = field(default_factory=dict, repr=False)
@@ -113,8 +119,8 @@ class SemanticSpace:
 
     def row_size(self, index: int) -> int:
         """Number of basic words in the row (0: the headword has no meaning in the space)."""
-        indptr = self.matrix.indptr
-        return int(indptr[index + 1] - indptr[index])
+        start, stop = self.matrix.span(index)
+        return stop - start
 
     def has_meaning(self, headword: str) -> bool:
         index = self._index.get(headword)
@@ -123,11 +129,11 @@ class SemanticSpace:
     def row(self, headword: str) -> FloatArray:
         """The headword's normalised row of M as a dense length-n vector."""
         index = self._require(headword)
-        return np.asarray(self.matrix[index].toarray()).ravel()
+        return self.matrix.dense_row(index)
 
     def map_index(self, index: int) -> FloatArray:
         """Row ``index`` of M mapped into the space (ν coordinates), from its sparse entries."""
-        start, stop = self.matrix.indptr[index], self.matrix.indptr[index + 1]
+        start, stop = self.matrix.span(index)
         cols = self.matrix.indices[start:stop]
         vals = self.matrix.data[start:stop]
         result: FloatArray = vals @ self.basis[cols]
@@ -156,6 +162,8 @@ def build_space(
 
     ``rows`` is the raw data matrix (headwords × basic words; +1, −1, 0 or any weights).
     """
+    from scipy import sparse  # building only: see streamer.meaning.rows
+
     matrix = normalise_columns(sparse.csr_matrix(rows, dtype=np.float64))
     if matrix.shape[1] == 0:
         raise DictionaryError("no basic words: the data matrix has no columns")
@@ -170,7 +178,7 @@ def build_space(
     return SemanticSpace(
         headwords=tuple(headwords),
         basic_words=tuple(basic_words),
-        matrix=matrix,
+        matrix=SparseRows.of(matrix),
         basis=basis,
         eigenvalues=np.ascontiguousarray(eigenvalues[keep]),
     )
