@@ -115,8 +115,13 @@ class FrameBudget:
 
     After each frame the window opens until ``share`` of the period before the next one.
     A text starts if its estimated cost fits in what is left; the first text of a window
-    always starts (so a text longer than any window still runs, and the queue moves). The
-    estimate is a cost per character (plus a fixed part) learned from the texts analysed.
+    always starts (so a text longer than any window still runs, and the queue moves). After
+    the window nothing starts until the next frame opens the next one — a burst arriving
+    just before a frame waits the few milliseconds instead of holding the lock through it
+    (measured: most frames the bursts made late were such texts). Where no frame has come
+    for a whole period (before the first, or the engine resting) nothing competes for the
+    lock, and texts start one at a time. The estimate is a cost per character (plus a fixed
+    part) learned from the texts analysed.
     """
 
     def __init__(self, share: float, period: float) -> None:
@@ -125,11 +130,13 @@ class FrameBudget:
         self.share = share
         self.period = period
         self._end = -math.inf
+        self._deadline = -math.inf
         self._started = 0
         self.per_char = 0.0  # seconds; 0 until measured: the first texts always fit
 
     def open(self, next_deadline: float) -> None:
         """A frame was sent; the next one is due at ``next_deadline``."""
+        self._deadline = next_deadline
         self._end = next_deadline - (1.0 - self.share) * self.period
         self._started = 0
 
@@ -138,6 +145,10 @@ class FrameBudget:
         return self.per_char * (chars + _BASE_CHARS)
 
     def allows(self, chars: int, now: float, running: int) -> bool:
+        if now > self._deadline + self.period:
+            return running == 0  # no frames ticking: one text at a time
+        if now > self._end:
+            return False  # the next frame is near: it opens the next window
         if running == 0 and self._started == 0:
             return True
         return now + self.cost(chars) <= self._end

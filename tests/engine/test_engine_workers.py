@@ -28,7 +28,7 @@ def test_budget_starts_the_first_text_of_a_window_then_only_what_fits() -> None:
     budget = FrameBudget(0.5, PERIOD)
     assert budget.allows(10_000, 0.0, running=0), "before any frame: the queue still moves"
     budget.started()
-    assert budget.allows(10, 0.0, running=0) is False, "window not open yet, one started"
+    assert budget.allows(10, 0.0, running=1) is False, "no frames ticking: one at a time"
     budget.open(next_deadline=1.0)  # window ends at 1.0 - PERIOD / 2
     budget.finished(936, 0.003)  # 3 ms for 936 + 64 characters: 3 us per character
     assert budget.cost(1000 - 64) == pytest.approx(0.003)
@@ -40,6 +40,19 @@ def test_budget_starts_the_first_text_of_a_window_then_only_what_fits() -> None:
     assert not budget.allows(100_000, start, running=0), "the first slot is used already"
     budget.open(next_deadline=1.0 + PERIOD)
     assert budget.allows(100_000, 1.0, running=0), "a new window: one text, however long"
+
+
+def test_budget_holds_a_burst_that_arrives_just_before_a_frame() -> None:
+    """The frame is near: even the window's first text waits for the frame (it would hold
+    the interpreter lock through it); the frame's window then starts it."""
+    budget = FrameBudget(0.6, PERIOD)
+    budget.open(next_deadline=1.0)  # window: until 1.0 - 0.4 * PERIOD
+    assert not budget.allows(1000, 1.0 - 0.3 * PERIOD, running=0), "after the window"
+    assert not budget.allows(1000, 1.0 + 0.5 * PERIOD, running=0), "the frame is late"
+    assert budget.allows(1000, 1.0 + 1.5 * PERIOD, running=0), "no frame for a period: rest"
+    assert not budget.allows(1000, 1.0 + 1.5 * PERIOD, running=1), "resting: one at a time"
+    budget.open(next_deadline=1.0 + PERIOD)
+    assert budget.allows(1000, 1.0 + 0.01 * PERIOD, running=0), "the frame opened the window"
 
 
 def test_budget_learns_smoothly_and_ignores_nonsense() -> None:
