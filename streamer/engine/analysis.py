@@ -1,7 +1,7 @@
 """Where text is analysed: beside the frame loop, never inside it.
 
-Analysing a line costs 0.1–1 ms, a 1,000-character text ~3 ms, a 10,000-character text
-~45 ms; done inside the event loop it delays every frame behind it. A :class:`Worker` runs
+Analysing a line costs 0.1–2 ms, a 1,000-character text ~7.5 ms, a 10,000-character text
+~70 ms; done inside the event loop it delays every frame behind it. A :class:`Worker` runs
 each analysis elsewhere and hands the result back to the loop:
 
 :class:`ThreadWorker` (``kansei serve``'s default)
