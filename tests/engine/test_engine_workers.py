@@ -43,11 +43,15 @@ def test_budget_starts_the_first_text_of_a_window_then_only_what_fits() -> None:
 
 
 def test_budget_holds_a_burst_that_arrives_just_before_a_frame() -> None:
-    """The frame is near: even the window's first text waits for the frame (it would hold
-    the interpreter lock through it); the frame's window then starts it."""
+    """The frame is near: a long text waits for it, even as the window's first (it would
+    hold the interpreter lock through the frame); a chat line does not."""
     budget = FrameBudget(0.6, PERIOD)
     budget.open(next_deadline=1.0)  # window: until 1.0 - 0.4 * PERIOD
+    budget.finished(1000 - 64, 0.007)  # 7 us per character
     assert not budget.allows(1000, 1.0 - 0.3 * PERIOD, running=0), "after the window"
+    assert budget.allows(36, 1.0 - 0.05 * PERIOD, running=0), "a chat line starts at once"
+    assert not budget.allows(36, 1.0 - 0.05 * PERIOD, running=1), "one at a time"
+    assert not budget.allows(300, 1.0 - 0.05 * PERIOD, running=0), "2.5 ms: too long"
     assert not budget.allows(1000, 1.0 + 0.5 * PERIOD, running=0), "the frame is late"
     assert budget.allows(1000, 1.0 + 1.5 * PERIOD, running=0), "no frame for a period: rest"
     assert not budget.allows(1000, 1.0 + 1.5 * PERIOD, running=1), "resting: one at a time"
