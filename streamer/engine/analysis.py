@@ -46,6 +46,7 @@ if TYPE_CHECKING:
 
 __all__ = [
     "BUDGET_SHARE",
+    "SHORT_TEXT",
     "WORKERS",
     "Analyser",
     "Expression",
@@ -68,10 +69,12 @@ BUDGET_SHARE: Final = 0.6
 WORKERS: Final = ("thread", "process")
 #: A text's fixed cost, in characters' worth, in the budget's cost estimate.
 _BASE_CHARS: Final = 64
-#: After the window, a text starts only if it is estimated to end at most this long after the
-#: next frame's deadline (seconds): chat lines start at once (a sender's next line would
-#: otherwise replace one still waiting), texts of several milliseconds wait for the window.
-_LATE_ALLOWANCE: Final = 0.001
+#: Texts up to this many characters (a chat line, ~1–2 ms of analysis) start at once even
+#: after a budget window; longer ones wait for the next. By length, not by the cost
+#: estimate: that is learned from wall time, which a busy loop inflates several times for
+#: short texts (measured: 4–12 ms estimated for 40-character lines while a viewer
+#: connected) — and a chat line that waits is replaced by its sender's next one.
+SHORT_TEXT: Final = 200
 #: Weight of the newest measurement in the per-character cost estimate.
 _COST_SMOOTHING: Final = 0.2
 
@@ -120,10 +123,10 @@ class FrameBudget:
     After each frame the window opens until ``share`` of the period before the next one.
     A text starts if its estimated cost fits in what is left; the first text of a window
     always starts (so a text longer than any window still runs, and the queue moves). After
-    the window only a text estimated to end at most a millisecond into the next frame
-    starts (a chat line); a longer one waits for the window the next frame opens instead
-    of holding the lock through that frame (measured: most frames the bursts made late were
-    such texts, started late in a frame period). Where no frame has come
+    the window only a chat line (:data:`SHORT_TEXT`) starts; a longer text waits for the
+    window the next frame opens instead of holding the lock through that frame (measured:
+    most frames the bursts made late were such texts, started late in a frame period).
+    Where no frame has come
     for a whole period (before the first, or the engine resting) nothing competes for the
     lock, and texts start one at a time. The estimate is a cost per character (plus a fixed
     part) learned from the texts analysed.
@@ -152,12 +155,11 @@ class FrameBudget:
     def allows(self, chars: int, now: float, running: int) -> bool:
         if now > self._deadline + self.period:
             return running == 0  # no frames ticking: one text at a time
-        cost = self.cost(chars)
         if now <= self._end:
-            return (running == 0 and self._started == 0) or now + cost <= self._end
-        # After the window: a short text (a chat line) still starts at once — at most a
-        # millisecond into the next frame; a longer one waits for the window it opens.
-        return running == 0 and now + cost <= self._deadline + _LATE_ALLOWANCE
+            return (running == 0 and self._started == 0) or now + self.cost(chars) <= self._end
+        # After the window: a chat line still starts at once; a longer text waits for the
+        # window the next frame opens.
+        return running == 0 and chars <= SHORT_TEXT
 
     def started(self) -> None:
         self._started += 1

@@ -15,7 +15,7 @@ from fixtures.doubles import KeywordAnalyser, ListOutput, WhereAnalyser
 
 from streamer.animation import AnimationConfig
 from streamer.engine import Engine, FakeClock, TextEvent
-from streamer.engine.analysis import FrameBudget, ProcessWorker
+from streamer.engine.analysis import SHORT_TEXT, FrameBudget, ProcessWorker
 from streamer.engine.clock import FrameClock, FrameSchedule, Tick
 from streamer.engine.ports import Audience
 from streamer.errors import ConfigError
@@ -49,9 +49,11 @@ def test_budget_holds_a_burst_that_arrives_just_before_a_frame() -> None:
     budget.open(next_deadline=1.0)  # window: until 1.0 - 0.4 * PERIOD
     budget.finished(1000 - 64, 0.007)  # 7 us per character
     assert not budget.allows(1000, 1.0 - 0.3 * PERIOD, running=0), "after the window"
-    assert budget.allows(36, 1.0 - 0.05 * PERIOD, running=0), "a chat line starts at once"
+    assert budget.allows(SHORT_TEXT, 1.0 - 0.05 * PERIOD, running=0), "a chat line: at once"
     assert not budget.allows(36, 1.0 - 0.05 * PERIOD, running=1), "one at a time"
-    assert not budget.allows(300, 1.0 - 0.05 * PERIOD, running=0), "2.5 ms: too long"
+    assert not budget.allows(SHORT_TEXT + 1, 1.0 - 0.05 * PERIOD, running=0), "longer: waits"
+    budget.finished(36, 0.05)  # a busy loop inflates the estimate: a line still starts
+    assert budget.allows(36, 1.0 - 0.05 * PERIOD, running=0)
     assert not budget.allows(1000, 1.0 + 0.5 * PERIOD, running=0), "the frame is late"
     assert budget.allows(1000, 1.0 + 1.5 * PERIOD, running=0), "no frame for a period: rest"
     assert not budget.allows(1000, 1.0 + 1.5 * PERIOD, running=1), "resting: one at a time"
