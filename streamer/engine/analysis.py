@@ -126,10 +126,9 @@ class FrameBudget:
     the window only a chat line (:data:`SHORT_TEXT`) starts; a longer text waits for the
     window the next frame opens instead of holding the lock through that frame (measured:
     most frames the bursts made late were such texts, started late in a frame period).
-    Where no frame has come
-    for a whole period (before the first, or the engine resting) nothing competes for the
-    lock, and texts start one at a time. The estimate is a cost per character (plus a fixed
-    part) learned from the texts analysed.
+    Where no frame has come for a whole period (before the first, or the engine resting)
+    nothing competes for the lock, and texts start one at a time. The estimate is a cost per
+    character (plus a fixed part) learned from the texts analysed.
     """
 
     def __init__(self, share: float, period: float) -> None:

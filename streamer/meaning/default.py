@@ -483,7 +483,7 @@ class DefaultModel:
         self.steer_weight = steer_weight
         matrix = space.matrix
         norms = np.array([
-            float(np.linalg.norm(matrix.data[matrix.indptr[i]:matrix.indptr[i + 1]]))
+            float(np.linalg.norm(matrix.data[slice(*matrix.span(i))]))
             for i in self.steering.indices
         ])
         self._pull = Steering(
@@ -545,7 +545,7 @@ class DefaultModel:
         self, indices: Sequence[int], weights: Sequence[float]
     ) -> tuple[FloatArray, int]:
         matrix = self.space.matrix
-        spans = [(matrix.indptr[i], matrix.indptr[i + 1]) for i in indices]
+        spans = [matrix.span(i) for i in indices]
         # The context's summed feature vector over the union of its rows' basic words
         # (rows hold up to 256 entries, so this is done in numpy, not per entry).
         columns, where = np.unique(

@@ -58,6 +58,6 @@ def test_a_loaded_engine_imports_neither_scipy_nor_tqdm(pipeline: Pipeline) -> N
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          timeout=300, check=True)
     report = json.loads(out.stdout.strip().splitlines()[-1])
-    assert report["top"] == max(pipeline.analyse("what a happy surprise").mix,
-                                key=pipeline.analyse("what a happy surprise").mix.get)
+    here = pipeline.analyse("what a happy surprise").mix
+    assert report["top"] == max(here, key=here.get)
     assert report["loaded"] == []
