@@ -112,6 +112,9 @@ class Expression:
     register: str = "statement"
     #: a language the text step has no lexicon for ("ko"; "" when the line was read)
     language: str = ""
+    #: the channel's corrections that moved this reading (``label``, ``weight`` 0-1,
+    #: ``number``; :mod:`streamer.corrected`), None when none did
+    corrected: Mapping[str, Any] | None = None
 
     def __getstate__(self) -> dict[str, Any]:
         # Read-only views do not pickle; a process worker sends expressions back as dicts.
@@ -171,6 +174,7 @@ class Expression:
             "facs": dict(facs),
             "facs_letters": {a: facs_letter(v) for a, v in facs.items()},
             "params": self.params.to_dict(),
+            **({} if self.corrected is None else {"corrected": dict(self.corrected)}),
         }
 
 

@@ -63,21 +63,31 @@ from streamer.engine.analysis import (
 )
 from streamer.engine.clock import Clock, FrameClock, MonotonicClock, Tick
 from streamer.engine.controls import VISIBLE, Controls, LineLog, top_emotion
+from streamer.engine.corrections import CorrectionDesk
 from streamer.engine.fanout import Fanout
 from streamer.engine.frame import (
     TRIGGER_KEY,
     AcceptedEvent,
     ActionEvent,
     ControlsEvent,
+    CorrectionEvent,
     Frame,
     ParamsEvent,
     TextEvent,
     TriggerEvent,
 )
-from streamer.engine.ports import ActionTaker, Audience, ControlsListener, EngineInfo, Output
+from streamer.engine.ports import (
+    ActionTaker,
+    Audience,
+    ControlsListener,
+    CorrectionListener,
+    EngineInfo,
+    Output,
+)
 from streamer.engine.ratelimit import FloodRule, RateConfig, TokenBucket
 from streamer.errors import ConfigError, KanseiError
 from streamer.logs import RateLimitedLog
+from streamer.meaning.correction_files import CorrectionFiles
 from streamer.triggers import Decision, Matcher, Trigger, line_of
 from streamer.triggers.spec import DEFAULT_ACTION_HOLD
 
@@ -152,6 +162,7 @@ class Engine:
         speak_all: bool = False,
         controls: Mapping[str, Any] | None = None,
         triggers: Sequence[Trigger] = (),
+        corrections: CorrectionFiles | None = None,
     ) -> None:
         self.analyser = analyser
         #: Mouth every accepted text, not only those marked ``speak``.
@@ -216,6 +227,11 @@ class Engine:
         self.matcher = Matcher(triggers)
         self._told = TokenBucket(RateConfig(TOLD_RATE, int(2 * TOLD_RATE)), 0.0)
         self.untold = 0  # dropped lines counted but not sent one by one (over TOLD_RATE)
+        #: the streamer's corrections (None: not taken, e.g. with --mode paper)
+        self.corrections = None if corrections is None else CorrectionDesk(
+            corrections, self.clock.now, self._tell_correction, event_time=self._event_time)
+        self._correction_log = RateLimitedLog(log, "corrections not applied to a line",
+                                              first=3)
 
     # -- information ----------------------------------------------------------------
     @property
@@ -370,6 +386,11 @@ class Engine:
                                exc_info=not isinstance(outcome, KanseiError))
             return None
         expr: Expression = outcome
+        if self.corrections is not None:
+            try:
+                expr = self.corrections.reading(event, expr)
+            except Exception:  # a reading without them beats no reading
+                self._correction_log("from %s/%s", event.source, event.client, exc_info=True)
         t = self._event_time()
         gain = 1.0 if event.intensity is None else event.intensity
         target = Target.from_expression(expr, gain)
@@ -386,7 +407,10 @@ class Engine:
                                  trigger if isinstance(trigger, str) else None)
         self._next_id += 1
         self._last_event = accepted.id
-        self._note(accepted, top_emotion(target.emotions))
+        top = top_emotion(target.emotions)
+        self._note(accepted, top)
+        if self.corrections is not None:
+            self.corrections.seen(accepted, top if reason != "calm" else None)
         self.events.publish(accepted)
         self._send(lambda output: output.send_event(accepted), "event", accepted.id)
         return accepted
@@ -497,6 +521,11 @@ class Engine:
                 {**event.meta, TRIGGER_KEY: trigger.name}))
         self.reject(event, "trigger", trigger.name)
         return None
+
+    def _tell_correction(self, event: CorrectionEvent) -> None:
+        for output in self.outputs:
+            if isinstance(output, CorrectionListener):
+                self._send_one(output, lambda o: o.send_correction(event), "correction")
 
     def _tell_trigger(self, event: TriggerEvent) -> None:
         for output in self.outputs:

@@ -9,8 +9,8 @@ from typing import Any, Final
 
 from streamer.animation.state import REST_GAZE, REST_HEAD, REST_VISEMES
 
-__all__ = ["TRIGGER_KEY", "AcceptedEvent", "ActionEvent", "ControlsEvent", "Frame", "ParamsEvent",
-           "TextEvent", "TriggerEvent"]
+__all__ = ["TRIGGER_KEY", "AcceptedEvent", "ActionEvent", "ControlsEvent", "CorrectionEvent",
+           "Frame", "ParamsEvent", "TextEvent", "TriggerEvent"]
 
 
 #: ``TextEvent.meta`` key: the trigger a line matched (fired with ``speak``, or held back by
@@ -129,3 +129,15 @@ class ParamsEvent:
     params: Mapping[str, Any]
     source: str = "api"
     client: str = ""
+
+
+@dataclass(frozen=True, slots=True)
+class CorrectionEvent:
+    """A correction was ``added`` or ``undone`` at engine time ``t`` by ``source``/``user``;
+    ``correction`` is :meth:`streamer.meaning.corrections.Correction.to_dict`."""
+
+    t: float
+    action: str
+    correction: Mapping[str, Any]
+    source: str = ""
+    user: str = ""

@@ -12,13 +12,14 @@ import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from enum import Enum
-from typing import Any, Protocol, runtime_checkable
+from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
 
 from streamer.animation.mood import MoodConfig
 from streamer.engine.frame import (
     AcceptedEvent,
     ActionEvent,
     ControlsEvent,
+    CorrectionEvent,
     Frame,
     ParamsEvent,
     TextEvent,
@@ -27,7 +28,11 @@ from streamer.engine.frame import (
 from streamer.triggers.spec import Trigger
 from streamer.vocab import AU_NAMES, EMOTIONS, GAZE_AXES, HEAD_AXES, VISEMES
 
-__all__ = ["ActionTaker", "Audience", "Control", "ControlsListener", "EngineInfo", "EventSink",
+if TYPE_CHECKING:
+    from streamer.engine.corrections import CorrectionDesk
+
+__all__ = ["ActionTaker", "Audience", "Control", "ControlsListener", "CorrectionListener",
+           "EngineInfo", "EventSink",
            "Input", "LinkBoard", "LinkState", "LinkStatus", "Output", "Reporting"]
 
 
@@ -93,6 +98,14 @@ class ControlsListener(Protocol):
     def send_controls(self, event: ControlsEvent) -> None: ...
 
     def send_trigger(self, event: TriggerEvent) -> None: ...
+
+
+@runtime_checkable
+class CorrectionListener(Protocol):
+    """An output that hears the streamer's corrections, added and undone (optional: the
+    WebSocket server tells its clients, the recorder writes them down)."""
+
+    def send_correction(self, event: CorrectionEvent) -> None: ...
 
 
 @runtime_checkable
@@ -179,3 +192,6 @@ class Control(Protocol):
         """The live controls as they apply now."""
     def control_status(self) -> dict[str, Any]:
         """The control page's ``reasons``, ``triggers`` and ``recent``."""
+    @property
+    def corrections(self) -> CorrectionDesk | None:
+        """The streamer's corrections (None: not taken, e.g. with ``--mode paper``)."""

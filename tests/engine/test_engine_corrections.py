@@ -1,0 +1,113 @@
+"""Corrections in the engine: the next line of the channel is read with them, at once."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from types import MappingProxyType
+
+import pytest
+from fixtures.doubles import ListOutput
+
+from streamer.animation import AnimationConfig
+from streamer.engine import Engine, FakeClock, TextEvent
+from streamer.engine.analysis import InlineWorker
+from streamer.engine.corrections import LOCAL, REMEMBERED
+from streamer.errors import ConfigError
+from streamer.meaning.correction_files import CorrectionFiles
+from streamer.pipeline import Pipeline
+from streamer.vocab import EMOTIONS
+
+DOOR = "don't open that door don't open that door"
+
+
+def _engine(pipeline: Pipeline, folder: Path | None) -> tuple[Engine, ListOutput]:
+    out = ListOutput()
+    engine = Engine(pipeline, clock=FakeClock(), fps=60, worker=InlineWorker(),
+                    animation=AnimationConfig(idle=False), outputs=[out],
+                    corrections=None if folder is None else CorrectionFiles(folder))
+    return engine, out
+
+
+def _chat(text: str, channel: str) -> TextEvent:
+    return TextEvent(text, source="twitch", client=f"{channel}/u",
+                     meta=MappingProxyType({"chat": channel}))
+
+
+def _top(analysis: dict[str, object]) -> str:
+    em = analysis["em"]
+    assert isinstance(em, dict)
+    return max(EMOTIONS, key=lambda e: em[e])
+
+
+def test_a_correction_by_id_changes_the_next_identical_and_similar_lines_of_its_channel(
+        pipeline: Pipeline, tmp_path: Path) -> None:
+    engine, out = _engine(pipeline, tmp_path)
+    first = engine.submit(_chat(DOOR, "twitch:#aki"))
+    assert first is not None and _top(dict(first.analysis)) != "fear"
+    assert engine.corrections is not None
+    made = engine.corrections.correct("fear", line=first.id, source="ws", user="me")
+    assert made.channel == "twitch:#aki" and made.shown == _top(dict(first.analysis))
+    assert [(e.action, e.correction["label"], e.source) for e in out.corrections] == [
+        ("added", "fear", "ws")]
+    again = engine.submit(_chat(DOOR, "twitch:#aki"))
+    assert again is not None and _top(dict(again.analysis)) == "fear" and again.moved
+    assert again.analysis["corrected"] == {"label": "fear", "weight": 1.0, "number": 1}
+    similar = engine.submit(_chat("don't open that door!!", "twitch:#aki"))
+    assert similar is not None and similar.analysis["em"]["fear"] > first.analysis["em"]["fear"]
+    other = engine.submit(_chat(DOOR, "twitch:#other"))
+    assert other is not None and "corrected" not in other.analysis
+    assert _top(dict(other.analysis)) == _top(dict(first.analysis))
+    unrelated = engine.submit(_chat("so happy to see you", "twitch:#aki"))
+    assert unrelated is not None and "corrected" not in unrelated.analysis
+    # Undone: the line reads as before.
+    engine.corrections.undo("twitch:#aki", source="ws")
+    assert out.corrections[-1].action == "undone"
+    after = engine.submit(_chat(DOOR, "twitch:#aki"))
+    assert after is not None and "corrected" not in after.analysis
+
+
+def test_the_newest_line_of_a_channel_by_text_and_errors_that_say_the_fix(
+        pipeline: Pipeline, tmp_path: Path) -> None:
+    engine, _ = _engine(pipeline, tmp_path)
+    desk = engine.corrections
+    assert desk is not None
+    with pytest.raises(ConfigError, match="no line of twitch:#aki has been read yet"):
+        desk.correct("fear", channel="twitch:#aki")
+    engine.submit(_chat("this is fine", "twitch:#aki"))
+    engine.submit(TextEvent("a local line"))
+    assert desk.correct("anger", channel="twitch:#aki").text == "this is fine"
+    assert desk.correct("calm", text="so tense", source="cli").channel == LOCAL
+    with pytest.raises(ConfigError, match="not among the last"):
+        desk.correct("fear", line=999_999)
+    with pytest.raises(ConfigError, match="unknown emotion"):
+        desk.correct("hungry", text="x")
+    assert desk.refused == 3
+    assert [c["text"] for c in desk.listed()] == ["so tense", "this is fine"]
+    assert [c["text"] for c in desk.listed("twitch:#aki")] == ["this is fine"]
+
+
+def test_corrections_are_rate_limited(pipeline: Pipeline, tmp_path: Path) -> None:
+    engine, _ = _engine(pipeline, tmp_path)
+    assert engine.corrections is not None
+    for i in range(10):
+        engine.corrections.correct("fear", text=f"line {i}")
+    with pytest.raises(ConfigError, match="too many corrections at once"):
+        engine.corrections.correct("fear", text="one more")
+    engine.clock.jump(2.5)  # type: ignore[attr-defined]
+    engine.corrections.correct("fear", text="one more")
+
+
+def test_remembered_lines_are_bounded(pipeline: Pipeline, tmp_path: Path) -> None:
+    engine, _ = _engine(pipeline, tmp_path)
+    ids = [engine.submit(TextEvent(f"happy {i}", client=str(i))) for i in range(REMEMBERED + 5)]
+    assert engine.corrections is not None and all(a is not None for a in ids)
+    with pytest.raises(ConfigError, match="not among the last"):
+        engine.corrections.correct("fear", line=ids[0].id)  # type: ignore[union-attr]
+    engine.corrections.correct("fear", line=ids[-1].id)  # type: ignore[union-attr]
+
+
+def test_without_corrections_the_engine_reads_as_before(pipeline: Pipeline) -> None:
+    engine, _ = _engine(pipeline, None)
+    assert engine.corrections is None
+    accepted = engine.submit(TextEvent(DOOR))
+    assert accepted is not None and "corrected" not in accepted.analysis
