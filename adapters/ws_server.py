@@ -101,6 +101,7 @@ from streamer.engine.fanout import Fanout, FanoutClosed
 from streamer.engine.frame import (
     AcceptedEvent,
     ControlsEvent,
+    CorrectionEvent,
     Frame,
     ParamsEvent,
     TextEvent,
@@ -719,6 +720,9 @@ class WebSocketServer:
                     raise messages.WireError("bad_control", str(exc)) from None
             elif isinstance(request, messages.EventRequest):
                 self._submit_event(request, client)
+            elif isinstance(request, messages.CorrectRequest | messages.CorrectionsRequest
+                            | messages.UndoCorrectionRequest):
+                self._correction(request, client)
             else:
                 self.control.set_params(request.changes, "ws", client)
         except KanseiError as exc:
@@ -834,6 +838,32 @@ class WebSocketServer:
             return (LinkStatus("viewer", LinkState.STOPPED, "not listening"),)
         return (LinkStatus("viewer", LinkState.CONNECTED,
                            f"{len(self._peers)} open on {self.http_url}"),)
+
+    def _correction(self, request: messages.CorrectRequest | messages.CorrectionsRequest
+                    | messages.UndoCorrectionRequest, client: str) -> None:
+        """A correction, a list of them or an undo (docs/corrections.md); the list goes to
+        the asking client only, a change to everyone (``send_correction``)."""
+        desk = self.control.corrections if self.control is not None else None
+        if desk is None:
+            raise messages.WireError("bad_correction", "corrections are a default-model "
+                                     "feature; this server reads words as the paper did "
+                                     "(--mode paper)")
+        try:
+            if isinstance(request, messages.CorrectRequest):
+                desk.correct(request.emotion, line=request.line, text=request.text,
+                             channel=request.channel, source="ws", user=client)
+            elif isinstance(request, messages.UndoCorrectionRequest):
+                desk.undo(request.channel, request.number, source="ws", user=client)
+            else:
+                peer = self._named.get(client)
+                if peer is not None:
+                    self._send_message([peer], messages.encode_corrections(
+                        desk.listed(request.channel)))
+        except ConfigError as exc:
+            raise messages.WireError("bad_correction", str(exc)) from None
+
+    def send_correction(self, event: CorrectionEvent) -> None:
+        self._send_message(list(self._peers.values()), messages.encode_correction(event))
 
     def _subscribe(self, client: str) -> None:
         peer = self._named.get(client)

@@ -223,14 +223,18 @@ async def serve(settings: ServeSettings, analyser: Analyser, *,
     settings came from), edits to its ``[synthesis]`` table apply while running."""
     from streamer.cli.stopping import install_stop_handlers
     from streamer.engine import loops
+    from streamer.meaning.correction_files import user_files
     from streamer.staged import StagedPipeline
     from streamer.userconfig import config_dir
 
     specs = _specs() if specs is None else specs
+    # The paper's mode reads words exactly as the paper did: no corrections there.
+    corrections = None if settings.mode == "paper" else user_files()
     engine = Engine(analyser, fps=settings.fps, animation=settings.animation,
                     rate=RateConfig(settings.rate, settings.burst),
                     worker=worker or ThreadWorker(), rest=True, speak_all=settings.speak,
-                    controls=settings.controls, triggers=settings.triggers)
+                    controls=settings.controls, triggers=settings.triggers,
+                    corrections=corrections)
     ctx = BuildContext(control=engine, fps=settings.fps, allow_remote=settings.allow_remote,
                        token=remote_token(settings), face=settings.face,
                        config_dir=config_dir(), stdin=stdin, core=settings.core)

@@ -37,9 +37,10 @@ from streamer.meaning.corrections import (
     CorrectionTable,
     label_of,
 )
+from streamer.userconfig import config_dir
 
 __all__ = ["FOLDER", "MAX_CHANNELS", "MAX_ENTRIES", "MAX_FILE_BYTES", "CorrectionFiles",
-           "file_name"]
+           "file_name", "user_files"]
 
 log = logging.getLogger(__name__)
 
@@ -235,3 +236,8 @@ class CorrectionFiles:
         self._loaded[channel] = _Loaded(
             table, self._stamp(path),
             next_number=max(loaded.next_number, max(numbers, default=0) + 1))
+
+
+def user_files() -> CorrectionFiles:
+    """The user's corrections: :data:`FOLDER` of the config directory."""
+    return CorrectionFiles(config_dir() / FOLDER)

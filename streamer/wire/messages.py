@@ -23,6 +23,12 @@ Server → client::
     {"type": "trigger", "name": "hug", "fired": true, "held": null, "t": 3.2,
      "source": "twitch", "user": "alice"}          (a trigger matched; held: cooldown,
                                                      user_cooldown)
+    {"type": "correction", "action": "added", "t": 4.1, "source": "ws", "user": "",
+     "correction": {"number": 3, "channel": "twitch:#aki", "text": "...", "label": "fear",
+                    "shown": "disgust", "line": 12, "source": "ws", "user": "", "at": 1.7e9}}
+        (a correction was added or undone — "action": "undone" — to everyone)
+    {"type": "corrections", "corrections": [{"number": 1, ...}, ...]}
+        (the answer to a "corrections" message, to that client only)
     {"type": "error", "error": "bad_json", "message": "..."}
 
 Every ``analysis`` says ``moved`` (whether the line moved the face), ``reason`` (why not:
@@ -41,6 +47,15 @@ Client → server::
      "hold": 2.0, "fade": 1.0, "mood_weight": 0.5}                (each optional)
     {"type": "subscribe", "topic": "status"}
         (a ``status`` message now and once a second after, for the control page)
+    {"type": "correct", "id": 12, "emotion": "surprise"}
+    {"type": "correct", "text": "don't open that door", "emotion": "fear",
+     "channel": "twitch:#aki"}
+        (the line with analysis id 12 — or this text, said in channel, default "local" —
+         showed that emotion, or "calm"; the channel's next similar lines read so at once;
+         docs/corrections.md. Refused with "bad_correction" under --mode paper)
+    {"type": "corrections", "channel": "twitch:#aki"}   (channel optional: every channel)
+    {"type": "undo_correction", "channel": "twitch:#aki", "number": 3}
+        (each optional: channel "local", number the channel's newest correction)
 
 Status (to subscribers only)::
 
@@ -64,7 +79,13 @@ from streamer import checks
 from streamer.animation.speech import MAX_SPEAK_SECONDS
 from streamer.checks import is_number
 from streamer.engine.controls import CONTROL_KEYS
-from streamer.engine.frame import AcceptedEvent, ControlsEvent, Frame, TriggerEvent
+from streamer.engine.frame import (
+    AcceptedEvent,
+    ControlsEvent,
+    CorrectionEvent,
+    Frame,
+    TriggerEvent,
+)
 from streamer.engine.ports import EngineInfo, LinkStatus
 from streamer.errors import ConfigError, ProtocolError
 from streamer.expression.paramspec import PARAM_KEYS, param_spec_json
@@ -75,13 +96,18 @@ __all__ = [
     "STATUS_TOPICS",
     "ClientMessage",
     "ControlRequest",
+    "CorrectRequest",
+    "CorrectionsRequest",
     "ParamsRequest",
     "SubscribeRequest",
     "TextRequest",
+    "UndoCorrectionRequest",
     "WireError",
     "decode_client",
     "encode_analysis",
     "encode_controls",
+    "encode_correction",
+    "encode_corrections",
     "encode_error",
     "encode_frame",
     "encode_hello",
@@ -102,6 +128,7 @@ ERROR_CODES: Final[tuple[str, ...]] = (
     "bad_params",  # params the pipeline refuses
     "bad_text",  # text the pipeline refuses (empty after cleaning, too long)
     "bad_control",  # a control change the engine refuses (unknown emotion, out of range)
+    "bad_correction",  # a correction that cannot be taken (unknown line, rate, paper mode)
 )
 #: Deepest nesting a client message may have (none needs more than 2).
 MAX_DEPTH: Final = 8
@@ -182,6 +209,16 @@ def encode_controls(event: ControlsEvent) -> str:
                     "user": event.user})
 
 
+def encode_correction(event: CorrectionEvent) -> str:
+    return to_json({"type": "correction", "action": event.action, "t": round(event.t, 6),
+                    "source": event.source, "user": event.user,
+                    "correction": dict(event.correction)})
+
+
+def encode_corrections(corrections: Sequence[Mapping[str, Any]]) -> str:
+    return to_json({"type": "corrections", "corrections": [dict(c) for c in corrections]})
+
+
 def encode_trigger(event: TriggerEvent) -> str:
     return to_json({"type": "trigger", "name": event.name, "fired": event.fired,
                     "held": event.held, "t": round(event.t, 6), "source": event.source,
@@ -259,8 +296,80 @@ class EventRequest:
     source: str = "bot"
 
 
+@dataclass(frozen=True, slots=True)
+class CorrectRequest:
+    """A correction: the line ``line`` (an analysis id) or ``text`` (in ``channel``) showed
+    ``emotion`` (checked by the engine: ``bad_correction``)."""
+
+    emotion: str
+    line: int | None = None
+    text: str | None = None
+    channel: str | None = None
+
+
+@dataclass(frozen=True, slots=True)
+class CorrectionsRequest:
+    channel: str | None = None
+
+
+@dataclass(frozen=True, slots=True)
+class UndoCorrectionRequest:
+    channel: str | None = None
+    number: int | None = None
+
+
 ClientMessage = (TextRequest | ParamsRequest | ControlRequest | SubscribeRequest
-                 | EventRequest)
+                 | EventRequest | CorrectRequest | CorrectionsRequest | UndoCorrectionRequest)
+
+#: Longest channel name and corrected text a correction message may carry.
+MAX_CHANNEL_CHARS: Final = 200
+MAX_CORRECTED_CHARS: Final = 2000
+_CORRECTION_FIELDS: Final = {
+    "correct": frozenset({"type", "id", "text", "emotion", "channel"}),
+    "corrections": frozenset({"type", "channel"}),
+    "undo_correction": frozenset({"type", "channel", "number"}),
+}
+
+
+def _optional_channel(msg: Mapping[str, Any]) -> str | None:
+    channel = msg.get("channel")
+    if channel is not None and not (isinstance(channel, str) and channel.strip()
+                                    and len(channel) <= MAX_CHANNEL_CHARS):
+        raise _fail("bad_correction", "'channel' must be a channel name such as "
+                    f"\"twitch:#name\" or \"local\" (at most {MAX_CHANNEL_CHARS} characters)")
+    return channel
+
+
+def _positive(msg: Mapping[str, Any], key: str) -> int | None:
+    value = msg.get(key)
+    if value is not None and not (isinstance(value, int) and not isinstance(value, bool)
+                                  and 0 < value < 2**53):
+        raise _fail("bad_correction", f"'{key}' must be a whole number above 0")
+    return value
+
+
+def _decode_correction(kind: str, msg: Mapping[str, Any]) -> ClientMessage:
+    extra = sorted(set(msg) - _CORRECTION_FIELDS[kind])
+    if extra:
+        raise _fail("bad_correction", f"unknown field {extra[0]!r} in a {kind} message; "
+                    f"known: {', '.join(sorted(_CORRECTION_FIELDS[kind] - {'type'}))}")
+    channel = _optional_channel(msg)
+    if kind == "corrections":
+        return CorrectionsRequest(channel)
+    if kind == "undo_correction":
+        return UndoCorrectionRequest(channel, _positive(msg, "number"))
+    emotion = msg.get("emotion")
+    if not isinstance(emotion, str) or not emotion.strip() or len(emotion) > 40:
+        raise _fail("bad_correction", "'emotion' must name an emotion or \"calm\"")
+    line, text = _positive(msg, "id"), msg.get("text")
+    if text is not None and not (isinstance(text, str) and text.strip()
+                                 and len(text) <= MAX_CORRECTED_CHARS):
+        raise _fail("bad_correction", f"'text' must be the line (1-{MAX_CORRECTED_CHARS} "
+                    "characters)")
+    if (line is None) == (text is None):
+        raise _fail("bad_correction", "a correct message names the line: 'id' (its "
+                    "analysis id) or 'text', not both")
+    return CorrectRequest(emotion, line, text, channel)
 
 
 def decode_event(msg: Mapping[str, Any]) -> EventRequest:
@@ -372,10 +481,13 @@ def decode_client(data: str | bytes) -> ClientMessage:
         return ControlRequest(changes)
     if kind == "subscribe":
         return _subscribe(msg)
+    if isinstance(kind, str) and kind in _CORRECTION_FIELDS:
+        return _decode_correction(kind, msg)
     if not isinstance(kind, str):
         raise _fail("bad_message", "a message needs a string 'type'")
     raise _fail("unknown_type", f"unknown message type {kind!r}; send 'text', 'event', "
-                "'params', 'control' or 'subscribe'")
+                "'params', 'control', 'subscribe', 'correct', 'corrections' or "
+                "'undo_correction'")
 
 
 def _subscribe(msg: Mapping[str, Any]) -> SubscribeRequest:

@@ -1,0 +1,110 @@
+"""Corrections over a real loopback WebSocket: ``correct``, ``corrections``,
+``undo_correction``, and the ``correction`` message every client hears."""
+
+from __future__ import annotations
+
+import asyncio
+import json
+from collections.abc import AsyncIterator, Callable
+from contextlib import asynccontextmanager
+from pathlib import Path
+from typing import Any
+
+from websockets.asyncio.client import ClientConnection, connect
+
+from adapters.ws_server import WebSocketServer, WsConfig
+from streamer.animation import AnimationConfig
+from streamer.engine import Engine
+from streamer.meaning.correction_files import CorrectionFiles
+from streamer.pipeline import Pipeline
+from streamer.vocab import EMOTIONS
+
+DOOR = "don't open that door don't open that door"
+
+
+@asynccontextmanager
+async def _serving(analyser: Any, folder: Path | None) -> AsyncIterator[WebSocketServer]:
+    engine = Engine(analyser, fps=60, animation=AnimationConfig(seed=1),
+                    corrections=None if folder is None else CorrectionFiles(folder))
+    server = WebSocketServer(WsConfig(host="127.0.0.1", port=0), control=engine)
+    await server.start(engine.info)
+    engine.outputs.append(server)
+    task = asyncio.create_task(engine.run())
+    try:
+        yield server
+    finally:
+        engine.stop()
+        await task
+        await server.close()
+
+
+async def _until(ws: ClientConnection, wanted: Callable[[dict[str, Any]], bool],
+                 seconds: float = 5.0) -> dict[str, Any]:
+    async with asyncio.timeout(seconds):
+        while True:
+            msg = json.loads(await ws.recv())
+            if wanted(msg):
+                return msg
+
+
+def _kind(kind: str) -> Callable[[dict[str, Any]], bool]:
+    return lambda m: m["type"] == kind
+
+
+def _top(analysis: dict[str, Any]) -> str:
+    return max(EMOTIONS, key=lambda e: analysis["em"][e])
+
+
+async def test_a_correction_from_a_client_changes_the_next_reading_and_can_be_undone(
+        pipeline: Pipeline, tmp_path: Path) -> None:
+    async with _serving(pipeline, tmp_path) as server, \
+            connect(server.ws_url) as page, connect(server.ws_url) as viewer:
+        await page.send(json.dumps({"type": "text", "text": DOOR}))
+        first = await _until(page, _kind("analysis"))
+        assert _top(first) != "fear" and "corrected" not in first
+        await page.send(json.dumps({"type": "correct", "id": first["id"], "emotion": "fear"}))
+        told = await _until(viewer, _kind("correction"))
+        assert told["action"] == "added" and told["source"] == "ws"
+        assert told["correction"]["label"] == "fear" and told["correction"]["text"] == DOOR
+        assert told["correction"]["channel"] == "local"
+        await page.send(json.dumps({"type": "text", "text": DOOR}))
+        again = await _until(page, _kind("analysis"))
+        assert _top(again) == "fear" and again["corrected"]["label"] == "fear"
+        await page.send(json.dumps({"type": "corrections"}))
+        listed = await _until(page, _kind("corrections"))
+        assert [c["label"] for c in listed["corrections"]] == ["fear"]
+        await page.send(json.dumps({"type": "undo_correction", "channel": "local"}))
+        undone = await _until(viewer, _kind("correction"))
+        assert undone["action"] == "undone" and undone["correction"]["number"] == 1
+        await page.send(json.dumps({"type": "text", "text": DOOR}))
+        after = await _until(page, _kind("analysis"))
+        assert "corrected" not in after and _top(after) == _top(first)
+    assert not CorrectionFiles(tmp_path).table("local").corrections
+
+
+async def test_a_bad_correction_is_one_clear_error_reply(pipeline: Pipeline,
+                                                         tmp_path: Path) -> None:
+    bad = [
+        ({"type": "correct", "id": 5, "text": "x", "emotion": "fear"}, "'id'"),
+        ({"type": "correct", "id": 99, "emotion": "fear"}, "not among the last"),
+        ({"type": "correct", "text": "hi", "emotion": "hungry"}, "unknown emotion"),
+        ({"type": "correct", "text": "hi", "emotion": "fear", "why": 1}, "unknown field"),
+        ({"type": "correct", "id": True, "emotion": "fear"}, "whole number"),
+        ({"type": "undo_correction", "number": 3}, "no corrections to undo"),
+        ({"type": "corrections", "channel": 7}, "'channel'"),
+    ]
+    async with _serving(pipeline, tmp_path) as server, connect(server.ws_url) as page:
+        for message, says in bad:
+            await page.send(json.dumps(message))
+            reply = await _until(page, _kind("error"))
+            assert reply["error"] == "bad_correction" and says in reply["message"], reply
+        await page.send(json.dumps({"type": "text", "text": "still reading"}))
+        assert (await _until(page, _kind("analysis")))["text"] == "still reading"
+
+
+async def test_without_corrections_as_under_paper_mode_they_are_refused(
+        pipeline: Pipeline) -> None:
+    async with _serving(pipeline, None) as server, connect(server.ws_url) as page:
+        await page.send(json.dumps({"type": "correct", "text": DOOR, "emotion": "fear"}))
+        reply = await _until(page, _kind("error"))
+    assert reply["error"] == "bad_correction" and "--mode paper" in reply["message"]
