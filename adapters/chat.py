@@ -53,7 +53,7 @@ from streamer.animation.mood import MoodConfig
 from streamer.chat import irc
 from streamer.chat.backoff import Backoff
 from streamer.chat.bridge import clear_matcher, text_event
-from streamer.chat.commands import DEFAULT_PREFIX, parse_command
+from streamer.chat.commands import DEFAULT_PREFIX, parse_command, parse_correction
 from streamer.chat.holdback import Holdback
 from streamer.chat.policy import (
     CELEBRATED,
@@ -551,6 +551,9 @@ class ChatConnection:
             return False
         control = self._control
         try:
+            if self._correction(line):
+                control.reject(event, "command")
+                return True
             changes = parse_command(line.text, settings.control_prefix,
                                     control.controls_dict().get("off", ()))
             if changes is None:
@@ -561,6 +564,29 @@ class ChatConnection:
         else:
             log.info("chat %s: %s: %s", self.target, line.user, line.text[:100])
         control.reject(event, "command")
+        return True
+
+    def _correction(self, line: ChatLine) -> bool:
+        """A ``!kansei correct``/``uncorrect`` command, taken (or refused: one log line);
+        False if the line is not one."""
+        command = parse_correction(line.text, self.settings.control_prefix)
+        if command is None:
+            return False
+        control, who = self._control, line.login or line.user
+        desk = control.corrections if control is not None else None
+        if desk is None:
+            raise ConfigError("corrections are a default-model feature; this server reads "
+                              "words as the paper did (--mode paper)")
+        channel = self.target.group
+        if command.undo:
+            gone = desk.undo(channel, source="chat", user=who)
+            log.info("chat %s: %s took back correction %d (%r)", self.target, line.user,
+                     gone.number, gone.text[:60])
+        else:
+            made = desk.correct(command.emotion, line=command.line, channel=channel,
+                                source="chat", user=who)
+            log.info("chat %s: %s: %r was %s", self.target, line.user, made.text[:60],
+                     made.label)
         return True
 
     def _hold_or_submit(self, text: TextEvent, now: float) -> None:

@@ -10,24 +10,31 @@ obeyed; anyone else's command is just a command (it does not move the face eithe
 ``!kansei off EMOTION`` / ``on``       switch an emotion off / back on
 ``!kansei hold S`` / ``fade S``        seconds a reaction holds / fades
 ``!kansei mood W``                     the chat mood's weight (0-1)
+``!kansei correct EMOTION [ID]``       the channel's last line read (or line ID)
+                                       showed EMOTION (or ``calm``): a correction
+``!kansei uncorrect``                  take back the channel's newest correction
 =====================================  ==========================================
 
 :func:`parse_command` is pure: the text and the controls as they are in, the control
-changes out (checked by the engine as every other control change).
+changes out (checked by the engine as every other control change). :func:`parse_correction`
+reads the two correction commands (docs/corrections.md).
 """
 
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 from typing import Any, Final
 
 from streamer.errors import ConfigError
 
-__all__ = ["DEFAULT_PREFIX", "USAGE", "parse_command"]
+__all__ = ["CORRECT_USAGE", "DEFAULT_PREFIX", "USAGE", "CorrectionCommand", "parse_command",
+           "parse_correction"]
 
 DEFAULT_PREFIX: Final = "!kansei"
+CORRECT_USAGE: Final = "correct EMOTION [ID] | uncorrect"
 USAGE: Final = ("pause | resume | cap EMOTION X | off EMOTION | on EMOTION | hold S | fade S "
-                "| mood W")
+                f"| mood W | {CORRECT_USAGE}")
 _NUMBER_VERBS: Final = {"hold": "hold", "fade": "fade", "mood": "mood_weight"}
 
 
@@ -58,3 +65,35 @@ def parse_command(text: str, prefix: str, off: Sequence[str]) -> Mapping[str, An
     if verb in _NUMBER_VERBS and len(args) == 1:
         return {_NUMBER_VERBS[verb]: _number(args[0], what)}
     raise ConfigError(f"{prefix}: expected {USAGE}")
+
+
+@dataclass(frozen=True, slots=True)
+class CorrectionCommand:
+    """``!kansei correct EMOTION [ID]`` (``undo`` False) or ``!kansei uncorrect``."""
+
+    emotion: str = ""
+    line: int | None = None
+    undo: bool = False
+
+
+def parse_correction(text: str, prefix: str) -> CorrectionCommand | None:
+    """The correction command ``text`` gives, or None if it is not one of ``prefix``;
+    :class:`ConfigError` for one that is, but wrong (its usage). The emotion is checked
+    where the correction is taken."""
+    words = text.split()
+    if len(words) < 2 or words[0].casefold() != prefix.casefold():
+        return None
+    verb, args = words[1].casefold(), words[2:]
+    if verb == "uncorrect" and not args:
+        return CorrectionCommand(undo=True)
+    if verb == "correct" and len(args) in (1, 2):
+        line = None
+        if len(args) == 2:
+            if not (args[1].isascii() and args[1].isdigit() and 0 < len(args[1]) <= 15):
+                raise ConfigError(f"{prefix} correct: {args[1][:20]!r} is not a line id "
+                                  "(the number the control page shows)")
+            line = int(args[1])
+        return CorrectionCommand(args[0][:40], line)
+    if verb in ("correct", "uncorrect"):
+        raise ConfigError(f"{prefix}: expected {CORRECT_USAGE}")
+    return None
