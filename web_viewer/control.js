@@ -12,6 +12,8 @@
   const BACKOFF_MAX_MS = 8000;
   const DRAW_EVERY_MS = 200; // the "now" bars: five times a second is plenty for people
   const MAX_LOCAL_LINES = 30;
+  const MAX_CORRECTIONS_SHOWN = 50;
+  const SHORT_TEXT = 40; // characters of a line named in a button's label
   const DEFAULT_EMOTIONS = ["happiness", "surprise", "fear", "anger", "disgust", "sadness"];
   // Plain words for why a line did not move the face (the analysis message's "reason").
   const REASONS = {
@@ -58,6 +60,10 @@
     badMessages: 0,
     lastDraw: 0,
     sent: [],
+    live: true,
+    corrections: [], // the server's list (a "corrections" message), oldest first
+    correctionsSeen: 0,
+    heldRecent: null, // lines waiting to be shown while a correction control has focus
   };
 
   const $ = (id) => document.getElementById(id);
@@ -160,6 +166,8 @@
       input.disabled = replay;
     }
     if (replay) say("This is a replay of a recording: nothing here changes it.");
+    state.live = !replay;
+    if (!replay) ask({ type: "corrections" });
   }
 
   function onControls(msg) {
@@ -228,17 +236,76 @@
     return { kind: "moved", words };
   }
 
+  const short = (words) => (words.length > SHORT_TEXT ? `${words.slice(0, SHORT_TEXT - 1)}…` : words);
+
+  // "Wrong? it was…": a line the engine read (id > 0) can be corrected to what it showed.
+  function fixControls(line) {
+    const id = num(line.id, 0);
+    if (!(id > 0) || !state.live) return null;
+    const said = short(text(line.text));
+    const pick = el("select", { class: "fix-emotion", "data-id": String(id),
+      "aria-label": `what “${said}” really showed` });
+    pick.append(el("option", { value: "", text: "wrong? it was…" }));
+    for (const name of state.emotions.concat(["calm"])) pick.append(el("option", { value: name, text: name }));
+    const button = el("button", { type: "button", class: "fix-send", "data-id": String(id),
+      "aria-label": `Correct “${said}”`, text: "Correct" });
+    button.addEventListener("click", () => {
+      if (!pick.value) { say("Pick what the line really showed first."); pick.focus(); return; }
+      if (send({ type: "correct", id, emotion: pick.value })) say(`Corrected: “${said}” was ${pick.value}.`);
+    });
+    return el("div", { class: "fix" }, pick, button);
+  }
+
   function showRecent(lines) {
+    // A status a second would rebuild the list under a correction being chosen: wait.
+    const focused = document.activeElement;
+    if (focused && focused.closest && focused.closest("#recent .fix")) { state.heldRecent = lines; return; }
+    state.heldRecent = null;
     const items = lines.filter(isObject).slice(-MAX_LOCAL_LINES).reverse().map((line) => {
       const w = what(line);
       const who = [text(line.source), text(line.user)].filter(Boolean).join(" · ");
-      return el("li", { class: `line ${w.kind}` },
+      const item = el("li", { class: `line ${w.kind}` },
         el("span", { class: "said", text: text(line.text) }),
         el("span", { class: "who", text: who }),
         el("span", { class: "did", text: w.words }));
+      const fix = fixControls(line);
+      if (fix) item.append(fix);
+      return item;
     });
     $("recent").replaceChildren(...items);
     $("no-lines").hidden = items.length > 0;
+  }
+
+  function showCorrections(list) {
+    state.corrections = (Array.isArray(list) ? list : []).filter(isObject);
+    const items = state.corrections.slice(-MAX_CORRECTIONS_SHOWN).reverse().map((c) => {
+      const said = text(c.text);
+      const label = text(c.label) === "neutral" ? "calm" : text(c.label);
+      const undo = el("button", { type: "button", class: "undo",
+        "aria-label": `Undo “${short(said)}” was ${label}`, text: "Undo" });
+      undo.disabled = !state.live;
+      undo.addEventListener("click", () => {
+        send({ type: "undo_correction", channel: text(c.channel), number: num(c.number, 0) });
+      });
+      const shown = text(c.shown) ? ` (shown: ${text(c.shown) === "neutral" ? "calm" : text(c.shown)})` : "";
+      return el("li", { class: "correction" },
+        el("span", { class: "said", text: said }),
+        undo,
+        el("span", { class: "was", text: `was ${label}${shown} · ${text(c.channel)}` }));
+    });
+    $("corrections").replaceChildren(...items);
+    $("no-corrections").hidden = items.length > 0;
+  }
+
+  function onCorrection(msg) {
+    state.correctionsSeen++;
+    const c = isObject(msg.correction) ? msg.correction : {};
+    const label = text(c.label) === "neutral" ? "calm" : text(c.label);
+    const who = text(msg.user) && msg.source !== "ws" ? ` by ${text(msg.user)}` : "";
+    say(msg.action === "undone"
+      ? `Took back: “${short(text(c.text))}” was ${label}.`
+      : `Corrected${who}: “${short(text(c.text))}” was ${label}; similar lines read so now.`);
+    ask({ type: "corrections" }); // the list as the server keeps it
   }
 
   function onStatus(msg) {
@@ -281,6 +348,7 @@
 
   const HANDLERS = {
     hello: onHello, frame: onFrame, status: onStatus, controls: onControls, analysis: onAnalysis,
+    correction: onCorrection, corrections: (msg) => showCorrections(msg.corrections),
     error: (msg) => say(`The engine refused that: ${text(msg.message)}`),
   };
 
@@ -304,6 +372,12 @@
     state.sent.push(obj);
     if (state.sent.length > 20) state.sent.shift();
     return true;
+  }
+
+  // What the page asks for itself (not the user's changes: those are in state.sent).
+  function ask(obj) {
+    const socket = state.socket;
+    if (socket && socket.readyState === WebSocket.OPEN) socket.send(JSON.stringify(obj));
   }
 
   function sendControl(fields) { return send(Object.assign({ type: "control" }, fields)); }
@@ -357,9 +431,15 @@
     setTimeout(connect, delay);
   }
 
+  // Leaving a line's correction control shows the lines that came meanwhile.
+  $("recent").addEventListener("focusout", () => {
+    setTimeout(() => { if (state.heldRecent) showRecent(state.heldRecent); }, 0);
+  });
+
   buildLimits();
   showReasons({});
   showRecent([]);
+  showCorrections([]);
   showTriggers([]);
   connect();
   window.kanseiControl = { state, handleMessage };
