@@ -25,6 +25,7 @@ from streamer import checks
 from streamer.engine.frame import (
     AcceptedEvent,
     ControlsEvent,
+    CorrectionEvent,
     Frame,
     ParamsEvent,
     TriggerEvent,
@@ -127,6 +128,9 @@ class Recorder:
 
     def send_trigger(self, event: TriggerEvent) -> None:
         self._write(recording.encode_trigger(event))
+
+    def send_correction(self, event: CorrectionEvent) -> None:
+        self._write(recording.encode_correction(event))
 
     async def close(self) -> None:
         if self._fsync is not None:

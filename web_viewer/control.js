@@ -305,7 +305,7 @@
     say(msg.action === "undone"
       ? `Took back: “${short(text(c.text))}” was ${label}.`
       : `Corrected${who}: “${short(text(c.text))}” was ${label}; similar lines read so now.`);
-    ask({ type: "corrections" }); // the list as the server keeps it
+    if (state.live) ask({ type: "corrections" }); // the list as the server keeps it
   }
 
   function onStatus(msg) {

@@ -14,13 +14,20 @@ from collections.abc import Callable, Iterator, Mapping, Sequence
 from typing import Any, Final, Protocol
 
 from streamer.engine.clock import Clock
-from streamer.engine.frame import AcceptedEvent, ControlsEvent, Frame, ParamsEvent, TriggerEvent
-from streamer.engine.ports import ControlsListener, Output
+from streamer.engine.frame import (
+    AcceptedEvent,
+    ControlsEvent,
+    CorrectionEvent,
+    Frame,
+    ParamsEvent,
+    TriggerEvent,
+)
+from streamer.engine.ports import ControlsListener, CorrectionListener, Output
 from streamer.errors import ConfigError
 
 __all__ = ["Player", "Source"]
 
-Item = AcceptedEvent | ParamsEvent | Frame | ControlsEvent | TriggerEvent
+Item = AcceptedEvent | ParamsEvent | Frame | ControlsEvent | TriggerEvent | CorrectionEvent
 
 
 class Source(Protocol):
@@ -35,6 +42,12 @@ def _controls(output: Output, item: ControlsEvent) -> None:
         output.send_controls(dataclasses.replace(item, source="replay"))
 
 
+def _correction(output: Output, item: CorrectionEvent) -> None:
+    # Told as recorded; a replay does not change the files corrections are kept in.
+    if isinstance(output, CorrectionListener):
+        output.send_correction(item)
+
+
 def _trigger(output: Output, item: TriggerEvent) -> None:
     if isinstance(output, ControlsListener):
         output.send_trigger(item)
@@ -47,6 +60,7 @@ _SEND: Final[Mapping[type, Callable[[Output, Any], None]]] = {
     Frame: lambda output, item: output.send_frame(item),
     ControlsEvent: _controls,
     TriggerEvent: _trigger,
+    CorrectionEvent: _correction,
 }
 
 

@@ -15,12 +15,15 @@ One JSON object per line (schema: ``recording.schema.json`` beside this module):
      "fade":1.2,"mood_weight":1.0},"source":"chat","user":"somemod"}
     {"type":"trigger","t":6.1,"name":"hug","fired":true,"held":null,"source":"twitch",
      "user":"alice"}
+    {"type":"correction","t":7.3,"action":"added","correction":{"number":1,
+     "channel":"twitch:#aki","text":"...","label":"fear",...},"source":"chat","user":"mod"}
     {"type":"end","frames":1800,"skipped":0}
 
 Version 3 adds the ``controls`` and ``trigger`` lines, and an event's ``moved``, ``reason``
 and ``trigger`` (why a line did not move the face, the trigger it fired); a line dropped
 before analysis (the chat policy, the flood rule) is an event with ``id`` 0 and an empty
-``analysis``.
+``analysis``. Version 4 adds the ``correction`` lines (a correction added or undone:
+docs/corrections.md); an event a correction moved names it in its analysis's ``corrected``.
 
 ``au``, ``emotions``, ``head``, ``gaze`` and ``visemes`` of a frame are arrays in the order the
 header names (a third of the size of keyed objects). Version 1 files (no motion channels, no
@@ -49,6 +52,7 @@ from streamer.engine.controls import REASONS
 from streamer.engine.frame import (
     AcceptedEvent,
     ControlsEvent,
+    CorrectionEvent,
     Frame,
     ParamsEvent,
     TextEvent,
@@ -79,9 +83,9 @@ __all__ = [
 ]
 
 FORMAT: Final = "kansei-recording"
-VERSION: Final = 3
+VERSION: Final = 4
 #: Versions :func:`read_recording` understands.
-READABLE_VERSIONS: Final = (1, 2, 3)
+READABLE_VERSIONS: Final = (1, 2, 3, 4)
 SCHEMA_PATH: Final = Path(__file__).with_name("recording.schema.json")
 _DIGITS: Final = 6
 
@@ -107,6 +111,12 @@ def encode_event(event: AcceptedEvent) -> str:
 def encode_controls(event: ControlsEvent) -> str:
     return to_json({"type": "controls", "t": round(event.t, _DIGITS),
                     "controls": dict(event.controls), "source": event.source,
+                    "user": event.user})
+
+
+def encode_correction(event: CorrectionEvent) -> str:
+    return to_json({"type": "correction", "t": round(event.t, _DIGITS), "action": event.action,
+                    "correction": dict(event.correction), "source": event.source,
                     "user": event.user})
 
 
@@ -149,7 +159,7 @@ _MAX_NAMES: Final = 256
 _UNIT: Final = (0.0, 1.0)
 _DEGREES: Final = (-180.0, 180.0)
 
-Item = AcceptedEvent | ParamsEvent | Frame | ControlsEvent | TriggerEvent
+Item = AcceptedEvent | ParamsEvent | Frame | ControlsEvent | TriggerEvent | CorrectionEvent
 
 
 @dataclass(frozen=True)
@@ -168,14 +178,16 @@ class Recording:
     torn: bool = False  # the last line was cut off (writer killed) and dropped
     complete: bool = False  # an "end" line was found
     lines: tuple[Mapping[str, Any], ...] = field(default=(), repr=False)
+    corrections: tuple[CorrectionEvent, ...] = ()
 
     def items(self) -> Iterator[Item]:
         """Params changes, events and frames in time order (params, then events, then
         frames of the same instant, as recorded)."""
         order: Mapping[type, int] = {ParamsEvent: 0, ControlsEvent: 0, TriggerEvent: 1,
-                                     AcceptedEvent: 1, Frame: 2}
+                                     CorrectionEvent: 1, AcceptedEvent: 1, Frame: 2}
         everything: list[Item] = [*self.params, *self.controls, *self.triggers,
-                                  *self.dropped, *self.events, *self.frames]
+                                  *self.corrections, *self.dropped, *self.events,
+                                  *self.frames]
         everything.sort(key=lambda item: (item.t, order[type(item)]))
         return iter(everything)
 
@@ -285,7 +297,8 @@ class _Lines:
         self._visemes = _values(info.visemes, _UNIT)
         self.table: Mapping[str, Callable[[Mapping[str, Any]], Item | None]] = {
             "frame": self._frame, "event": self._event, "params": self._params,
-            "controls": self._controls, "trigger": self._trigger, "end": lambda obj: None,
+            "controls": self._controls, "trigger": self._trigger,
+            "correction": self._correction, "end": lambda obj: None,
         }
 
     def _frame(self, obj: Mapping[str, Any]) -> Frame:
@@ -317,6 +330,13 @@ class _Lines:
         return ControlsEvent(_get(obj, "t", _time),
                              MappingProxyType(dict(_get(obj, "controls", _object))),
                              _get(obj, "source", _label, "api"), _get(obj, "user", _label, ""))
+
+    def _correction(self, obj: Mapping[str, Any]) -> CorrectionEvent:
+        return CorrectionEvent(
+            _get(obj, "t", _time),
+            _get(obj, "action", lambda v, w: checks.choice(v, w, ("added", "undone"))),
+            MappingProxyType(dict(_get(obj, "correction", _object))),
+            _get(obj, "source", _label, ""), _get(obj, "user", _label, ""))
 
     def _trigger(self, obj: Mapping[str, Any]) -> TriggerEvent:
         return TriggerEvent(_get(obj, "t", _time), _get(obj, "name", _label),
@@ -457,6 +477,7 @@ def read_recording(path: Path) -> Recording:
     changes: list[ParamsEvent] = []
     controls: list[ControlsEvent] = []
     triggers: list[TriggerEvent] = []
+    corrections: list[CorrectionEvent] = []
     parsed: list[Mapping[str, Any]] = []
     with RecordingReader(path) as reader:
         parsed.append(reader.header)
@@ -472,6 +493,8 @@ def read_recording(path: Path) -> Recording:
                 controls.append(item)
             elif isinstance(item, TriggerEvent):
                 triggers.append(item)
+            elif isinstance(item, CorrectionEvent):
+                corrections.append(item)
         return Recording(reader.header, reader.info, tuple(events), tuple(frames),
                          tuple(changes), tuple(dropped), tuple(controls), tuple(triggers),
-                         reader.torn, reader.complete, tuple(parsed))
+                         reader.torn, reader.complete, tuple(parsed), tuple(corrections))

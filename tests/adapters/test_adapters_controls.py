@@ -175,7 +175,7 @@ async def test_controls_and_triggers_are_recorded_and_replayed(tmp_path: Path) -
     for line in path.read_text().splitlines():
         jsonschema.validate(json.loads(line), schema)
     rec = read_recording(path)
-    assert rec.header["version"] == 3 and rec.info.controls["caps"]["anger"] == 1.0
+    assert rec.header["version"] == 4 and rec.info.controls["caps"]["anger"] == 1.0
     assert [(c.controls["caps"]["anger"], c.source, c.user) for c in rec.controls] == [
         (0.3, "chat", "somemod")]
     assert [(t.name, t.fired, t.held, t.user) for t in rec.triggers] == [

@@ -10,14 +10,21 @@ from contextlib import asynccontextmanager
 from pathlib import Path
 from typing import Any
 
+import jsonschema
+from fixtures.doubles import ListOutput
+from test_adapters_controls import _Instant
 from websockets.asyncio.client import ClientConnection, connect
 
+from adapters.recorder import Recorder
 from adapters.ws_server import WebSocketServer, WsConfig
 from streamer.animation import AnimationConfig
-from streamer.engine import Engine
+from streamer.engine import Engine, FakeClock, TextEvent
+from streamer.engine.analysis import InlineWorker
+from streamer.engine.replay import Player
 from streamer.meaning.correction_files import CorrectionFiles
 from streamer.pipeline import Pipeline
 from streamer.vocab import EMOTIONS
+from streamer.wire.recording import SCHEMA_PATH, RecordingReader, read_recording
 
 DOOR = "don't open that door don't open that door"
 
@@ -108,3 +115,29 @@ async def test_without_corrections_as_under_paper_mode_they_are_refused(
         await page.send(json.dumps({"type": "correct", "text": DOOR, "emotion": "fear"}))
         reply = await _until(page, _kind("error"))
     assert reply["error"] == "bad_correction" and "--mode paper" in reply["message"]
+
+
+async def test_corrections_are_recorded_and_a_replay_tells_them(pipeline: Pipeline,
+                                                                tmp_path: Path) -> None:
+    path = tmp_path / "session.jsonl"
+    recorder = Recorder(path)
+    engine = Engine(pipeline, clock=FakeClock(), worker=InlineWorker(), outputs=[recorder],
+                    corrections=CorrectionFiles(tmp_path / "corrections"))
+    await recorder.start(engine.info)
+    first = engine.submit(TextEvent(DOOR))
+    assert first is not None and engine.corrections is not None
+    engine.corrections.correct("fear", line=first.id, source="ws", user="page")
+    engine.submit(TextEvent(DOOR))
+    engine.corrections.undo(source="cli")
+    await recorder.close()
+    schema = json.loads(SCHEMA_PATH.read_text())
+    for line in path.read_text().splitlines():
+        jsonschema.validate(json.loads(line), schema)
+    rec = read_recording(path)
+    assert [(c.action, c.correction["label"], c.source) for c in rec.corrections] == [
+        ("added", "fear", "ws"), ("undone", "fear", "cli")]
+    assert rec.events[1].analysis["corrected"]["label"] == "fear"
+    out = ListOutput()
+    with RecordingReader(path) as reader:
+        await Player(reader, [out], _Instant()).run()
+    assert [c.action for c in out.corrections] == ["added", "undone"]
