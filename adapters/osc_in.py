@@ -1,7 +1,8 @@
 """OSC over UDP in: ``/kansei/text s [f]`` and ``/kansei/speak s [f]`` messages (or bundles of
 them) become text events (``speak`` ones are mouthed, the float their duration);
 ``/kansei/params s x ...`` changes the synthesis, ``/kansei/pause``, ``/kansei/resume`` and
-``/kansei/control s x ...`` the live controls (:func:`streamer.wire.osc.decode_controls`).
+``/kansei/control s x ...`` the live controls (:func:`streamer.wire.osc.decode_controls`),
+``/kansei/correct s [i]`` corrects a line (:func:`streamer.wire.osc.decode_corrections`).
 
 Parsing: :func:`streamer.wire.osc.parse_packet` (bounded: sizes checked, nesting and message
 count capped). A datagram that does not parse, or carries another address, is counted and
@@ -146,6 +147,7 @@ class OscInput:
             texts = osc.decode_texts(messages)
             changes = osc.decode_params(messages)
             controls = osc.decode_controls(messages)
+            corrections = osc.decode_corrections(messages)
         except KanseiError as exc:
             self.rejected += 1
             self._rejections("from %s: %s", host, exc)
@@ -166,6 +168,16 @@ class OscInput:
             except KanseiError as exc:
                 self.rejected += 1
                 self._rejections("controls from %s refused: %s", host, exc)
+        for emotion, line in corrections:
+            try:
+                desk = self.control.corrections if self.control is not None else None
+                if desk is None:
+                    raise ConfigError("this OSC input takes no corrections (none are kept "
+                                      "with --mode paper)")
+                desk.correct(emotion, line=line, source="osc", user=host)
+            except KanseiError as exc:
+                self.rejected += 1
+                self._rejections("correction from %s refused: %s", host, exc)
         for item in texts:
             try:
                 self._sink(TextEvent(item.text, item.intensity, "osc", host,
@@ -189,7 +201,7 @@ def _build(values: Mapping[str, Any], ctx: BuildContext) -> OscInput:
 
 def _describe(src: OscInput) -> str:
     line = (f"osc in: udp://{src.host}:{src.port} /kansei/text, /kansei/speak, /kansei/params, "
-            "/kansei/pause, /kansei/resume, /kansei/control")
+            "/kansei/pause, /kansei/resume, /kansei/control, /kansei/correct")
     if src.token is not None and not is_loopback_host(src.host):
         line += f" (remote hosts: send {osc.AUTH_ADDRESS} TOKEN first)"
     return line
@@ -204,8 +216,9 @@ SPEC: Final = AdapterSpec(
                "optional gain 0-2), /kansei/speak s [f] (a line to mouth, an optional "
                "duration in seconds), /kansei/params s x ... (settings, as from the viewer), "
                "/kansei/pause, /kansei/resume, /kansei/control s x ... (the live controls: "
-               "paused, caps.EMOTION, off, hold, fade, mood_weight) and, from remote hosts, "
-               "/kansei/auth s (the token)", None,
+               "paused, caps.EMOTION, off, hold, fade, mood_weight), /kansei/correct s [i] "
+               "(a line showed that emotion: the newest local line, or the one with that "
+               "id) and, from remote hosts, /kansei/auth s (the token)", None,
                flag="--osc-in", metavar="HOST:PORT"),
         Option("rate", lambda v, w: checks.number(v, w, low=1.0, high=100_000.0),
                "datagrams a second one host may send (bursts of twice as many; the rest is "

@@ -47,6 +47,7 @@ __all__ = [
     "AUTH_ADDRESS",
     "AU_PREFIX",
     "CONTROL_ADDRESS",
+    "CORRECT_ADDRESS",
     "EMOTION_PREFIX",
     "GAZE_PREFIX",
     "HEAD_PREFIX",
@@ -62,6 +63,7 @@ __all__ = [
     "OscText",
     "auth_token",
     "decode_controls",
+    "decode_corrections",
     "decode_params",
     "decode_text_packet",
     "decode_texts",
@@ -83,6 +85,7 @@ AUTH_ADDRESS: Final = "/kansei/auth"
 PAUSE_ADDRESS: Final = "/kansei/pause"
 RESUME_ADDRESS: Final = "/kansei/resume"
 CONTROL_ADDRESS: Final = "/kansei/control"
+CORRECT_ADDRESS: Final = "/kansei/correct"
 MAX_BUNDLE_BYTES: Final = 1500
 #: Bundles inside bundles, at most (the outermost is 1).
 MAX_BUNDLE_DEPTH: Final = 8
@@ -249,7 +252,7 @@ _DECODERS: Final[Mapping[str, Callable[[Sequence[Any]], OscText]]] = {
 
 #: Addresses that are not texts but are understood (read by :func:`auth_token`).
 _CONTROL: Final = frozenset({AUTH_ADDRESS, PARAMS_ADDRESS, PAUSE_ADDRESS, RESUME_ADDRESS,
-                             CONTROL_ADDRESS})
+                             CONTROL_ADDRESS, CORRECT_ADDRESS})
 
 
 def decode_texts(messages: Iterable[osc_message.OscMessage]) -> list[OscText]:
@@ -314,6 +317,25 @@ def decode_controls(messages: Iterable[osc_message.OscMessage]) -> list[dict[str
                 else:
                     change[name] = checked
             out.append(change)
+    return out
+
+
+def decode_corrections(messages: Iterable[osc_message.OscMessage]
+                       ) -> list[tuple[str, int | None]]:
+    """Each ``/kansei/correct s [i]``: the emotion (or ``calm``) a line really showed, and
+    the line's analysis id (none: the newest line read from OSC and the other local
+    inputs). The engine checks the emotion and the id."""
+    out: list[tuple[str, int | None]] = []
+    for msg in messages:
+        if msg.address != CORRECT_ADDRESS:
+            continue
+        params = list(msg.params)
+        if not (1 <= len(params) <= 2 and isinstance(params[0], str) and (
+                len(params) == 1 or (isinstance(params[1], int)
+                                     and not isinstance(params[1], bool) and params[1] > 0))):
+            raise ProtocolError(f"{CORRECT_ADDRESS} takes an emotion (a string) and "
+                                "optionally the line's id (an int above 0)")
+        out.append((params[0], params[1] if len(params) == 2 else None))
     return out
 
 

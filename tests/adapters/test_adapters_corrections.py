@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import asyncio
 import json
+import socket
 from collections.abc import AsyncIterator, Callable
 from contextlib import asynccontextmanager
 from pathlib import Path
@@ -12,9 +13,10 @@ from typing import Any
 
 import jsonschema
 from fixtures.doubles import ListOutput
-from test_adapters_controls import _Instant
+from test_adapters_controls import _Instant, _osc
 from websockets.asyncio.client import ClientConnection, connect
 
+from adapters.osc_in import OscInput
 from adapters.recorder import Recorder
 from adapters.ws_server import WebSocketServer, WsConfig
 from streamer.animation import AnimationConfig
@@ -141,3 +143,37 @@ async def test_corrections_are_recorded_and_a_replay_tells_them(pipeline: Pipeli
     with RecordingReader(path) as reader:
         await Player(reader, [out], _Instant()).run()
     assert [c.action for c in out.corrections] == ["added", "undone"]
+
+
+async def test_osc_corrects_the_newest_local_line_or_a_line_by_id(pipeline: Pipeline,
+                                                                 tmp_path: Path) -> None:
+    engine = Engine(pipeline, fps=60, outputs=[out := ListOutput()],
+                    corrections=CorrectionFiles(tmp_path))
+    osc = OscInput("127.0.0.1", 0, control=engine)
+    await osc.start(engine.submit)
+    try:
+        with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sock:
+            sock.sendto(_osc("/kansei/text", DOOR), ("127.0.0.1", osc.port))
+            await _settle(lambda: len(out.events) >= 1)
+            sock.sendto(_osc("/kansei/text", "so tense right now"), ("127.0.0.1", osc.port))
+            await _settle(lambda: len(out.events) >= 2)
+            for dgram in (_osc("/kansei/correct", "calm"),
+                          _osc("/kansei/correct", "fear", out.events[0].id),
+                          _osc("/kansei/correct", "fear", 0),
+                          _osc("/kansei/correct", "hungry")):
+                sock.sendto(dgram, ("127.0.0.1", osc.port))
+            await _settle(lambda: osc.rejected >= 2)
+    finally:
+        await osc.close()
+    assert engine.corrections is not None
+    assert [(c["text"], c["label"], c["source"]) for c in engine.corrections.listed()] == [
+        ("so tense right now", "neutral", "osc"), (DOOR, "fear", "osc")]
+    assert osc.rejected == 2, "the id 0 and the unknown emotion were refused, and counted"
+
+
+async def _settle(check: Callable[[], bool]) -> None:
+    for _ in range(500):
+        if check():
+            return
+        await asyncio.sleep(0.01)
+    raise AssertionError("timed out")
