@@ -841,8 +841,8 @@ class WebSocketServer:
 
     def _correction(self, request: messages.CorrectRequest | messages.CorrectionsRequest
                     | messages.UndoCorrectionRequest, client: str) -> None:
-        """A correction, a list of them or an undo (docs/corrections.md); the list goes to
-        the asking client only, a change to everyone (``send_correction``)."""
+        """A correction, a list of them or an undo (docs/streaming/corrections.md); the list
+        goes to the asking client only, a change to everyone (``send_correction``)."""
         desk = self.control.corrections if self.control is not None else None
         if desk is None:
             raise messages.WireError("bad_correction", "corrections are a default-model "

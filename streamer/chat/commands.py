@@ -17,7 +17,7 @@ obeyed; anyone else's command is just a command (it does not move the face eithe
 
 :func:`parse_command` is pure: the text and the controls as they are in, the control
 changes out (checked by the engine as every other control change). :func:`parse_correction`
-reads the two correction commands (docs/corrections.md).
+reads the two correction commands (docs/streaming/corrections.md).
 """
 
 from __future__ import annotations

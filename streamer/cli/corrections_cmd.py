@@ -1,5 +1,6 @@
 """``kansei corrections list|undo|export``: the streamer's corrections, kept per channel in
-the config directory (:mod:`streamer.meaning.correction_files`; docs/corrections.md).
+the config directory (:mod:`streamer.meaning.correction_files`;
+docs/streaming/corrections.md).
 
 ::
 

@@ -208,7 +208,7 @@ class CorrectionFiles:
             if len(items) > self.max_entries:
                 raise ValueError(f"over {self.max_entries} corrections")
         except (OSError, ValueError, RecursionError) as exc:
-            log.warning("kansei: the corrections file %s cannot be read (%s); %s starts with "
+            log.warning("the corrections file %s cannot be read (%s); %s starts with "
                         "none, and the file is moved aside at its next correction",
                         path, str(exc)[:200], channel)
             return _Loaded(CorrectionTable(), stamp, bad=True)

@@ -52,7 +52,7 @@ Client → server::
      "channel": "twitch:#aki"}
         (the line with analysis id 12 — or this text, said in channel, default "local" —
          showed that emotion, or "calm"; the channel's next similar lines read so at once;
-         docs/corrections.md. Refused with "bad_correction" under --mode paper)
+         docs/streaming/corrections.md. Refused with "bad_correction" under --mode paper)
     {"type": "corrections", "channel": "twitch:#aki"}   (channel optional: every channel)
     {"type": "undo_correction", "channel": "twitch:#aki", "number": 3}
         (each optional: channel "local", number the channel's newest correction)

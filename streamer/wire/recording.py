@@ -23,7 +23,8 @@ Version 3 adds the ``controls`` and ``trigger`` lines, and an event's ``moved``,
 and ``trigger`` (why a line did not move the face, the trigger it fired); a line dropped
 before analysis (the chat policy, the flood rule) is an event with ``id`` 0 and an empty
 ``analysis``. Version 4 adds the ``correction`` lines (a correction added or undone:
-docs/corrections.md); an event a correction moved names it in its analysis's ``corrected``.
+docs/streaming/corrections.md); an event a correction moved names it in its analysis's
+``corrected``.
 
 ``au``, ``emotions``, ``head``, ``gaze`` and ``visemes`` of a frame are arrays in the order the
 header names (a third of the size of keyed objects). Version 1 files (no motion channels, no
