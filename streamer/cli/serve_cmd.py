@@ -19,7 +19,7 @@ import sys
 import threading
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any, Final, TextIO, cast
+from typing import TYPE_CHECKING, Any, Final, TextIO, cast
 
 from streamer.animation.pronunciation import default_lexicon
 from streamer.cli.commands import HelpFormatter, summary
@@ -30,10 +30,14 @@ from streamer.engine.ratelimit import RateConfig
 from streamer.engine.registry import AdapterSpec, BuildContext
 from streamer.engine.settings import INPUTS, TEXT, TOP, ServeSettings, load_settings
 
+if TYPE_CHECKING:
+    from streamer.meaning.correction_files import CorrectionFiles
+
 __all__ = [
     "LOADING",
     "NEXT_STEPS",
     "analysis",
+    "corrections_for",
     "register",
     "remote_token",
     "run",
@@ -197,6 +201,15 @@ def remote_token(settings: ServeSettings) -> str | None:
     return check_token(token, str(path))
 
 
+def corrections_for(mode: str) -> CorrectionFiles | None:
+    """Where ``kansei serve`` keeps the streamer's corrections: the config directory's
+    (docs/streaming/corrections.md); none with ``--mode paper``, which reads words exactly
+    as the paper did."""
+    from streamer.meaning.correction_files import user_files
+
+    return None if mode == "paper" else user_files()
+
+
 def build_adapters(settings: ServeSettings, specs: Sequence[AdapterSpec],
                    ctx: BuildContext) -> list[tuple[AdapterSpec, Input | Output]]:
     """Every adapter that is on, built, in registry order."""
@@ -223,13 +236,11 @@ async def serve(settings: ServeSettings, analyser: Analyser, *,
     settings came from), edits to its ``[synthesis]`` table apply while running."""
     from streamer.cli.stopping import install_stop_handlers
     from streamer.engine import loops
-    from streamer.meaning.correction_files import user_files
     from streamer.staged import StagedPipeline
     from streamer.userconfig import config_dir
 
     specs = _specs() if specs is None else specs
-    # The paper's mode reads words exactly as the paper did: no corrections there.
-    corrections = None if settings.mode == "paper" else user_files()
+    corrections = corrections_for(settings.mode)
     engine = Engine(analyser, fps=settings.fps, animation=settings.animation,
                     rate=RateConfig(settings.rate, settings.burst),
                     worker=worker or ThreadWorker(), rest=True, speak_all=settings.speak,

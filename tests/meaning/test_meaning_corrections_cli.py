@@ -65,3 +65,13 @@ def test_export_of_nothing_says_so(tmp_path: Path, monkeypatch: pytest.MonkeyPat
     assert "no corrections to export; see kansei corrections list" in capsys.readouterr().err
     assert main(["corrections", "list"]) == 0
     assert "no corrections kept" in capsys.readouterr().out
+
+
+def test_serve_keeps_corrections_in_the_config_folder_and_none_in_paper_mode(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    from streamer.cli.serve_cmd import corrections_for
+
+    monkeypatch.setenv("KANSEI_CONFIG_DIR", str(tmp_path))
+    files = corrections_for("default")
+    assert files is not None and files.folder == tmp_path / "corrections"
+    assert corrections_for("paper") is None
