@@ -25,7 +25,7 @@ import math
 import os
 import re
 from collections import OrderedDict
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Final
 
@@ -50,8 +50,9 @@ FOLDER: Final = "corrections"
 MAX_ENTRIES: Final = 500
 #: Largest file read (500 corrections of 500 characters fit with room to spare).
 MAX_FILE_BYTES: Final = 1_000_000
-#: Channels whose tables are kept in memory at once (the least recently used goes).
-MAX_CHANNELS: Final = 64
+#: Channels whose tables are kept in memory at once (the least recently used goes; a full
+#: table's index is about a megabyte).
+MAX_CHANNELS: Final = 16
 #: Longest channel name taken.
 MAX_CHANNEL: Final = 200
 _UNSAFE: Final = re.compile(r"[^a-z0-9._-]+")
@@ -103,6 +104,8 @@ class _Loaded:
     stamp: tuple[int, int] | None  # (mtime_ns, size) of the file read; None: no file
     bad: bool = False  # the file is unreadable: moved aside before the next write
     next_number: int = 1
+    #: each correction's line of the file, by number (a rewrite encodes only the new one)
+    encoded: dict[int, str] = field(default_factory=dict)
 
 
 class CorrectionFiles:
@@ -219,8 +222,10 @@ class CorrectionFiles:
     def _write(self, channel: str, loaded: _Loaded, table: CorrectionTable) -> None:
         path = self.path(channel)
         tmp = path.with_name(path.name + ".tmp")
-        body = "".join(json.dumps(c.to_dict(), ensure_ascii=False) + "\n"
-                       for c in table.corrections)
+        encoded = {c.number: loaded.encoded.get(c.number)
+                   or json.dumps(c.to_dict(), ensure_ascii=False) + "\n"
+                   for c in table.corrections}
+        body = "".join(encoded.values())
         try:
             path.parent.mkdir(parents=True, exist_ok=True)
             if loaded.bad:
@@ -235,7 +240,7 @@ class CorrectionFiles:
         numbers = [c.number for c in table.corrections]
         self._loaded[channel] = _Loaded(
             table, self._stamp(path),
-            next_number=max(loaded.next_number, max(numbers, default=0) + 1))
+            next_number=max(loaded.next_number, max(numbers, default=0) + 1), encoded=encoded)
 
 
 def user_files() -> CorrectionFiles:

@@ -28,11 +28,13 @@ from __future__ import annotations
 import math
 import re
 from collections import Counter
-from collections.abc import Iterable, Mapping
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from functools import cache
 from types import MappingProxyType
 from typing import Any, Final
+
+import numpy as np
 
 from streamer.errors import ConfigError
 from streamer.text.rules import default_rules
@@ -197,6 +199,94 @@ class Adjustment:
     number: int = 0
 
 
+#: A feature's rows and their weights (the row's count over its norm), oldest row first.
+_Postings = dict[str, tuple[np.ndarray, np.ndarray]]
+
+
+def _postings(rows: Sequence[Mapping[str, int]], norms: Sequence[float]) -> _Postings:
+    collected: dict[str, tuple[list[int], list[float]]] = {}
+    for i, (counts, norm) in enumerate(zip(rows, norms, strict=True)):
+        if norm == 0.0:
+            continue
+        for key, n in counts.items():
+            at, weights = collected.setdefault(key, ([], []))
+            at.append(i)
+            weights.append(n / norm)
+    return {key: (np.asarray(at, dtype=np.intp), np.asarray(weights, dtype=np.float64))
+            for key, (at, weights) in collected.items()}
+
+
+def _with_row(postings: _Postings, row: int, counts: Mapping[str, int],
+              norm: float) -> _Postings:
+    out = dict(postings)
+    if norm == 0.0:
+        return out
+    for key, n in counts.items():
+        at, weights = out.get(key, (_NO_ROWS, _NO_WEIGHTS))
+        out[key] = (np.append(at, row), np.append(weights, n / norm))
+    return out
+
+
+_NO_ROWS: Final = np.zeros(0, dtype=np.intp)
+_NO_WEIGHTS: Final = np.zeros(0, dtype=np.float64)
+
+
+def _cosines(postings: _Postings, rows: int, counts: Mapping[str, int],
+             norm: float) -> np.ndarray:
+    at: list[np.ndarray] = []
+    weights: list[np.ndarray] = []
+    for key, n in counts.items():
+        found = postings.get(key)
+        if found is not None:
+            at.append(found[0])
+            weights.append(found[1] * (n / norm))
+    if not at:
+        return np.zeros(rows)
+    out: np.ndarray = np.bincount(np.concatenate(at), weights=np.concatenate(weights),
+                                  minlength=rows)
+    return out
+
+
+@dataclass(frozen=True, slots=True)
+class _Index:
+    """Every corrected line's words and trigrams as postings (feature -> rows, weights), so
+    a new line's cosine to every row is one sum over its own features (a scan of 500 lines
+    took 10 ms a line; this a fraction of one), and a correction added appends its own."""
+
+    rows: int
+    same: Mapping[str, int]  # normalised text -> its newest correction's row
+    words: _Postings
+    grams: _Postings
+
+    @classmethod
+    def of(cls, profiles: Sequence[_Profile]) -> _Index:
+        return cls(len(profiles), {p.key: i for i, p in enumerate(profiles)},
+                   _postings([p.words for p in profiles], [p.words_norm for p in profiles]),
+                   _postings([p.grams for p in profiles], [p.grams_norm for p in profiles]))
+
+    def added(self, profile: _Profile) -> _Index:
+        row = self.rows
+        return _Index(row + 1, {**self.same, profile.key: row},
+                      _with_row(self.words, row, profile.words, profile.words_norm),
+                      _with_row(self.grams, row, profile.grams, profile.grams_norm))
+
+    def similarities(self, profile: _Profile) -> np.ndarray:
+        """:func:`similarity` of ``profile``'s line to every row."""
+        out: np.ndarray = 0.5 * (
+            _cosines(self.words, self.rows, profile.words, profile.words_norm)
+            + _cosines(self.grams, self.rows, profile.grams, profile.grams_norm))
+        return out
+
+
+def _votes(items: Iterable[Correction]) -> dict[str, dict[str, float]]:
+    words: dict[str, dict[str, float]] = {}
+    for c in items:
+        for word in content_words(c.text):
+            votes = words.setdefault(word, {})
+            votes[c.label] = votes.get(c.label, 0.0) + 1.0
+    return words
+
+
 @dataclass(frozen=True)
 class CorrectionTable:
     """One channel's corrections, oldest first, with what :func:`adjust` needs of them."""
@@ -205,17 +295,15 @@ class CorrectionTable:
     _profiles: tuple[_Profile, ...] = field(default=(), repr=False, compare=False)
     _words: Mapping[str, Mapping[str, float]] = field(
         default_factory=lambda: MappingProxyType({}), repr=False, compare=False)
+    _index: _Index | None = field(default=None, repr=False, compare=False)
 
     @classmethod
-    def of(cls, corrections: Iterable[Correction]) -> CorrectionTable:
+    def of(cls, corrections: Iterable[Correction],
+           profiles: Sequence[_Profile] | None = None) -> CorrectionTable:
         items = tuple(corrections)
-        words: dict[str, dict[str, float]] = {}
-        for c in items:
-            for word in content_words(c.text):
-                votes = words.setdefault(word, {})
-                votes[c.label] = votes.get(c.label, 0.0) + 1.0
-        return cls(items, tuple(_Profile.of(c.text) for c in items),
-                   MappingProxyType({w: MappingProxyType(v) for w, v in words.items()}))
+        made = tuple(profiles) if profiles is not None else tuple(
+            _Profile.of(c.text) for c in items)
+        return cls(items, made, _frozen(_votes(items)), _Index.of(made) if items else None)
 
     def __len__(self) -> int:
         return len(self.corrections)
@@ -226,14 +314,29 @@ class CorrectionTable:
         return self._words
 
     def with_added(self, correction: Correction) -> CorrectionTable:
-        return CorrectionTable.of((*self.corrections, correction))
+        """This table and ``correction``: its own rows and entries added, not rebuilt."""
+        profile = _Profile.of(correction.text)
+        words = {w: dict(v) for w, v in self._words.items()}
+        for word, votes in _votes((correction,)).items():
+            mine = words.setdefault(word, {})
+            for label, n in votes.items():
+                mine[label] = mine.get(label, 0.0) + n
+        index = self._index.added(profile) if self._index is not None else _Index.of((profile,))
+        return CorrectionTable((*self.corrections, correction), (*self._profiles, profile),
+                               _frozen(words), index)
 
     def without(self, number: int) -> CorrectionTable:
-        return CorrectionTable.of(c for c in self.corrections if c.number != number)
+        kept = [(c, p) for c, p in zip(self.corrections, self._profiles, strict=True)
+                if c.number != number]
+        return CorrectionTable.of((c for c, _ in kept), [p for _, p in kept])
 
     def adjust(self, text: str, scores: Mapping[str, float]) -> Adjustment:
         """See :func:`adjust`."""
         return _adjust(self, text, scores)
+
+
+def _frozen(words: Mapping[str, Mapping[str, float]]) -> Mapping[str, Mapping[str, float]]:
+    return MappingProxyType({w: MappingProxyType(dict(v)) for w, v in words.items()})
 
 
 def _checked(scores: Mapping[str, float]) -> dict[str, float]:
@@ -250,24 +353,24 @@ def _adjust(table: CorrectionTable, text: str, scores: Mapping[str, float]) -> A
     if not table.corrections:
         return Adjustment(MappingProxyType(base))
     profile = _Profile.of(text)
-    toward: dict[str, float] = dict.fromkeys(SCORE_KEYS, 0.0)
-    weight, closest, best = 0.0, 0, SIMILAR_FLOOR
-    same: Correction | None = None
-    for correction, other in zip(table.corrections, table._profiles, strict=True):
-        s = _similar(profile, other)
-        if s >= 1.0:
-            same = correction  # the newest correction of the same line wins
-            continue
-        if s < SIMILAR_FLOOR:
-            continue
-        w = SIMILAR_WEIGHT * (s - SIMILAR_FLOOR) / (1.0 - SIMILAR_FLOOR)
-        toward[correction.label] += w
-        weight = max(weight, w)
-        if s >= best:
-            closest, best = correction.number, s
-    if same is not None:
+    index = table._index
+    assert index is not None
+    row = index.same.get(profile.key)
+    if row is not None:  # the newest correction of the same line wins
+        same = table.corrections[row]
         out = {k: 1.0 if k == same.label else 0.0 for k in SCORE_KEYS}
         return Adjustment(MappingProxyType(out), 1.0, same.label, same.number)
+    toward: dict[str, float] = dict.fromkeys(SCORE_KEYS, 0.0)
+    weight, closest = 0.0, 0
+    sims = index.similarities(profile)
+    near = np.flatnonzero(sims >= SIMILAR_FLOOR)
+    if near.size:
+        for i in near.tolist():
+            s = min(float(sims[i]), 1.0 - 1e-9)  # another line: never the full weight
+            w = SIMILAR_WEIGHT * (s - SIMILAR_FLOOR) / (1.0 - SIMILAR_FLOOR)
+            toward[table.corrections[i].label] += w
+            weight = max(weight, w)
+        closest = table.corrections[int(near[np.argmax(sims[near])])].number
     words = content_words(text)
     hits = [table.words[w] for w in words if w in table.words]
     if hits:

@@ -213,3 +213,17 @@ def test_an_unread_line_can_be_corrected_into_an_emotion(pipeline: Pipeline) -> 
     assert reading.gain == 0.0
     shown = read_corrected(_table((text, "surprise")), reading)
     assert shown.em["surprise"] == 100.0 and shown.gain == 1.0
+
+
+def test_a_table_grown_one_by_one_reads_as_one_built_at_once() -> None:
+    pairs = [(DOOR, "fear"), ("rip the goldfish", "sadness"), ("open the door now", "anger"),
+             ("what game is this", "calm"), ("don't open it", "surprise")]
+    grown = CorrectionTable()
+    for i, (text, label) in enumerate(pairs, start=1):
+        grown = grown.with_added(Correction(i, "local", text, label))
+    built = _table(*pairs)
+    for probe in ("open the door", "my goldfish", "don't open that door", "hello there"):
+        a, b = adjust(grown, probe, FEARISH), adjust(built, probe, FEARISH)
+        assert dict(a.scores) == pytest.approx(dict(b.scores)) and a.label == b.label
+    assert adjust(built.without(1), DOOR, FEARISH).weight < 1.0
+    assert dict(grown.words) == dict(built.words)
