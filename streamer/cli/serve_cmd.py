@@ -241,6 +241,8 @@ async def serve(settings: ServeSettings, analyser: Analyser, *,
 
     specs = _specs() if specs is None else specs
     corrections = corrections_for(settings.mode)
+    if corrections is not None:
+        corrections.warm()  # before the first frame, not in the tick of a channel's first line
     engine = Engine(analyser, fps=settings.fps, animation=settings.animation,
                     rate=RateConfig(settings.rate, settings.burst),
                     worker=worker or ThreadWorker(), rest=True, speak_all=settings.speak,

@@ -141,6 +141,14 @@ class CorrectionFiles:
                 names.add(channel)
         return sorted(names)
 
+    def warm(self) -> int:
+        """Read every channel's file now (at most :data:`MAX_CHANNELS`), so that no channel's
+        first line waits for it (500 corrections take about 0.1 s to read); how many."""
+        names = self.channels()[:MAX_CHANNELS]
+        for name in names:
+            self._load(name)
+        return len(names)
+
     def add(self, channel: str, text: str, label: str, *, shown: str = "", line: int = 0,
             source: str = "", user: str = "", at: float = 0.0) -> Correction:
         """Store a correction (:class:`ConfigError`: a bad label, an empty text, a full

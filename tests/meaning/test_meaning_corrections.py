@@ -167,6 +167,14 @@ def test_what_is_not_a_corrections_file_reads_as_none(tmp_path: Path, body: byte
     assert not files.table("local").corrections
 
 
+def test_warm_reads_every_channels_file(tmp_path: Path) -> None:
+    CorrectionFiles(tmp_path).add("twitch:#a", DOOR, "fear")
+    CorrectionFiles(tmp_path).add("local", DOOR, "anger")
+    files = CorrectionFiles(tmp_path)
+    assert files.warm() == 2 and set(files._loaded) == {"twitch:#a", "local"}
+    assert CorrectionFiles(tmp_path / "none").warm() == 0
+
+
 def test_a_change_to_the_file_is_seen_by_another_reader(tmp_path: Path) -> None:
     serving, cli = CorrectionFiles(tmp_path), CorrectionFiles(tmp_path)
     serving.add("local", DOOR, "fear")
