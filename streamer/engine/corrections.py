@@ -24,7 +24,7 @@ from streamer.errors import ConfigError
 from streamer.meaning.correction_files import CorrectionFiles
 from streamer.meaning.corrections import NEUTRAL, Correction, label_of
 
-__all__ = ["LOCAL", "RATE", "REMEMBERED", "CorrectionDesk", "channel_of"]
+__all__ = ["LISTED", "LOCAL", "RATE", "REMEMBERED", "CorrectionDesk", "channel_of"]
 
 #: The channel of lines that came from no chat channel.
 LOCAL: Final = "local"
@@ -32,6 +32,8 @@ LOCAL: Final = "local"
 REMEMBERED: Final = 512
 #: Corrections taken per second (and at once), from every source together.
 RATE: Final = RateConfig(0.5, 10)
+#: Corrections one list (the ``corrections`` message) holds at most: the newest.
+LISTED: Final = 1000
 
 
 def channel_of(event: TextEvent) -> str:
@@ -138,6 +140,9 @@ class CorrectionDesk:
         return gone
 
     def listed(self, channel: str | None = None) -> list[dict[str, Any]]:
-        """The corrections of ``channel`` (None: of every channel), oldest first."""
+        """The corrections of ``channel`` (None: of every channel), oldest first: the
+        newest :data:`LISTED` of them."""
         channels = [channel] if channel is not None else self.files.channels()
-        return [c.to_dict() for name in channels for c in self.files.table(name).corrections]
+        every = [c for name in channels for c in self.files.table(name).corrections]
+        every.sort(key=lambda c: c.at)  # stable: a channel's own stay in their order
+        return [c.to_dict() for c in every[-LISTED:]]

@@ -78,7 +78,8 @@ def _correction(obj: Any, channel: str) -> Correction:
         raise ValueError("not a JSON object")
     number, text, at, line = obj.get("number"), obj.get("text"), obj.get("at", 0.0), \
         obj.get("line", 0)
-    if not (isinstance(number, int) and number > 0 and isinstance(text, str) and text
+    if not (isinstance(number, int) and not isinstance(number, bool) and number > 0
+            and isinstance(text, str) and text
             and len(text) <= MAX_TEXT and isinstance(line, int) and line >= 0
             and isinstance(at, int | float) and math.isfinite(at)):
         raise ValueError("a correction needs number, text, label")

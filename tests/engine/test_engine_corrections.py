@@ -82,7 +82,7 @@ def test_the_newest_line_of_a_channel_by_text_and_errors_that_say_the_fix(
     with pytest.raises(ConfigError, match="unknown emotion"):
         desk.correct("hungry", text="x")
     assert desk.refused == 3
-    assert [c["text"] for c in desk.listed()] == ["so tense", "this is fine"]
+    assert sorted(c["text"] for c in desk.listed()) == ["so tense", "this is fine"]
     assert [c["text"] for c in desk.listed("twitch:#aki")] == ["this is fine"]
 
 
@@ -111,3 +111,19 @@ def test_without_corrections_the_engine_reads_as_before(pipeline: Pipeline) -> N
     assert engine.corrections is None
     accepted = engine.submit(TextEvent(DOOR))
     assert accepted is not None and "corrected" not in accepted.analysis
+
+
+def test_a_list_holds_the_newest_corrections_oldest_first(tmp_path: Path) -> None:
+    from streamer.engine import corrections as desk_module
+
+    files = CorrectionFiles(tmp_path)
+    clock = iter(range(100, 10_000))
+    desk = desk_module.CorrectionDesk(files, lambda: 0.0, lambda event: None,
+                                      wall=lambda: float(next(clock)))
+    for i in range(8):
+        desk.correct("fear", text=f"line {i}", channel="twitch:#b" if i % 2 else "local")
+    old, desk_module.LISTED = desk_module.LISTED, 5
+    try:
+        assert [c["text"] for c in desk.listed()] == [f"line {i}" for i in range(3, 8)]
+    finally:
+        desk_module.LISTED = old
