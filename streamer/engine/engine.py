@@ -30,6 +30,10 @@ Two hooks serve chat inputs: a text whose ``meta`` names a *mood group* configur
 :class:`~streamer.animation.mood.MoodMixer` (a busy channel shows its blended mood, a quiet
 one each line), and :meth:`Engine.withdraw` takes back texts that have not moved the face
 yet (a moderator removed them).
+
+With ``corrections`` (the streamer's, kept per channel), each reading is moved by its
+channel's corrections as it comes back from the worker, before it is triggered
+(:mod:`streamer.engine.corrections`).
 """
 
 from __future__ import annotations

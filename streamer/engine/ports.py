@@ -32,8 +32,8 @@ if TYPE_CHECKING:
     from streamer.engine.corrections import CorrectionDesk
 
 __all__ = ["ActionTaker", "Audience", "Control", "ControlsListener", "CorrectionListener",
-           "EngineInfo", "EventSink",
-           "Input", "LinkBoard", "LinkState", "LinkStatus", "Output", "Reporting"]
+           "EngineInfo", "EventSink", "Input", "LinkBoard", "LinkState", "LinkStatus", "Output",
+           "Reporting"]
 
 
 @dataclass(frozen=True, slots=True)
