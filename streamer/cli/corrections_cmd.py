@@ -46,9 +46,9 @@ def register(subparsers: Any) -> None:
         "keeps its own in your config folder; they change how that channel's similar lines "
         "are read, at once.",
         epilog="""examples:
-  kansei corrections list                       every channel's corrections
+  kansei corrections list                        every channel's corrections
   kansei corrections undo --channel twitch:#aki  take back that channel's newest one
-  kansei corrections export mine.tsv            a file kansei evaluate reads
+  kansei corrections export mine.tsv             a file kansei evaluate reads
 """,
         formatter_class=HelpFormatter,
     )
