@@ -1,4 +1,5 @@
-"""One bounded HTTP(S) GET over asyncio streams: the status and the body, or a
+"""One bounded HTTP(S) GET (or POST: :func:`request`) over asyncio streams: the status and
+the body, or a
 :class:`GetFailed` naming what went wrong.
 
 Small on purpose (a REST API polled every few seconds needs no client library): HTTP/1.1
@@ -15,7 +16,7 @@ import ssl
 from typing import Final
 from urllib.parse import urlsplit
 
-__all__ = ["GetFailed", "get"]
+__all__ = ["GetFailed", "get", "request"]
 
 _MAX_HEADERS: Final = 100
 _LINE: Final = 16 * 1024
@@ -33,6 +34,13 @@ class GetFailed(Exception):
 
 async def get(url: str, *, timeout: float = 15.0, max_bytes: int = 4 * 1024 * 1024,
               context: ssl.SSLContext | None = None) -> tuple[int, bytes]:
+    return await request("GET", url, timeout=timeout, max_bytes=max_bytes, context=context)
+
+
+async def request(method: str, url: str, *, headers: tuple[tuple[str, str], ...] = (),
+                  body: bytes = b"", timeout: float = 15.0, max_bytes: int = 4 * 1024 * 1024,
+                  context: ssl.SSLContext | None = None) -> tuple[int, bytes]:
+    """``method`` ``url`` with these extra ``headers`` (never in an error) and ``body``."""
     parts = urlsplit(url)
     if parts.scheme not in ("http", "https") or not parts.hostname:
         raise GetFailed("connect", f"not an http(s) URL: {parts.scheme}://{parts.hostname}")
@@ -45,13 +53,16 @@ async def get(url: str, *, timeout: float = 15.0, max_bytes: int = 4 * 1024 * 10
     try:
         return await asyncio.wait_for(
             _get(parts.path or "/", parts.query, host, port, tls, max_bytes,
-                 (context or ssl.create_default_context()) if tls else None), timeout)
+                 (context or ssl.create_default_context()) if tls else None,
+                 method, headers, body), timeout)
     except TimeoutError:
         raise GetFailed("timeout", f"{host}:{port} gave no answer in {timeout:g} s") from None
 
 
 async def _get(path: str, query: str, host: str, port: int, tls: bool, max_bytes: int,
-               context: ssl.SSLContext | None) -> tuple[int, bytes]:
+               context: ssl.SSLContext | None, method: str = "GET",
+               headers: tuple[tuple[str, str], ...] = (),
+               body: bytes = b"") -> tuple[int, bytes]:
     try:
         reader, writer = await asyncio.open_connection(
             host, port, ssl=context, server_hostname=host if tls else None, limit=_LINE)
@@ -66,9 +77,14 @@ async def _get(path: str, query: str, host: str, port: int, tls: bool, max_bytes
         default = 443 if tls else 80
         host_header = name if port == default else f"{name}:{port}"
         target = f"{path}?{query}" if query else path
-        writer.write((f"GET {target} HTTP/1.1\r\nHost: {host_header}\r\n"
+        extra = "".join(f"{k}: {v}\r\n" for k, v in headers
+                        if "\r" not in k + v and "\n" not in k + v)
+        if body or method != "GET":
+            extra += f"Content-Length: {len(body)}\r\n"
+        writer.write((f"{method} {target} HTTP/1.1\r\nHost: {host_header}\r\n"
                       "User-Agent: kansei-face\r\nAccept: application/json\r\n"
-                      "Accept-Encoding: identity\r\nConnection: close\r\n\r\n").encode("ascii"))
+                      f"Accept-Encoding: identity\r\n{extra}Connection: close\r\n\r\n"
+                      ).encode() + body)
         await writer.drain()
         return await _answer(reader, host, max_bytes)
     except (OSError, ssl.SSLError, asyncio.IncompleteReadError, asyncio.LimitOverrunError,

@@ -47,13 +47,18 @@ from pathlib import Path
 from types import MappingProxyType
 from typing import Any, Final, cast
 
+from adapters._eventsub import DEFAULT_API as TWITCH_API
+from adapters._eventsub import REFRESH_SECRET, EventSubReader
+from adapters._eventsub import TOKEN_SECRET as EVENTS_TOKEN_SECRET
 from adapters._youtube import DEFAULT_API, KEY_ENV, KEY_SECRET, YouTubeReader
 from streamer import checks
 from streamer.animation.mood import MoodConfig
-from streamer.chat import irc
+from streamer.chat import irc, twitch_auth
 from streamer.chat.backoff import Backoff
 from streamer.chat.bridge import clear_matcher, text_event
 from streamer.chat.commands import DEFAULT_PREFIX, parse_command
+from streamer.chat.eventsub import DEFAULT_URL as EVENTSUB_URL
+from streamer.chat.eventsub import SCOPES as EVENTSUB_SCOPES
 from streamer.chat.holdback import Holdback
 from streamer.chat.policy import (
     CELEBRATED,
@@ -131,6 +136,12 @@ class ChatSettings:
     youtube_interval: float = 6.0
     #: the YouTube Data API key (never logged, never shown in a repr)
     youtube_key: str | None = field(default=None, repr=False)
+    # -- Twitch EventSub (--events) --
+    events: tuple[ChatTarget, ...] = ()
+    twitch_client_id: str | None = None
+    eventsub_url: str = EVENTSUB_URL
+    twitch_api: str = TWITCH_API
+    twitch_auth_url: str = twitch_auth.DEFAULT_AUTH
 
 
 def _report(line: str) -> None:
@@ -650,6 +661,7 @@ class ChatInput:
         self._rng = rng or random.Random()
         self.connections: list[ChatConnection] = []
         self.readers: list[YouTubeReader] = []
+        self.event_readers: list[EventSubReader] = []
         self._tasks: list[asyncio.Task[None]] = []
         self.log_budget = LogBudget(LOG_LINES_PER_MINUTE)
 
@@ -667,10 +679,33 @@ class ChatInput:
                 self._tasks.append(asyncio.create_task(reader.run(), name=f"chat {target}"))
                 continue
             self._tasks.append(asyncio.create_task(conn.run(), name=f"chat {target}"))
+        for target in self.settings.events:
+            if self._control is not None and self.settings.mood.enabled:
+                self._control.configure_mood(target.group, self.settings.mood)
+            conn = ChatConnection(target, self.settings, self.policy, sink, self._control,
+                                  self._report, self._rng, self.log_budget)
+            events = self._eventsub(target, conn)
+            self.event_readers.append(events)
+            self._tasks.append(asyncio.create_task(events.run(), name=f"events {target}"))
 
     def status(self, now: float) -> tuple[LinkStatus, ...]:
         """One link per channel (:class:`~streamer.engine.ports.Reporting`)."""
-        return tuple(conn.link(now) for conn in self.connections)
+        return (*(conn.link(now) for conn in self.connections),
+                *(reader.link(now) for reader in self.event_readers))
+
+    def _eventsub(self, target: ChatTarget, conn: ChatConnection) -> EventSubReader:
+        s = self.settings
+        if not s.twitch_client_id:
+            raise ConfigError(_NO_CLIENT_ID.format(target=target))
+        auth = twitch_auth.TwitchAuth(
+            twitch_auth.Config(s.twitch_client_id, EVENTSUB_SCOPES, s.backoff_base,
+                               s.backoff_cap),
+            _read_secret(EVENTS_TOKEN_SECRET), _read_secret(REFRESH_SECRET), self._rng)
+        return EventSubReader(f"twitch:{target.channel.lstrip('#')}", target.channel.lstrip("#"),
+                              auth, ws_url=s.eventsub_url, api=s.twitch_api,
+                              auth_url=s.twitch_auth_url, take=conn.take, report=self._report,
+                              keep_tokens=_keep_tokens, context=conn._ssl(), rng=self._rng,
+                              backoff_base=s.backoff_base, backoff_cap=s.backoff_cap)
 
     def _youtube(self, target: ChatTarget, conn: ChatConnection,
                  context: ssl.SSLContext | None) -> YouTubeReader:
@@ -687,6 +722,8 @@ class ChatInput:
     async def close(self) -> None:
         for reader in self.readers:
             reader.close()
+        for events in self.event_readers:
+            events.close()
         for conn in self.connections:
             await conn.close()
         for task in self._tasks:
@@ -760,6 +797,56 @@ def _youtube_key() -> str | None:
     return os.environ.get(KEY_ENV, "").strip() or read_secret(KEY_SECRET)
 
 
+_NO_CLIENT_ID: Final = (
+    "--events {target} needs a Twitch app's client id: register an app (Public client) at "
+    "dev.twitch.tv/console and set inputs.chat.twitch_client_id or --twitch-client-id (see "
+    "docs/streaming/eventsub.md)")
+
+
+def _read_secret(name: str) -> str | None:
+    from streamer.userconfig import read_secret
+
+    return read_secret(name)
+
+
+def _keep_tokens(tokens: twitch_auth.Tokens) -> None:
+    from streamer.userconfig import write_secret
+
+    write_secret(EVENTS_TOKEN_SECRET, tokens.access)
+    if tokens.refresh:
+        write_secret(REFRESH_SECRET, tokens.refresh)
+
+
+def _event_targets(value: Any, what: str) -> tuple[ChatTarget, ...]:
+    items = [value] if isinstance(value, str) else value
+    targets = checks.list_of(_event_target, items, what, max_items=20)
+    if not targets:
+        raise ConfigError(f"{what} lists no channel")
+    return targets
+
+
+def _event_target(value: Any, what: str) -> ChatTarget:
+    target = parse_target(value, what)
+    if not target.twitch:
+        raise ConfigError(f"{what}: {value!r} is not twitch:CHANNEL (EventSub is Twitch's)")
+    return target
+
+
+def _client_id(value: Any, what: str) -> str:
+    client_id = checks.text(value, what, max_len=100).strip()
+    if not client_id.isascii() or not client_id.isalnum():
+        raise ConfigError(f"{what}: {client_id!r} is not a Twitch client id (letters and "
+                          "digits, from dev.twitch.tv/console)")
+    return client_id
+
+
+def _ws_url(value: Any, what: str) -> str:
+    url = checks.text(value, what, max_len=500)
+    if not url.startswith(("wss://", "ws://")) or " " in url:
+        raise ConfigError(f"{what} must be a ws(s) address like {EVENTSUB_URL}, not {url!r}")
+    return url
+
+
 def settings_from(values: Mapping[str, Any], token: str | None = None,
                   youtube_key: str | None = None) -> ChatSettings:
     policy = PolicyConfig(
@@ -775,11 +862,17 @@ def settings_from(values: Mapping[str, Any], token: str | None = None,
                         control_commands=values["control_commands"],
                         control_prefix=values["control_prefix"],
                         youtube_api=values["youtube_api"],
-                        youtube_interval=values["youtube_interval"], youtube_key=youtube_key)
+                        youtube_interval=values["youtube_interval"], youtube_key=youtube_key,
+                        events=values.get("events") or (),
+                        twitch_client_id=values.get("twitch_client_id"),
+                        eventsub_url=values.get("eventsub_url", EVENTSUB_URL),
+                        twitch_api=values.get("twitch_api", TWITCH_API),
+                        twitch_auth_url=values.get("twitch_auth_url",
+                                                   twitch_auth.DEFAULT_AUTH))
 
 
 def _build(values: Mapping[str, Any], ctx: BuildContext) -> ChatInput:
-    targets: tuple[ChatTarget, ...] = values["channels"]
+    targets: tuple[ChatTarget, ...] = values["channels"] or ()
     settings = settings_from(values, _token(ctx) if any(t.twitch for t in targets) else None,
                              _youtube_key() if any(t.youtube for t in targets) else None)
     if settings.token and not settings.nick:
@@ -790,6 +883,9 @@ def _build(values: Mapping[str, Any], ctx: BuildContext) -> ChatInput:
         raise ConfigError(f"--chat {youtube} needs a YouTube Data API key: set {KEY_ENV} or "
                           f"put the key in {_secret_path(KEY_SECRET)} (see "
                           "docs/streaming/youtube.md)")
+    events = next(iter(settings.events), None)
+    if events is not None and not settings.twitch_client_id:
+        raise ConfigError(_NO_CLIENT_ID.format(target=events))
     server = settings.twitch_server
     targets = tuple(
         ChatTarget(t.source, server.host, server.port, t.channel, t.tls, t.nick)
@@ -808,6 +904,9 @@ def _describe(chat: ChatInput) -> str:
         lines.append(f"chat: {t} ({t.host}:{t.port}, {'TLS' if t.tls else 'plain TCP'}, "
                      f"{conn.login})")
     s = chat.settings
+    for t in s.events:
+        lines.append(f"events: {t} (Twitch EventSub at {s.eventsub_url}, client id "
+                     f"{s.twitch_client_id}, token in the {EVENTS_TOKEN_SECRET} secret)")
     mood = f"mood after lines < {s.mood.quiet_gap:g} s apart" if s.mood.enabled else "no mood"
     delay = f", held {s.delay:g} s for moderators" if s.delay > 0 else ""
     rates = s.policy.rates
@@ -852,9 +951,11 @@ SPEC: Final = AdapterSpec(
         Option("mood", _table(MoodConfig.from_table),
                "how a busy channel blends: enabled, quiet_gap, half_life, rise, attack, "
                "release, neutral_weight, gain", MoodConfig(), toml="table"),
-        Option("celebrate", _names, "Twitch notices (msg-id) and YouTube events (superchat, "
-               "supersticker, membership, milestone, giftmembership) that light the face up "
-               "without a message of their own", CELEBRATED, toml="array of strings"),
+        Option("celebrate", _names, "Twitch notices (msg-id), YouTube events (superchat, "
+               "supersticker, membership, milestone, giftmembership) and Twitch EventSub "
+               "events (follow, hypetrain_begin, hypetrain_progress, hypetrain_end, "
+               "redemption) that light the face up without a message of their own",
+               CELEBRATED, toml="array of strings"),
         Option("celebrate_text", lambda v, w: checks.text(v, w, max_len=500),
                "what a celebrated notice reads as", "yay, thank you!"),
         Option("control_commands", checks.boolean, "obey the broadcaster's and moderators' "
@@ -871,8 +972,20 @@ SPEC: Final = AdapterSpec(
         Option("ca_file", checks.path, "trust this CA file (PEM) instead of the system's "
                "for TLS chat servers; in a config file, relative to the file", None,
                relative_path=True),
+        # -- Twitch EventSub (docs/streaming/eventsub.md) --
+        Option("events", _event_targets, "read this Twitch channel's events over EventSub: "
+               "twitch:CHANNEL (redemptions, cheers, follows, subs, gifts, raids, hype "
+               "trains; repeatable)", None, flag="--events", metavar="twitch:CHANNEL",
+               takes="append", toml="array of strings"),
+        Option("twitch_client_id", _client_id, "the client id of your Twitch app (a public "
+               "client), for --events", None, flag="--twitch-client-id", metavar="ID"),
+        Option("eventsub_url", _ws_url, "Twitch's EventSub WebSocket address", EVENTSUB_URL),
+        Option("twitch_api", _api_url, "the Twitch Helix API's address", TWITCH_API),
+        Option("twitch_auth_url", _api_url, "Twitch's OAuth address",
+               twitch_auth.DEFAULT_AUTH),
     ), primary="channels"),
     build=_build,
     describe=_describe,
     order=30,
+    enabled_by=("events",),
 )

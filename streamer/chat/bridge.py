@@ -36,6 +36,7 @@ def text_event(line: ChatLine, verdict: Verdict, source: str, chat: str,
                                 "badges": list(line.badges), "emotes": list(line.emotes),
                                 "bits": line.bits, "first": line.first,
                                 "roles": list(line.roles), "reward": line.reward,
+                                "reward_title": line.reward_title,
                                 "amount": line.amount, "tier": line.tier}
     meta.update({k: v for k, v in optional.items() if v})
     return TextEvent(verdict.text, None, source, f"{line.channel}/{line.login or line.user}",

@@ -139,9 +139,12 @@ class Weights:
 
 
 #: Kinds celebrated by default: Twitch USERNOTICE msg-ids, then YouTube's paid and member
-#: events (:mod:`streamer.chat.youtube`).
+#: events (:mod:`streamer.chat.youtube`), then Twitch EventSub's own
+#: (:mod:`streamer.chat.eventsub`; a hype train's progress and a redemption are not: a
+#: trigger names the rewards that move the face).
 CELEBRATED: Final = ("sub", "resub", "subgift", "submysterygift", "raid", "superchat",
-                     "supersticker", "membership", "milestone", "giftmembership")
+                     "supersticker", "membership", "milestone", "giftmembership",
+                     "follow", "hypetrain_begin", "hypetrain_end")
 
 
 @dataclass(frozen=True, slots=True)

@@ -24,7 +24,8 @@ from typing import Final
 
 from streamer.chat.events import Message, Tags, UserNotice
 
-__all__ = ["MODIFIER_SUFFIXES", "ChatLine", "chat_line", "emote_words", "parse_badges"]
+__all__ = ["MODIFIER_SUFFIXES", "ChatLine", "chat_line", "emote_words", "parse_badges",
+           "strip_cheermotes"]
 
 #: Twitch's emote modifiers, appended to an emote's name (horizontal flip, sunglasses...).
 MODIFIER_SUFFIXES: Final = ("_BW", "_HF", "_SG", "_SQ", "_TK")
@@ -60,6 +61,8 @@ class ChatLine:
     tier: int = 0
     #: the channel-point reward redeemed with this line (``custom-reward-id``), else ""
     reward: str = ""
+    #: that reward's title, where the platform says it (EventSub does; IRC does not)
+    reward_title: str = ""
 
     @property
     def roles(self) -> tuple[str, ...]:
@@ -127,6 +130,11 @@ def emote_words(text: str, emotes: str) -> tuple[str, tuple[str, ...]]:
     return " ".join("".join(parts).split()), tuple(names)
 
 
+def strip_cheermotes(text: str) -> str:
+    """``text`` of a line with bits, each cheermote (``Cheer100``) read as its name."""
+    return " ".join(_CHEERMOTE.sub(r"\1", word) for word in text.split())
+
+
 def _flag(tags: Tags, key: str) -> bool:
     return tags.get(key, "0") == "1"
 
@@ -148,7 +156,7 @@ def chat_line(event: Message | UserNotice) -> ChatLine:
     text, emotes = emote_words(event.text, tags.get("emotes", ""))
     bits = _bits(tags)
     if bits:
-        text = " ".join(_CHEERMOTE.sub(r"\1", word) for word in text.split())
+        text = strip_cheermotes(text)
     badges = parse_badges(tags.get("badges", ""))
     return ChatLine(
         channel=event.channel,

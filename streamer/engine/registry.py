@@ -48,10 +48,10 @@ class BuildContext:
 class AdapterSpec:
     """One adapter, as the command line, the config file and ``serve``/``replay`` see it.
 
-    The adapter is on when its section's ``primary`` option is set (by a flag or the file)
-    and that value is not ``False``; ``always`` adapters (the WebSocket server of ``serve``)
-    are on regardless. ``listens`` names the options holding addresses it listens on: those
-    must be loopback unless remote use is allowed.
+    The adapter is on when its section's ``primary`` option (or one of ``enabled_by``) is set
+    (by a flag or the file) and that value is not ``False``; ``always`` adapters (the
+    WebSocket server of ``serve``) are on regardless. ``listens`` names the options holding
+    addresses it listens on: those must be loopback unless remote use is allowed.
     """
 
     name: str
@@ -68,12 +68,15 @@ class AdapterSpec:
     #: raises :class:`~streamer.errors.ConfigError` for settings it cannot build from (reads
     #: the files they name); run by :func:`streamer.engine.settings.load_settings`
     check: Callable[[Mapping[str, Any]], None] | None = None
+    #: more options that turn it on like ``primary`` does (chat's ``--events``)
+    enabled_by: tuple[str, ...] = ()
 
     def enabled(self, values: Mapping[str, Any], command: str) -> bool:
         if command in self.always:
             return True
         primary = self.section.primary
-        return primary is not None and values.get(primary) not in (None, False)
+        keys = (primary, *self.enabled_by) if primary is not None else self.enabled_by
+        return any(values.get(key) not in (None, False) for key in keys)
 
     def settings(self, values: Mapping[str, Any]) -> dict[str, Any]:
         """``values`` with every unset option at its default."""

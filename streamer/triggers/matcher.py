@@ -39,6 +39,9 @@ class Line:
     reward: str = ""
     roles: frozenset[str] = frozenset()
     emotes: tuple[str, ...] = ()
+    #: the reward's title, where the platform says it (EventSub): a trigger's ``reward``
+    #: matches the id or the title
+    reward_title: str = ""
 
 
 def _roles_of(meta: Mapping[str, Any]) -> frozenset[str]:
@@ -54,6 +57,7 @@ def line_of(text: str, client: str, meta: Mapping[str, Any]) -> Line:
     login = meta.get("login")
     bits = meta.get("bits", 0)
     reward = meta.get("reward", "")
+    title = meta.get("reward_title", "")
     kind = meta.get("kind", "message")
     emotes = meta.get("emotes", ())
     return Line(
@@ -62,6 +66,7 @@ def line_of(text: str, client: str, meta: Mapping[str, Any]) -> Line:
         kind=kind if isinstance(kind, str) else "message",
         bits=bits if isinstance(bits, int) and not isinstance(bits, bool) else 0,
         reward=reward if isinstance(reward, str) else "",
+        reward_title=title if isinstance(title, str) else "",
         roles=_roles_of(meta),
         emotes=tuple(e for e in emotes if isinstance(e, str))
         if isinstance(emotes, list | tuple) else (),
@@ -106,7 +111,7 @@ class _Words:
 def _matches(trigger: Trigger, line: Line, words: _Words) -> bool:
     m = trigger.match
     # Cheapest first: most triggers fail on a field of the line, not on its words.
-    if m.reward is not None and line.reward != m.reward:
+    if m.reward is not None and m.reward != line.reward and m.reward != line.reward_title:
         return False
     if m.bits and line.bits < m.bits:
         return False
@@ -160,6 +165,8 @@ class _Index:
         out = list(self.always)
         if self.reward and line.reward:
             out += self.reward.get(line.reward, ())
+        if self.reward and line.reward_title and line.reward_title != line.reward:
+            out += self.reward.get(line.reward_title, ())
         if self.kind:
             out += self.kind.get(line.kind, ())
         if self.command:
