@@ -662,6 +662,8 @@ class ChatInput:
         self.connections: list[ChatConnection] = []
         self.readers: list[YouTubeReader] = []
         self.event_readers: list[EventSubReader] = []
+        #: the connection (policy, holdback, engine path) each event reader hands lines to
+        self.event_connections: list[ChatConnection] = []
         self._tasks: list[asyncio.Task[None]] = []
         self.log_budget = LogBudget(LOG_LINES_PER_MINUTE)
 
@@ -685,6 +687,7 @@ class ChatInput:
             conn = ChatConnection(target, self.settings, self.policy, sink, self._control,
                                   self._report, self._rng, self.log_budget)
             events = self._eventsub(target, conn)
+            self.event_connections.append(conn)
             self.event_readers.append(events)
             self._tasks.append(asyncio.create_task(events.run(), name=f"events {target}"))
 

@@ -13,6 +13,11 @@ an output, the chat input connected over loopback) in two phases, each on its ow
 * ``every_line``: rates wide open, every line analysed and blended into the mood — the
   engine's own headroom.
 
+A third phase, ``eventsub``, is Twitch EventSub: bursts of ``500`` notifications in one
+second (cheers, redemptions and resubs with text, follows, subs, gifts, raids), one every
+10 s, over the EventSub WebSocket transport from a stand-in server in another process
+(:mod:`streamer.bench.eventsub_server`), through the shipped policy, for ``--seconds``.
+
 Each phase reports frame-clock lateness (p50/p99/max) and process CPU while silent and while
 flooded, frames skipped, lines read / taken / dropped by reason, texts the engine accepted or
 coalesced, lines folded into the mood, and RSS sampled every second (bounded: the peak does
@@ -25,6 +30,7 @@ import argparse
 import asyncio
 import os
 import sys
+import tempfile
 import time
 from collections.abc import Callable
 from typing import Any
@@ -40,6 +46,9 @@ USERS = 500
 CYCLE = 5.0
 #: Seconds of silence after the join before the first flood.
 IDLE = 2.0
+#: EventSub: this many notifications in one second, once every EVENTSUB_CYCLE seconds.
+BURST = 500
+EVENTSUB_CYCLE = 10.0
 
 
 def _rss_mb() -> float | None:
@@ -114,36 +123,95 @@ class _Probe:
 
 async def _phase(analyser: Any, port: int, policy: Any, seconds: float) -> dict[str, Any]:
     from adapters.chat import ChatInput, ChatSettings
-    from adapters.ws_server import WebSocketServer, WsConfig
     from streamer.chat.targets import parse_target
+
+    def make(engine: Any, ready: asyncio.Event) -> Any:
+        return ChatInput((parse_target(f"irc://127.0.0.1:{port}/#kanseitest", "bench"),),
+                         ChatSettings(policy=policy), engine,
+                         report=lambda line: ready.set() if "joined" in line else None)
+
+    # The server waits IDLE s after the join, then alternates CYCLE s of flood and silence
+    # until `seconds` of flood are done; a little more for the last lines to drain.
+    return await _measure(analyser, make, lambda chat: chat.connections[0],
+                          IDLE + 2 * seconds + 1.0)
+
+
+async def _eventsub_phase(analyser: Any, seconds: float) -> dict[str, Any]:
+    """Bursts of EventSub notifications (:mod:`streamer.bench.eventsub_server`) through the
+    shipped policy; the bench's token is kept in a temporary config folder, never the
+    user's."""
+    from adapters._eventsub import TOKEN_SECRET
+    from adapters.chat import ChatInput, ChatSettings
+    from streamer.chat.targets import parse_target
+    from streamer.userconfig import write_secret
+
+    cycle = min(EVENTSUB_CYCLE, max(2.0, seconds))
+    proc = await asyncio.create_subprocess_exec(
+        sys.executable, "-m", "streamer.bench.eventsub_server", "--burst", str(BURST),
+        "--cycle", str(cycle), "--seconds", str(seconds), "--idle", str(IDLE),
+        stdout=asyncio.subprocess.PIPE)
+    assert proc.stdout is not None
+    previous = os.environ.get("KANSEI_CONFIG_DIR")
+    try:
+        _, ws_port, http_port = (await asyncio.wait_for(proc.stdout.readline(), 60)
+                                 ).decode().split()
+        with tempfile.TemporaryDirectory() as folder:
+            os.environ["KANSEI_CONFIG_DIR"] = folder
+            write_secret(TOKEN_SECRET, "bench-token")
+            settings = ChatSettings(
+                events=(parse_target("twitch:bench", "bench"),), twitch_client_id="bench",
+                eventsub_url=f"ws://127.0.0.1:{ws_port}/ws",
+                twitch_api=f"http://127.0.0.1:{http_port}/helix/",
+                twitch_auth_url=f"http://127.0.0.1:{http_port}/oauth2/")
+
+            def make(engine: Any, ready: asyncio.Event) -> Any:
+                return ChatInput((), settings, engine, report=lambda line: ready.set()
+                                 if "listening for" in line else None)
+
+            out = await _measure(analyser, make, lambda chat: chat.event_connections[0],
+                                 IDLE + seconds + 1.0)
+    finally:
+        if previous is None:
+            os.environ.pop("KANSEI_CONFIG_DIR", None)
+        else:
+            os.environ["KANSEI_CONFIG_DIR"] = previous
+        proc.terminate()
+        await proc.wait()
+    out["burst_events"] = BURST
+    out["cycle_seconds"] = cycle
+    return out
+
+
+async def _measure(analyser: Any, make: Callable[[Any, asyncio.Event], Any],
+                   connection: Callable[[Any], Any], duration: float) -> dict[str, Any]:
+    """Run the engine with the chat input ``make`` builds for ``duration`` s after it is
+    ready (joined, or listening), reading the lines of its ``connection``: lateness and CPU
+    silent and flooded, RSS each second."""
+    from adapters.ws_server import WebSocketServer, WsConfig
     from streamer.engine.analysis import ThreadWorker
     from streamer.engine.engine import Engine
 
     engine = Engine(analyser, fps=60, worker=ThreadWorker())
-    joined = asyncio.Event()
-    chat = ChatInput((parse_target(f"irc://127.0.0.1:{port}/#kanseitest", "bench"),),
-                     ChatSettings(policy=policy), engine,
-                     report=lambda line: joined.set() if "joined" in line else None)
-    probe = _Probe(engine, lambda: chat.connections[0].lines if chat.connections else 0)
+    ready = asyncio.Event()
+    chat = make(engine, ready)
+    probe = _Probe(engine, lambda: connection(chat).lines if ready.is_set() else 0)
     ws = WebSocketServer(WsConfig(port=0, ping_interval=None), control=engine)
     await ws.start(engine.info)
     engine.outputs += [probe, ws]
     task = asyncio.create_task(engine.run())
     await chat.start(engine.submit)
-    await asyncio.wait_for(joined.wait(), 30)
+    await asyncio.wait_for(ready.wait(), 30)
     probe.recording = True
     skipped0 = engine.skipped
     rss: list[float] = []
-    # The server waits IDLE s after the join, then alternates CYCLE s of flood and silence
-    # until `seconds` of flood are done; a little more for the last lines to drain.
-    end = time.monotonic() + IDLE + 2 * seconds + 1.0
+    end = time.monotonic() + duration
     while time.monotonic() < end:
         value = _rss_mb()
         if value is not None:
             rss.append(value)
         await asyncio.sleep(1.0)
     probe.recording = False
-    conn = chat.connections[0]
+    conn = connection(chat)
     mixer = engine._moods.get(conn.target.group)
     out = {
         "lateness_silent": _pcts(probe.lateness["silent"]),
@@ -194,6 +262,9 @@ async def _report(seconds: float) -> dict[str, Any]:
     finally:
         proc.terminate()
         await proc.wait()
+    _progress(f"eventsub: bursts of {BURST} events in a second, every {EVENTSUB_CYCLE:g} s, "
+              f"for {seconds:g} s")
+    out["eventsub"] = await _eventsub_phase(analyser, seconds)
     out["load_after"] = _load()
     out["target"] = {"flood_p99_within_ms_of_silent": 2.0}
     return out

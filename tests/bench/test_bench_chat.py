@@ -12,7 +12,7 @@ from streamer.bench import chat
 
 
 @pytest.mark.usefixtures("pipeline")  # the default model's space is cached
-def test_bench_chat_reports_both_phases() -> None:
+def test_bench_chat_reports_every_phase() -> None:
     figures = chat.report(argparse.Namespace(seconds=2.0, quick=True))
     json.dumps(figures)
     for phase in ("policy", "every_line"):
@@ -22,3 +22,7 @@ def test_bench_chat_reports_both_phases() -> None:
         assert result["submitted"] == result["policy"]["taken"]
         assert result["lateness_flood"]["n"] > 0 and result["lateness_silent"]["n"] > 0
     assert figures["every_line"]["policy"]["taken"] > figures["policy"]["policy"]["taken"]
+    events = figures["eventsub"]
+    assert events["lines_read"] >= events["burst_events"]  # at least one burst, all read
+    assert sum(events["policy"].values()) == events["lines_read"]
+    assert events["lateness_flood"]["n"] > 0 and events["lateness_silent"]["n"] > 0

@@ -257,3 +257,74 @@ def test_a_recorded_session_replays_to_the_same_lines() -> None:
     assert core.duplicates == recorded["duplicates"]
     assert [type(e).__name__ for e in out if not isinstance(e, es.Line)] == \
         recorded["others"]
+
+
+@pytest.mark.usefixtures("pipeline")
+async def test_kansei_serve_events_approves_once_and_a_named_reward_fires_its_trigger(
+        peer: EventSubPeer, config_dir: Path) -> None:
+    """``kansei serve --events twitch:streamer`` as a real process: the device code line,
+    the approval, then a redemption of the reward named in the trigger table fires it (a
+    WebSocket ``trigger`` message, the face moved); a second start reuses the kept token."""
+    import sys
+
+    from fixtures.serve_process import ROOT, messages_for
+    from websockets.asyncio.client import connect
+
+    config = config_dir / "serve.toml"
+    config.write_text(f"""\
+[inputs.chat]
+events = ["twitch:streamer"]
+twitch_client_id = "{CLIENT_ID}"
+eventsub_url = "{peer.ws_url}"
+twitch_api = "{peer.api}"
+twitch_auth_url = "{peer.auth}"
+
+[[triggers]]
+name = "hug"
+reward = "Hug me"
+emotion = "happiness"
+strength = 0.9
+hold = 2
+""", encoding="utf-8")
+    env = {**os.environ, "PYTHONUNBUFFERED": "1", "KANSEI_CONFIG_DIR": str(config_dir)}
+    seen: list[str] = []
+
+    async def until(proc: asyncio.subprocess.Process, text: str) -> str:
+        assert proc.stderr is not None
+        while True:
+            line = (await asyncio.wait_for(proc.stderr.readline(), 90)).decode()
+            assert line, f"serve exited; it said: {''.join(seen)}"
+            seen.append(line)
+            if text in line:
+                return line
+
+    for start in range(2):
+        proc = await asyncio.create_subprocess_exec(
+            sys.executable, "-m", "streamer", "serve", "--ws", "127.0.0.1:0", "--config",
+            str(config), cwd=ROOT, stderr=asyncio.subprocess.PIPE, env=env)
+        try:
+            url = (await until(proc, "listening:")).split()[2]
+            if start == 0:
+                code = await until(proc, "enter the code")
+                assert code.startswith("kansei: events twitch:streamer: to let Kansei read")
+                peer.approve()
+            await until(proc, "listening for 10 of 10 kinds of events")
+            await until(proc, "meaning model ready")
+            async with connect(url) as ws:
+                await ws.recv()
+                peer.notify("channel.channel_points_custom_reward_redemption.add",
+                            {**_event("channel.channel_points_custom_reward_redemption.add"),
+                             "id": f"red-{start}"})
+                msgs = await messages_for(ws, 1.5)
+            triggers = [m for m in msgs if m.get("type") == "trigger"]
+            assert [(t["name"], t["fired"], t["source"]) for t in triggers] == [
+                ("hug", True, "twitch")]
+            frames = [m for m in msgs if m.get("type") == "frame"]
+            assert max(f["emotions"]["happiness"] for f in frames) > 0.5
+        finally:
+            proc.terminate()
+            await proc.wait()
+    said = "".join(seen)
+    assert said.count("enter the code") == 1  # approved once; the second start kept it
+    token = read_secret(TOKEN_SECRET)
+    assert token and token not in said
