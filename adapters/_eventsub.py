@@ -55,7 +55,7 @@ MAX_ANSWER: Final = 256 * 1024
 QUEUE: Final = 256
 #: Seconds one HTTP request or WebSocket handshake may take.
 TIMEOUT: Final = 15.0
-#: Lines handed on between yields to the event loop.
+#: Messages handled between yields to the event loop.
 _BATCH: Final = 8
 #: Tries of one subscription that the API answers with a 5xx.
 _SUB_TRIES: Final = 3
@@ -356,7 +356,10 @@ class EventSubReader:
                          if d is not None]
             timeout = max(0.0, min(deadlines) - now) if deadlines else None
             try:
-                conn, message, why = await asyncio.wait_for(self._queue.get(), timeout)
+                # A burst is read off the queue without a timer each (wait_for makes a
+                # task per call); only an empty queue waits, until the next deadline.
+                conn, message, why = self._queue.get_nowait() if not self._queue.empty() \
+                    else await asyncio.wait_for(self._queue.get(), timeout)
             except TimeoutError:
                 events = core.timer(loop.time())
             else:
@@ -370,10 +373,9 @@ class EventSubReader:
                 dead = await self._handle(event)
                 if dead is not None:
                     return dead
-                if isinstance(event, es.Line):
-                    handed += 1
-                    if handed % _BATCH == 0:
-                        await asyncio.sleep(0)  # a burst must not hold a frame
+            handed += 1
+            if handed % _BATCH == 0:
+                await asyncio.sleep(0)  # a burst (of anything) must not hold a frame
         return "closed"
 
     async def _handle(self, event: es.Event) -> str | None:

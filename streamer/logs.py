@@ -35,10 +35,12 @@ def status(line: str, *args: Any) -> None:
 
 
 #: ``token=VALUE`` (or ``key=VALUE``, as Google API keys travel) in a query string or form,
-#: ``token: VALUE`` / ``"token": "VALUE"``, ``Bearer VALUE`` / ``Basic VALUE`` in an
+#: ``token: VALUE`` / ``"token": "VALUE"``, ``Bearer VALUE`` / ``Basic VALUE`` / ``OAuth
+#: VALUE`` (Twitch's token check; a word of 20 or more, so "OAuth address" stays) in an
 #: Authorization header, a Twitch ``oauth:VALUE``.
 _SECRET: Final = re.compile(
     r"""(?P<key>(?:token|password|(?<![a-z])key)["']?\s*[=:]\s*["']?|(?:Bearer|Basic)\s+"""
+    r"""|OAuth\s+(?=[\w-]{20,})"""
     r"""|oauth:)"""
     r"""(?P<value>[^\s&"',;]+)""", re.IGNORECASE)
 #: Loggers a :class:`RedactSecrets` filter is put on besides our own handlers: the library

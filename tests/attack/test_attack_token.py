@@ -152,11 +152,15 @@ def test_the_redaction_filter_blanks_every_credential_form() -> None:
                          ('{"token": "json-secret-1"}', "json-secret-1"),
                          ("PASS oauth:twitchsecret", "twitchsecret"),
                          ("GET /youtube/v3/videos?id=v1&key=AIzaGoogleKey1", "AIzaGoogleKey1"),
-                         ("api_key=AIzaOther", "AIzaOther")):
+                         ("api_key=AIzaOther", "AIzaOther"),
+                         ("> Authorization: OAuth twitch-user-token-0123", "twitch-user-token-0123"),
+                         ("refresh_token=twitch-refresh-1&client_id=x", "twitch-refresh-1"),
+                         ('{"access_token": "at-1", "refresh_token": "rt-1"}', "rt-1")):
         assert secret not in redact(text) and "***" in redact(text), text
     assert redact("token kept in /x/remote-token.secret") == (
         "token kept in /x/remote-token.secret")
     assert redact("hotkey: ctrl+k") == "hotkey: ctrl+k"  # a key= of its own only
+    assert redact("Twitch's OAuth address") == "Twitch's OAuth address"
     record = logging.LogRecord("websockets.server", logging.DEBUG, __file__, 1,
                                "< GET %s HTTP/1.1", ("/ws?token=argsecret",), None)
     assert RedactSecrets().filter(record)

@@ -18,7 +18,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-from fixtures.eventsub_peer import CLIENT_ID, EventSubPeer, running_peer
+from fixtures.eventsub_peer import CLIENT_ID, EventSubPeer, running_peer, sample_event
 
 from adapters._eventsub import REFRESH_SECRET, TOKEN_SECRET
 from adapters.chat import ChatInput, ChatSettings
@@ -117,7 +117,7 @@ async def test_device_code_flow_one_line_tokens_kept_and_never_logged(
         assert stat.S_IMODE(secret_path(TOKEN_SECRET).stat().st_mode) == 0o600
     said = "\n".join(reports) + "\n".join(r.getMessage() for r in caplog.records) \
         + repr(chat.event_readers) + repr(chat.settings)
-    assert access not in said and refresh not in said
+    assert access and refresh and access not in said and refresh not in said
     event = events[0]
     assert event.source == "twitch" and event.user == "Viewer"
     assert event.text == "a big hug please" and event.meta["id"] == "red2"
@@ -148,8 +148,6 @@ async def test_each_kind_reads_as_the_irc_path_would(peer: EventSubPeer) -> None
 
 
 def _event(kind: str) -> dict[str, Any]:
-    from fixtures.eventsub_peer import sample_event
-
     return sample_event(kind)
 
 
