@@ -101,7 +101,7 @@ class EventSubReader:
         self.state = "starting"
         self._retry_at: float | None = None
         self._listening_since: float | None = None
-        self._drop_log = RateLimitedLog(log, f"events {name}: dropped messages", first=3,
+        self._drop_log = RateLimitedLog(log, f"events {name}: dropped messages", first=1,
                                         every=1000)
         self._trouble_log = RateLimitedLog(log, f"events {name}: Twitch failed again",
                                            first=0, every=100)

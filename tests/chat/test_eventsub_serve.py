@@ -194,7 +194,7 @@ async def test_malformed_and_huge_messages_and_silence_never_crash(
             peer.send_raw("{not json")
         await _until(lambda: reader.core.malformed == 50)
         dropped = [r for r in caplog.records if "dropped messages" in r.getMessage()]
-        assert 1 <= len(dropped) <= 3
+        assert len(dropped) == 1  # logged once, counted
         # 10 MB: that socket is dropped, the session made again, nothing else lost
         peer.send_raw(json.dumps({"metadata": {"message_type": "notification"},
                                   "payload": "x" * (10 * 1024 * 1024)}), wait=False)
@@ -225,6 +225,16 @@ async def test_500s_are_retried_and_401_refreshes_the_token(peer: EventSubPeer) 
     assert read_secret(TOKEN_SECRET) != access
     assert ("POST", "/oauth2/token") in peer.requests
     assert not any("enter the code" in r for r in reports)  # no new approval needed
+
+
+async def test_a_401_from_helix_refreshes_the_token_and_goes_on(peer: EventSubPeer) -> None:
+    access, _ = _keep(peer)
+    peer.helix_unauthorized = 1  # the user lookup: the token expired meanwhile
+    async with reading(peer) as (chat, _events, reports):
+        await _until(lambda: _listening(chat))
+    assert chat.event_readers[0].auth.refreshes == 1
+    assert read_secret(TOKEN_SECRET) not in (None, access)
+    assert not any("enter the code" in r for r in reports)
 
 
 async def test_a_token_without_the_scopes_subscribes_to_what_it_may(
