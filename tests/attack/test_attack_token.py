@@ -153,7 +153,8 @@ def test_the_redaction_filter_blanks_every_credential_form() -> None:
                          ("PASS oauth:twitchsecret", "twitchsecret"),
                          ("GET /youtube/v3/videos?id=v1&key=AIzaGoogleKey1", "AIzaGoogleKey1"),
                          ("api_key=AIzaOther", "AIzaOther"),
-                         ("> Authorization: OAuth twitch-user-token-0123", "twitch-user-token-0123"),
+                         ("> Authorization: OAuth twitch-user-token-0123",
+                          "twitch-user-token-0123"),
                          ("refresh_token=twitch-refresh-1&client_id=x", "twitch-refresh-1"),
                          ('{"access_token": "at-1", "refresh_token": "rt-1"}', "rt-1")):
         assert secret not in redact(text) and "***" in redact(text), text
