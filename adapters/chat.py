@@ -28,6 +28,11 @@ of :data:`LOG_LINES_PER_MINUTE`.
 A YouTube target is read by :class:`adapters._youtube.YouTubeReader` (the Data API v3, with
 the key from ``KANSEI_YOUTUBE_KEY`` or the ``youtube-key`` secret); its lines and withdrawals
 go through the same :class:`ChatConnection` policy, holdback and engine path as IRC's.
+
+A Streamer.bot target is read by :class:`adapters._streamerbot.StreamerbotReader` (its
+WebSocket server, the password from ``KANSEI_STREAMERBOT_PASSWORD`` or the
+``streamerbot-password`` secret); each line keeps its own platform as its ``source``. The
+chat input also carries out the triggers' ``streamerbot`` actions (``DoAction``).
 """
 
 from __future__ import annotations
@@ -47,6 +52,7 @@ from pathlib import Path
 from types import MappingProxyType
 from typing import Any, Final, cast
 
+from adapters._streamerbot import PASSWORD_ENV, PASSWORD_SECRET, StreamerbotReader
 from adapters._youtube import DEFAULT_API, KEY_ENV, KEY_SECRET, YouTubeReader
 from streamer import checks
 from streamer.animation.mood import MoodConfig
@@ -64,11 +70,12 @@ from streamer.chat.policy import (
     Verdict,
     Weights,
 )
+from streamer.chat.streamerbot import Config as StreamerbotConfig
 from streamer.chat.targets import TWITCH_SERVER, ChatTarget, parse_target
 from streamer.chat.twitch import ChatLine, chat_line
 from streamer.chat.youtube import Config as YouTubeConfig
 from streamer.endpoint import Endpoint
-from streamer.engine.frame import TRIGGER_KEY, TextEvent
+from streamer.engine.frame import TRIGGER_KEY, ActionEvent, TextEvent
 from streamer.engine.ports import Control, EventSink, LinkState, LinkStatus
 from streamer.engine.registry import AdapterSpec, BuildContext
 from streamer.errors import ConfigError, KanseiError
@@ -131,6 +138,8 @@ class ChatSettings:
     youtube_interval: float = 6.0
     #: the YouTube Data API key (never logged, never shown in a repr)
     youtube_key: str | None = field(default=None, repr=False)
+    #: Streamer.bot's WebSocket server password (never logged, never shown in a repr)
+    streamerbot_password: str | None = field(default=None, repr=False)
 
 
 def _report(line: str) -> None:
@@ -496,22 +505,25 @@ class ChatConnection:
     def _on_line(self, event: irc.Message | irc.UserNotice) -> None:
         self.take(chat_line(event))
 
-    def take(self, line: ChatLine) -> None:
-        """One line from this channel, whatever its platform: judged, held, handed on."""
+    def take(self, line: ChatLine, source: str | None = None, asked: str = "") -> None:
+        """One line from this channel, whatever its platform: judged, held, handed on.
+        ``source``: its platform when the channel carries several (Streamer.bot);
+        ``asked``: a trigger it asks for by name."""
         self.lines += 1
         now = self._now()
+        source = source or self.target.source
         control = self._control
         # Who may move the face at all comes first; then the streamer's own commands and
         # triggers (a trigger is a command, a reward or a sub: it must not be dropped as
         # one), then the policy's rules and rates for ordinary chat.
         refused = self.policy.screen(line)
         if refused is not None:
-            self._reject(line, refused)
+            self._reject(line, refused, source=source)
             return
         seen = text_event(line, Verdict(True, "taken", self.policy.text_of(line) or line.text,
                                         self.settings.policy.weights.of(line)),
-                          self.target.source, self.target.group,
-                          mood=self.settings.mood.enabled)
+                          source, self.target.group, mood=self.settings.mood.enabled,
+                          named=asked)
         held: str | None = None  # a trigger the line matched, held back by its cooldown
         if control is not None:
             if self._command(line, seen):
@@ -526,20 +538,21 @@ class ChatConnection:
             held = named if isinstance(named, str) else None
         verdict = self.policy.judge(line, now)
         if not verdict.taken:
-            self._reject(line, verdict.reason, held)
+            self._reject(line, verdict.reason, held, source)
             return
-        text = text_event(line, verdict, self.target.source, self.target.group,
+        text = text_event(line, verdict, source, self.target.group,
                           mood=self.settings.mood.enabled)
         if held is not None:
             text = dataclasses.replace(text, meta=MappingProxyType({**text.meta,
                                                                     TRIGGER_KEY: held}))
         self._hold_or_submit(text, now)
 
-    def _reject(self, line: ChatLine, reason: str, trigger: str | None = None) -> None:
+    def _reject(self, line: ChatLine, reason: str, trigger: str | None = None,
+                source: str | None = None) -> None:
         if self._control is None:
             return
-        event = text_event(line, Verdict(False, reason, line.text), self.target.source,
-                           self.target.group, mood=False)
+        event = text_event(line, Verdict(False, reason, line.text),
+                           source or self.target.source, self.target.group, mood=False)
         self._control.reject(event, SHOWN_AS.get(reason, reason), trigger)
 
     def _command(self, line: ChatLine, event: TextEvent) -> bool:
@@ -650,6 +663,9 @@ class ChatInput:
         self._rng = rng or random.Random()
         self.connections: list[ChatConnection] = []
         self.readers: list[YouTubeReader] = []
+        self.bots: list[StreamerbotReader] = []
+        self._no_bot = RateLimitedLog(log, "trigger: a streamerbot action with no "
+                                      "--chat streamerbot://... to run it", first=1)
         self._tasks: list[asyncio.Task[None]] = []
         self.log_budget = LogBudget(LOG_LINES_PER_MINUTE)
 
@@ -666,11 +682,33 @@ class ChatInput:
                 self.readers.append(reader)
                 self._tasks.append(asyncio.create_task(reader.run(), name=f"chat {target}"))
                 continue
+            if target.streamerbot:
+                s = self.settings
+                bot = StreamerbotReader(
+                    str(target), target.url, StreamerbotConfig(s.streamerbot_password),
+                    target.group, conn.take, conn.clear, self._report, rng=self._rng,
+                    backoff_base=s.backoff_base, backoff_cap=s.backoff_cap)
+                self.bots.append(bot)
+                self._tasks.append(asyncio.create_task(bot.run(), name=f"chat {target}"))
+                continue
             self._tasks.append(asyncio.create_task(conn.run(), name=f"chat {target}"))
 
     def status(self, now: float) -> tuple[LinkStatus, ...]:
         """One link per channel (:class:`~streamer.engine.ports.Reporting`)."""
-        return tuple(conn.link(now) for conn in self.connections)
+        bots = {bot.name: bot for bot in self.bots}
+        return tuple(_bot_link(bots[str(conn.target)], now) if str(conn.target) in bots
+                     else conn.link(now) for conn in self.connections)
+
+    def send_action(self, action: ActionEvent) -> None:
+        """A trigger's ``streamerbot`` action: run by every Streamer.bot connection
+        (:class:`~streamer.engine.ports.ActionTaker`)."""
+        if action.kind != "streamerbot":
+            return
+        if not self.bots:
+            self._no_bot("trigger %s names Streamer.bot action %r: add --chat "
+                         "streamerbot://127.0.0.1:8080 to run it", action.trigger, action.name)
+        for bot in self.bots:
+            bot.do_action(action)
 
     def _youtube(self, target: ChatTarget, conn: ChatConnection,
                  context: ssl.SSLContext | None) -> YouTubeReader:
@@ -687,12 +725,26 @@ class ChatInput:
     async def close(self) -> None:
         for reader in self.readers:
             reader.close()
+        for bot in self.bots:
+            bot.close()
         for conn in self.connections:
             await conn.close()
         for task in self._tasks:
             task.cancel()
         await asyncio.gather(*self._tasks, return_exceptions=True)
         self._tasks.clear()
+
+
+def _bot_link(bot: StreamerbotReader, now: float) -> LinkStatus:
+    if bot.state == "connected":
+        return LinkStatus(bot.name, LinkState.CONNECTED, f"{bot.core.lines} lines")
+    if bot.state == "logging in":
+        return LinkStatus(bot.name, LinkState.AUTHORISING, bot.core.state.value)
+    if bot.state == "retrying" and bot.retry_at is not None:
+        return LinkStatus.retrying(bot.name, bot.retry_at, now)
+    if bot.state == "stopped":
+        return LinkStatus(bot.name, LinkState.STOPPED, "not reconnecting (see the log)")
+    return LinkStatus(bot.name, LinkState.CONNECTING, bot.url)
 
 
 # -- settings ---------------------------------------------------------------------------------
@@ -760,8 +812,15 @@ def _youtube_key() -> str | None:
     return os.environ.get(KEY_ENV, "").strip() or read_secret(KEY_SECRET)
 
 
+def _streamerbot_password() -> str | None:
+    from streamer.userconfig import read_secret
+
+    return os.environ.get(PASSWORD_ENV, "") or read_secret(PASSWORD_SECRET)
+
+
 def settings_from(values: Mapping[str, Any], token: str | None = None,
-                  youtube_key: str | None = None) -> ChatSettings:
+                  youtube_key: str | None = None,
+                  streamerbot_password: str | None = None) -> ChatSettings:
     policy = PolicyConfig(
         ignore_commands=values["ignore_commands"],
         command_prefixes=tuple(values["command_prefixes"]),
@@ -775,13 +834,16 @@ def settings_from(values: Mapping[str, Any], token: str | None = None,
                         control_commands=values["control_commands"],
                         control_prefix=values["control_prefix"],
                         youtube_api=values["youtube_api"],
-                        youtube_interval=values["youtube_interval"], youtube_key=youtube_key)
+                        youtube_interval=values["youtube_interval"], youtube_key=youtube_key,
+                        streamerbot_password=streamerbot_password)
 
 
 def _build(values: Mapping[str, Any], ctx: BuildContext) -> ChatInput:
     targets: tuple[ChatTarget, ...] = values["channels"]
     settings = settings_from(values, _token(ctx) if any(t.twitch for t in targets) else None,
-                             _youtube_key() if any(t.youtube for t in targets) else None)
+                             _youtube_key() if any(t.youtube for t in targets) else None,
+                             _streamerbot_password() if any(t.streamerbot for t in targets)
+                             else None)
     if settings.token and not settings.nick:
         raise ConfigError(f"{TOKEN_ENV} is set: set [inputs.chat] nick (or --chat-nick) to "
                           "the Twitch login the token belongs to")
@@ -805,6 +867,11 @@ def _describe(chat: ChatInput) -> str:
             key = f"key from {KEY_ENV} or the {KEY_SECRET} secret"
             lines.append(f"chat: {t} (YouTube Data API at {chat.settings.youtube_api}, {key})")
             continue
+        if t.streamerbot:
+            password = f"password from {PASSWORD_ENV} or the {PASSWORD_SECRET} secret" \
+                if chat.settings.streamerbot_password else "no password"
+            lines.append(f"chat: {t} (Streamer.bot's WebSocket server, {password})")
+            continue
         lines.append(f"chat: {t} ({t.host}:{t.port}, {'TLS' if t.tls else 'plain TCP'}, "
                      f"{conn.login})")
     s = chat.settings
@@ -820,9 +887,10 @@ def _describe(chat: ChatInput) -> str:
 SPEC: Final = AdapterSpec(
     name="chat",
     role="input",
-    section=Section("inputs.chat", "chat (Twitch, YouTube, IRC)", (
+    section=Section("inputs.chat", "chat (Twitch, YouTube, Streamer.bot, IRC)", (
         Option("channels", _targets,
                "read this chat: twitch:CHANNEL, youtube:VIDEO_ID, youtube:@handle, "
+               "streamerbot://HOST[:PORT] (Streamer.bot's WebSocket server), "
                "irc://HOST[:PORT]/#channel or ircs://HOST[:PORT]/#channel (repeatable)", None,
                flag="--chat", metavar="URL", takes="append", toml="array of strings"),
         Option("nick", _nick, "IRC nick (default kanseiNNN; on Twitch: justinfanNNNNN, "

@@ -19,6 +19,7 @@ from streamer.chat.events import ClearChat, ClearMessage
 from streamer.chat.policy import Verdict
 from streamer.chat.twitch import ChatLine
 from streamer.engine.frame import TextEvent
+from streamer.triggers.matcher import NAMED_KEY
 
 __all__ = ["CHAT_KEY", "clear_matcher", "text_event"]
 
@@ -27,7 +28,7 @@ CHAT_KEY: Final = "chat"
 
 
 def text_event(line: ChatLine, verdict: Verdict, source: str, chat: str,
-               mood: bool = True) -> TextEvent:
+               mood: bool = True, named: str = "") -> TextEvent:
     meta: dict[str, Any] = {CHAT_KEY: chat, "channel": line.channel, "login": line.login,
                             "kind": line.kind, WEIGHT_KEY: round(verdict.weight, 3)}
     if mood:
@@ -38,6 +39,8 @@ def text_event(line: ChatLine, verdict: Verdict, source: str, chat: str,
                                 "roles": list(line.roles), "reward": line.reward,
                                 "amount": line.amount, "tier": line.tier}
     meta.update({k: v for k, v in optional.items() if v})
+    if named:
+        meta[NAMED_KEY] = named
     return TextEvent(verdict.text, None, source, f"{line.channel}/{line.login or line.user}",
                      user=line.user, meta=MappingProxyType(meta))
 

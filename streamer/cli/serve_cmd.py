@@ -25,7 +25,7 @@ from streamer.animation.pronunciation import default_lexicon
 from streamer.cli.commands import HelpFormatter, summary
 from streamer.engine.analysis import ProcessWorker, ThreadWorker, Worker
 from streamer.engine.engine import Analyser, Engine, settle_heap
-from streamer.engine.ports import Input, LinkBoard, Output, Reporting
+from streamer.engine.ports import ActionTaker, Input, LinkBoard, Output, Reporting
 from streamer.engine.ratelimit import RateConfig
 from streamer.engine.registry import AdapterSpec, BuildContext
 from streamer.engine.settings import INPUTS, TEXT, TOP, ServeSettings, load_settings
@@ -261,6 +261,8 @@ async def serve(settings: ServeSettings, analyser: Analyser, *,
                 source = cast(Input, adapter)
                 await source.start(engine.submit)
                 started.append((spec, source))
+                if isinstance(source, ActionTaker):
+                    engine.actors.append(source)
         show_links(started)
         for spec, adapter in sorted(started, key=lambda item: item[0].role != "output"):
             for line in spec.describe(adapter).splitlines():

@@ -161,6 +161,8 @@ class Engine:
         self.animator = Animator(animation)
         self.rate = rate or RateConfig()
         self.outputs: list[Output] = list(outputs)
+        #: inputs that carry out trigger actions too (Streamer.bot's DoAction)
+        self.actors: list[ActionTaker] = []
         self.worker: Worker = worker or InlineWorker()
         share = self.worker.frame_share
         self._budget = None if share is None else FrameBudget(share, 1.0 / fps)
@@ -489,7 +491,7 @@ class Engine:
         for kind, name in action.outputs:
             act = ActionEvent(t, kind, name, action.value, action.hold or DEFAULT_ACTION_HOLD,
                               trigger.name, action.vrchat_type or "")
-            for output in self.outputs:
+            for output in (*self.outputs, *self.actors):
                 if isinstance(output, ActionTaker):
                     self._send_one(output, functools.partial(_act, act), "action")
         if action.speak:

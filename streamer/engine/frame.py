@@ -107,8 +107,8 @@ class TriggerEvent:
 @dataclass(frozen=True, slots=True)
 class ActionEvent:
     """A trigger's action for an output to carry out at ``t``: ``kind`` is ``vts_hotkey``,
-    ``vts_expression``, ``vrchat`` or ``vmc``; ``name`` the hotkey, expression, parameter or
-    clip; ``value`` the value to set; ``hold`` seconds before it is set back (0: never)."""
+    ``vts_expression``, ``vrchat``, ``vmc`` or ``streamerbot``; ``name`` the hotkey,
+    expression, parameter, clip or Streamer.bot action; ``value`` the value to set; ``hold`` seconds before it is set back (0: never)."""
 
     t: float
     kind: str

@@ -98,7 +98,7 @@ TOP: Final = Section("", "engine", (
     Option("triggers", parse_triggers,
            "what fires what: one [[triggers]] table each (a match: command, word, emote, "
            "regex, reward, bits, event, role; an action: emotion with strength and hold, "
-           "vts_hotkey, vts_expression, vrchat, vmc, speak; cooldown, user_cooldown, "
+           "vts_hotkey, vts_expression, vrchat, vmc, streamerbot, speak; cooldown, user_cooldown, "
            "priority), or the flag form MATCH=ACTION, e.g. --trigger '!hug=happiness:0.8:3s' "
            "(see Streaming > Triggers)", (), flag="--trigger", metavar="MATCH=ACTION",
            takes="append", toml="array of tables"),

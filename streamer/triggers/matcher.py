@@ -20,8 +20,12 @@ from typing import Any, Final
 
 from streamer.triggers.spec import Trigger
 
-__all__ = ["MAX_USERS", "Decision", "Line", "Matcher", "line_of"]
+__all__ = ["MAX_USERS", "NAMED_KEY", "Decision", "Line", "Matcher", "line_of"]
 
+#: meta key of a text event that asks for a trigger by its name (a bot's ``POST /api/event``
+#: ``{"trigger": "hug"}``, a Streamer.bot custom event): that trigger is tried whatever its
+#: match keys say, with its cooldowns.
+NAMED_KEY: Final = "named_trigger"
 #: (trigger, viewer) cooldowns remembered at once.
 MAX_USERS: Final = 10_000
 #: A word: what is left between spaces and punctuation (one C-level scan of the line).
@@ -39,6 +43,8 @@ class Line:
     reward: str = ""
     roles: frozenset[str] = frozenset()
     emotes: tuple[str, ...] = ()
+    #: a trigger asked for by name (:data:`NAMED_KEY`)
+    named: str = ""
 
 
 def _roles_of(meta: Mapping[str, Any]) -> frozenset[str]:
@@ -56,6 +62,7 @@ def line_of(text: str, client: str, meta: Mapping[str, Any]) -> Line:
     reward = meta.get("reward", "")
     kind = meta.get("kind", "message")
     emotes = meta.get("emotes", ())
+    named = meta.get(NAMED_KEY, "")
     return Line(
         text=text,
         user=login if isinstance(login, str) and login else client,
@@ -65,6 +72,7 @@ def line_of(text: str, client: str, meta: Mapping[str, Any]) -> Line:
         roles=_roles_of(meta),
         emotes=tuple(e for e in emotes if isinstance(e, str))
         if isinstance(emotes, list | tuple) else (),
+        named=named if isinstance(named, str) else "",
     )
 
 
@@ -185,6 +193,7 @@ class Matcher:
     def __init__(self, triggers: Sequence[Trigger] = ()) -> None:
         self.triggers = tuple(sorted(triggers, key=lambda t: (-t.priority, t.index)))
         self._index = _Index(self.triggers)
+        self._names = {t.name: rank for rank, t in enumerate(self.triggers)}
         self._last: dict[str, float] = {}
         self._users: dict[tuple[str, str], float] = {}
         self.fired: dict[str, int] = {t.name: 0 for t in self.triggers}
@@ -208,9 +217,13 @@ class Matcher:
         words = _Words(line)
         out: list[Decision] = []
         triggers = self.triggers
-        for rank in self._index.candidates(line, words):
+        if line.named:
+            ranks = [self._names[line.named]] if line.named in self._names else []
+        else:
+            ranks = self._index.candidates(line, words)
+        for rank in ranks:
             trigger = triggers[rank]
-            if not _matches(trigger, line, words):
+            if not line.named and not _matches(trigger, line, words):
                 continue
             wait = self._last.get(trigger.name, -1e18) + trigger.cooldown - t
             if wait > 0.0:

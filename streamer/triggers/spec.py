@@ -23,15 +23,17 @@ Action keys: ``emotion`` + ``strength`` + ``hold``; ``vts_hotkey`` (a VTube Stud
 name or id); ``vts_expression`` (an expression file, e.g. ``Smile.exp3.json``, on for
 ``hold`` seconds); ``vrchat`` (an avatar parameter, set to ``value`` — typed by
 ``vrchat_type`` or the rig — and back to 0 after ``hold``); ``vmc`` (a blend-shape clip,
-set to ``value`` for ``hold`` seconds); ``speak = true`` (read the line as usual, and mouth
-it). Without ``hold``, an output action lasts :data:`DEFAULT_ACTION_HOLD` seconds.
+set to ``value`` for ``hold`` seconds); ``streamerbot`` (a Streamer.bot action's name or id,
+run with ``DoAction`` through ``--chat streamerbot://...``); ``speak = true`` (read the line
+as usual, and mouth it). Without ``hold``, an output action lasts
+:data:`DEFAULT_ACTION_HOLD` seconds.
 
 The flag form, for one-liners: ``--trigger MATCH=ACTION[+ACTION...]`` with MATCH one of
 ``!cmd``, ``word:W``, ``emote:E``, ``re:PATTERN``, ``reward:ID``, ``bits:N``, ``event:E``,
 ``role:R`` (a bare word: ``word:``), and ACTION one of ``EMOTION[:STRENGTH[:HOLDs]]``,
 ``vts:HOTKEY``, ``vts-expression:FILE``, ``vrchat:PARAM[:VALUE]``, ``vmc:CLIP[:VALUE]``,
-``speak``; e.g. ``--trigger '!hug=happiness:0.8:3s+vts:Hug'``. Its name is the match
-(``!hug`` -> ``hug``), the cooldown the default.
+``streamerbot:ACTION``, ``speak``; e.g. ``--trigger '!hug=happiness:0.8:3s+vts:Hug'``.
+Its name is the match (``!hug`` -> ``hug``), the cooldown the default.
 """
 
 from __future__ import annotations
@@ -57,7 +59,8 @@ EVENTS: Final[Mapping[str, tuple[str, ...]]] = {
     "raid": ("raid",),
 }
 MATCH_KEYS: Final = ("command", "word", "emote", "regex", "reward", "bits", "event", "role")
-ACTION_KEYS: Final = ("emotion", "vts_hotkey", "vts_expression", "vrchat", "vmc", "speak")
+ACTION_KEYS: Final = ("emotion", "vts_hotkey", "vts_expression", "vrchat", "vmc", "streamerbot",
+                      "speak")
 _OTHER_KEYS: Final = ("name", "strength", "hold", "value", "vrchat_type", "cooldown",
                       "user_cooldown", "priority")
 VRCHAT_TYPES: Final = ("float", "int", "bool")
@@ -92,6 +95,8 @@ class Action:
     vts_expression: str | None = None
     vrchat: str | None = None
     vmc: str | None = None
+    #: a Streamer.bot action's name or id
+    streamerbot: str | None = None
     value: float = 1.0
     #: the VRChat parameter's type (None: the rig's, else float)
     vrchat_type: str | None = None
@@ -104,7 +109,8 @@ class Action:
         """``(kind, name)`` of each action an output carries out."""
         return tuple((kind, name) for kind, name in (
             ("vts_hotkey", self.vts_hotkey), ("vts_expression", self.vts_expression),
-            ("vrchat", self.vrchat), ("vmc", self.vmc)) if name is not None)
+            ("vrchat", self.vrchat), ("vmc", self.vmc), ("streamerbot", self.streamerbot))
+            if name is not None)
 
 
 @dataclass(frozen=True, slots=True)
@@ -221,6 +227,8 @@ def parse_table(table: Any, index: int = 0, what: str | None = None) -> Trigger:
         vrchat=checks.text(get("vrchat"), w + "vrchat", max_len=200)
         if "vrchat" in table else None,
         vmc=checks.text(get("vmc"), w + "vmc", max_len=200) if "vmc" in table else None,
+        streamerbot=_action_ref(get("streamerbot"), w + "streamerbot")
+        if "streamerbot" in table else None,
         value=checks.number(get("value", 1.0), w + "value", low=-1.0, high=255.0, strict=True),
         vrchat_type=checks.choice(get("vrchat_type"), w + "vrchat_type", VRCHAT_TYPES)
         if "vrchat_type" in table else None,
@@ -237,6 +245,14 @@ def parse_table(table: Any, index: int = 0, what: str | None = None) -> Trigger:
                                 strict=True),
         index=index,
     )
+
+
+def _action_ref(value: Any, what: str) -> str:
+    ref = checks.text(value, what, max_len=200).strip()
+    if not ref:
+        raise ConfigError(f"{what} must name a Streamer.bot action (its name or id), e.g. "
+                          'streamerbot = "Hug me"')
+    return ref
 
 
 def _default_name(match: Match, index: int) -> str:
@@ -286,6 +302,8 @@ def _flag_action(part: str, table: dict[str, Any], what: str) -> None:
         table["vts_hotkey"] = rest
     elif kind == "vts-expression" and rest:
         table["vts_expression"] = rest
+    elif kind == "streamerbot" and rest:
+        table["streamerbot"] = rest
     elif kind in ("vrchat", "vmc") and rest:
         name, _, number = rest.partition(":")
         table[kind] = name
@@ -303,7 +321,7 @@ def _flag_action(part: str, table: dict[str, Any], what: str) -> None:
     else:
         raise ConfigError(f"{what}: unknown action {part!r}; actions: EMOTION[:STRENGTH"
                           "[:HOLDs]], vts:HOTKEY, vts-expression:FILE, vrchat:PARAM[:VALUE], "
-                          "vmc:CLIP[:VALUE], speak")
+                          "vmc:CLIP[:VALUE], streamerbot:ACTION, speak")
 
 
 def parse_triggers(value: Any, what: str = "triggers") -> tuple[Trigger, ...]:
