@@ -227,7 +227,7 @@ def parse_table(table: Any, index: int = 0, what: str | None = None) -> Trigger:
         vrchat=checks.text(get("vrchat"), w + "vrchat", max_len=200)
         if "vrchat" in table else None,
         vmc=checks.text(get("vmc"), w + "vmc", max_len=200) if "vmc" in table else None,
-        streamerbot=_action_ref(get("streamerbot"), w + "streamerbot")
+        streamerbot=checks.text(get("streamerbot"), w + "streamerbot", max_len=200).strip()
         if "streamerbot" in table else None,
         value=checks.number(get("value", 1.0), w + "value", low=-1.0, high=255.0, strict=True),
         vrchat_type=checks.choice(get("vrchat_type"), w + "vrchat_type", VRCHAT_TYPES)
@@ -245,14 +245,6 @@ def parse_table(table: Any, index: int = 0, what: str | None = None) -> Trigger:
                                 strict=True),
         index=index,
     )
-
-
-def _action_ref(value: Any, what: str) -> str:
-    ref = checks.text(value, what, max_len=200).strip()
-    if not ref:
-        raise ConfigError(f"{what} must name a Streamer.bot action (its name or id), e.g. "
-                          'streamerbot = "Hug me"')
-    return ref
 
 
 def _default_name(match: Match, index: int) -> str:

@@ -11,7 +11,7 @@ from streamer.chat.events import Message, UserNotice
 from streamer.chat.twitch import chat_line
 from streamer.errors import ConfigError
 from streamer.triggers import Line, Matcher, line_of, parse_flag, parse_table, parse_triggers
-from streamer.triggers.matcher import MAX_USERS
+from streamer.triggers.matcher import MAX_USERS, NAMED_KEY
 
 
 def _one(**table: object) -> Matcher:
@@ -116,6 +116,26 @@ def test_bad_triggers_are_one_line_errors(value: object, words: str) -> None:
     with pytest.raises(ConfigError, match=words) as caught:
         parse_triggers([value])
     assert "\n" not in str(caught.value)
+
+
+def test_a_trigger_asked_for_by_name_fires_whatever_its_match_keeps_its_cooldown() -> None:
+    matcher = Matcher(parse_triggers([{"name": "hug", "command": "!hug", "emotion": "happiness",
+                                       "cooldown": 10},
+                                      {"name": "other", "word": "hi", "emotion": "anger"}]))
+    (fired,) = matcher.match(line_of("", "bot", {NAMED_KEY: "hug"}), 100.0)
+    assert fired.fired and fired.trigger.name == "hug"
+    (held,) = matcher.match(Line("hi there", named="hug"), 105.0)
+    assert (held.fired, held.held) == (False, "cooldown")  # "hi" does not fire "other"
+    assert matcher.match(Line("hi", named="nope"), 200.0) == []
+
+
+def test_the_streamerbot_action_in_a_table_and_a_flag() -> None:
+    table = parse_table({"reward": "Hug me", "streamerbot": "Confetti"})
+    assert table.action.outputs == (("streamerbot", "Confetti"),)
+    flag = parse_flag("!hug=happiness+streamerbot:Hug me")
+    assert flag.action.streamerbot == "Hug me" and flag.action.emotion == "happiness"
+    with pytest.raises(ConfigError, match="streamerbot must not be empty"):
+        parse_table({"command": "!x", "streamerbot": "  "})
 
 
 def test_two_triggers_with_one_name_are_refused() -> None:
