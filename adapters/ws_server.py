@@ -48,10 +48,11 @@ without an ``Origin`` (command-line tools, bots) are accepted; two ``Origin`` (o
 a peer that is not on this machine must present the token — ``?token=`` on the ``/ws`` URL
 or ``Authorization: Bearer`` — or gets 401.
 
-``POST /api/event`` (a bot's line: ``{"text", "user", "source"}``, as the WebSocket's
-``event`` message) is read on the same port by :class:`adapters._post.PostReader` (the
-WebSocket library takes no request body), under the same Origin and token rules, its body at
-most ``max_message_bytes``, one request per connection.
+``POST /api/event`` (a bot's line or a trigger by name: ``{"text", "trigger", "user",
+"source"}``, as the WebSocket's ``event`` message) is read on the same port by
+:class:`adapters._post.PostReader` (the WebSocket library takes no request body), under the
+same Origin and token rules, its body at most ``max_message_bytes``, one request per
+connection. Both go through the trigger table as a chat line does.
 """
 
 from __future__ import annotations
@@ -69,6 +70,7 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from http import HTTPStatus
 from pathlib import Path
+from types import MappingProxyType
 from typing import Any, Final, cast
 from urllib.parse import parse_qs, unquote, urlsplit
 
@@ -119,6 +121,8 @@ from streamer.errors import ConfigError, KanseiError
 from streamer.logs import RateLimitedLog, RateLimitedLogger
 from streamer.options import Option, Section
 from streamer.rigs import Rig, load_rig, rig_spec
+from streamer.suggest import did_you_mean
+from streamer.triggers.matcher import NAMED_KEY
 from streamer.wire import messages
 
 __all__ = ["DEFAULT_WS", "SPEC", "STRATEGIES", "WebSocketServer", "WsConfig",
@@ -600,10 +604,24 @@ class WebSocketServer:
         return HTTPStatus.ACCEPTED, messages.to_json({"type": "accepted"})
 
     def _submit_event(self, request: messages.EventRequest, client: str) -> None:
-        if self.control is None:
+        """A bot's line or named trigger: through the trigger table, as a chat line goes."""
+        control = self.control
+        if control is None:
             raise messages.WireError("bad_message", "this server is a replay: read-only")
-        self.control.submit(TextEvent(request.text, None, request.source,
-                                      f"{client}/{request.user}", user=request.user))
+        meta: dict[str, Any] = {"login": request.user.casefold()} if request.user else {}
+        if request.trigger:
+            names = [t["name"] for t in control.control_status().get("triggers", ())]
+            if request.trigger not in names:
+                raise messages.WireError(
+                    "bad_message", f"no trigger named {request.trigger!r}"
+                    f"{did_you_mean(request.trigger, names)}; the trigger table names "
+                    f"{', '.join(names[:20]) or 'none'} ([[triggers]] name = ...)")
+            meta[NAMED_KEY] = request.trigger
+        event = control.match_triggers(TextEvent(
+            request.text, None, request.source, f"{client}/{request.user}", user=request.user,
+            meta=MappingProxyType(meta)))
+        if event is not None and (event.text.strip() or not request.trigger):
+            control.submit(event)
 
     def _file(self, path: str) -> Response:
         # A lookup, not a path join: whatever the request holds (NUL, 300-character

@@ -3,13 +3,15 @@
 // Self-contained on purpose: it only listens for the "kansei:message" window event that
 // viewer.js dispatches with every message from the server (event.detail is the parsed
 // message), and fills <ol id="chatlog"> inside <section id="chat">, which stays hidden until
-// the first chat line. Chat lines are "analysis" messages whose source is a chat input.
+// the first chat line. Chat lines are "analysis" messages from a chat platform or a bot
+// (twitch, youtube, kick, trovo, irc, firebot, sammi...: the source is shown beside each
+// line); what was typed or sent locally (the control page, OSC, stdin) is not chat.
 // Text goes in with textContent only: chat is untrusted input.
 (function () {
   "use strict";
 
   const MAX_LINES = 8;
-  const CHAT_SOURCES = new Set(["twitch", "irc"]);
+  const LOCAL_SOURCES = new Set(["ws", "osc", "stdin", "bench"]);
   const MAX_TEXT = 200;
   // A line whose gain is at most this leaves the face calm (streamer.meaning.sentences
   // CALM_GAIN, the bound `kansei evaluate` counts as calm; a test keeps the two equal).
@@ -60,7 +62,7 @@
   window.addEventListener("kansei:message", (event) => {
     const msg = event.detail;
     if (!msg || typeof msg !== "object" || msg.type !== "analysis") return;
-    if (!CHAT_SOURCES.has(msg.source)) return;
+    if (typeof msg.source !== "string" || LOCAL_SOURCES.has(msg.source)) return;
     if (msg.id === 0) return; // dropped before analysis (rate, bot, command): not shown here
     try {
       add(msg);

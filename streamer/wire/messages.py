@@ -49,7 +49,9 @@ Status (to subscribers only)::
      "sources": [{"name": "twitch:channel", "state": "connected", "detail": "..."}, ...],
      "reasons": {"rate": 0, ...}, "triggers": [...], "recent": [...]}
     {"type": "event", "text": "thanks for the raid!", "user": "Aki", "source": "firebot"}
-        (a bot's line: user and source optional; the same body as ``POST /api/event``)
+    {"type": "event", "trigger": "hug", "user": "Aki", "source": "sammi"}
+        (a bot's line, or a trigger of the trigger table by name (text then optional): user
+        and source optional; the same body as ``POST /api/event``)
 """
 
 from __future__ import annotations
@@ -107,8 +109,10 @@ ERROR_CODES: Final[tuple[str, ...]] = (
 MAX_DEPTH: Final = 8
 _DIGITS: Final = 4
 _TEXT_FIELDS: Final = frozenset({"type", "text", "intensity", "speak", "duration"})
-_EVENT_FIELDS: Final = frozenset({"type", "text", "user", "source"})
+_EVENT_FIELDS: Final = frozenset({"type", "text", "user", "source", "trigger"})
 #: What an event's ``source`` may be: a short name (``firebot``, ``mixitup``, ``discord``).
+#: Longest trigger name an event may ask for (trigger names are at most 60 characters).
+MAX_TRIGGER_CHARS: Final = 60
 _SOURCE: Final = re.compile(r"[a-z0-9][a-z0-9_.-]{0,31}")
 #: Longest ``user`` name taken.
 MAX_USER_CHARS: Final = 100
@@ -257,6 +261,8 @@ class EventRequest:
     text: str
     user: str = ""
     source: str = "bot"
+    #: a trigger of the trigger table to fire by name ("" : none)
+    trigger: str = ""
 
 
 ClientMessage = (TextRequest | ParamsRequest | ControlRequest | SubscribeRequest
@@ -268,10 +274,15 @@ def decode_event(msg: Mapping[str, Any]) -> EventRequest:
     extra = sorted(set(msg) - _EVENT_FIELDS)
     if extra:
         raise _fail("bad_message", f"unknown field {extra[0]!r} in an event; known: text, "
-                    "user, source")
-    text = msg.get("text")
+                    "trigger, user, source")
+    trigger = msg.get("trigger", "")
+    if not isinstance(trigger, str) or len(trigger) > MAX_TRIGGER_CHARS:
+        raise _fail("bad_message", f"'trigger' must be a trigger's name (a string of at most "
+                    f"{MAX_TRIGGER_CHARS} characters)")
+    text = msg.get("text", "" if trigger else None)
     if not isinstance(text, str):
-        raise _fail("bad_message", "'text' must be a string")
+        raise _fail("bad_message", "'text' must be a string (or give 'trigger': a trigger's "
+                    "name)")
     user = msg.get("user", "")
     if not isinstance(user, str) or len(user) > MAX_USER_CHARS:
         raise _fail("bad_message", f"'user' must be a string of at most {MAX_USER_CHARS} "
@@ -280,7 +291,7 @@ def decode_event(msg: Mapping[str, Any]) -> EventRequest:
     if not isinstance(source, str) or not _SOURCE.fullmatch(source):
         raise _fail("bad_message", "'source' must be a short name: lower-case letters, "
                     "digits, '_', '.', '-', at most 32 (e.g. \"firebot\")")
-    return EventRequest(text, " ".join(user.split()), source)
+    return EventRequest(text, " ".join(user.split()), source, trigger.strip())
 
 
 class WireError(ProtocolError):

@@ -1,11 +1,12 @@
-"""``POST /api/event`` and the WebSocket's ``event`` message: a bot's line reaches the
-engine with its user and source, over real loopback sockets and a real HTTP client
-(urllib); the Origin, token, type and size rules refuse the rest."""
+"""``POST /api/event`` and the WebSocket's ``event`` message: a bot's line, or a trigger by
+name, reaches the engine with its user and source, over real loopback sockets and real HTTP
+clients (urllib, curl); the Origin, token, type and size rules refuse the rest."""
 
 from __future__ import annotations
 
 import asyncio
 import json
+import shutil
 import socket
 import urllib.error
 import urllib.request
@@ -14,13 +15,16 @@ from contextlib import asynccontextmanager
 from typing import Any
 
 import pytest
-from fixtures.doubles import KeywordAnalyser
+from fixtures.doubles import KeywordAnalyser, ListOutput
 from websockets.asyncio.client import connect
 
 from adapters._post import Post
 from adapters.ws_server import API_PATH, WebSocketServer, WsConfig
+from streamer.animation import AnimationConfig
 from streamer.engine import Engine, TextEvent
+from streamer.engine.analysis import InlineWorker
 from streamer.errors import InputError
+from streamer.triggers import parse_triggers
 
 
 class Recorder:
@@ -36,6 +40,12 @@ class Recorder:
         self.events.append(event)
 
     def set_params(self, *args: Any) -> None: ...
+
+    def match_triggers(self, event: TextEvent) -> TextEvent:
+        return event  # no trigger table
+
+    def control_status(self) -> dict[str, Any]:
+        return {"triggers": []}
 
 
 @asynccontextmanager
@@ -154,3 +164,53 @@ async def test_a_post_that_never_finishes_is_cut_at_the_handshake_limit() -> Non
                 return sock.recv(100)
         assert await asyncio.to_thread(slow) == b"", "closed, nothing answered"
         assert control.events == []
+
+
+CURL = shutil.which("curl") or "curl"
+
+
+async def _curl(url: str, body: dict[str, Any]) -> tuple[int, dict[str, Any]]:
+    proc = await asyncio.create_subprocess_exec(
+        CURL, "-s", "--noproxy", "*", "-o", "-", "-w", "\\n%{http_code}", "-X", "POST",
+        "-H", "Content-Type: application/json", "--data", json.dumps(body), url,
+        stdout=asyncio.subprocess.PIPE, stderr=asyncio.subprocess.PIPE)
+    out, err = await asyncio.wait_for(proc.communicate(), 20)
+    assert proc.returncode == 0, err.decode()
+    answer, _, code = out.decode().rpartition("\n")
+    return int(code), json.loads(answer)
+
+
+async def test_a_bot_names_a_trigger_and_it_fires_with_the_bots_source() -> None:
+    engine = Engine(KeywordAnalyser(), fps=60, animation=AnimationConfig(idle=False),
+                    worker=InlineWorker(), outputs=[out := ListOutput()])
+    engine.set_triggers(parse_triggers([
+        {"name": "hug", "command": "!hug", "emotion": "happiness", "vts_hotkey": "Hug",
+         "cooldown": 30},
+        {"name": "wave", "word": "wave", "emotion": "surprise"}]))
+    server = WebSocketServer(WsConfig(port=0, ping_interval=None), control=engine)
+    await server.start(engine.info)
+    run = asyncio.create_task(engine.run())
+    url = f"http://127.0.0.1:{server.port}{API_PATH}"
+    try:
+        status, answer = await _curl(url, {"trigger": "hug", "user": "Aki", "source": "sammi"})
+        assert (status, answer) == (202, {"type": "accepted"})
+        status, answer = await _curl(url, {"trigger": "hgu", "user": "Aki"})
+        assert status == 400 and "did you mean 'hug'?" in answer["message"]
+        # Plain text from a bot goes through the same trigger table as chat does.
+        status, _ = await post(server, {"text": "big wave to all", "source": "mixitup"})
+        assert status == 202
+        # The WebSocket's event message can name one too; hug is cooling down now.
+        async with connect(server.ws_url, compression=None) as ws:
+            await ws.send(json.dumps({"type": "event", "trigger": "hug", "source": "discord"}))
+            for _ in range(200):
+                if len(out.triggers) >= 3:
+                    break
+                await asyncio.sleep(0.02)
+    finally:
+        engine.stop()
+        await run
+        await server.close()
+    told = [(t.name, t.fired, t.held, t.source, t.user) for t in out.triggers]
+    assert told == [("hug", True, None, "sammi", "Aki"), ("wave", True, None, "mixitup", ""),
+                    ("hug", False, "cooldown", "discord", "")]
+    assert [(a.kind, a.name) for a in out.actions] == [("vts_hotkey", "Hug")]

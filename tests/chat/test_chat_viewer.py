@@ -94,3 +94,25 @@ def test_the_chat_list_calm_bound_is_the_evaluators() -> None:
     source = (ROOT / "web_viewer" / "chatlog.js").read_text(encoding="utf-8")
     found = re.search(r"const CALM_GAIN = ([0-9.]+);", source)
     assert found and float(found.group(1)) == CALM_GAIN
+
+
+async def test_the_chat_list_shows_every_platforms_and_bots_lines_with_their_source() -> None:
+    page_html = ('<section id="chat" hidden><ol id="chatlog"></ol></section>')
+    lines = [("twitch", "Aki"), ("youtube", "Mika"), ("kick", "Kay"), ("trovo", "Tro"),
+             ("sammi", "SAMMI"), ("ws", "typed on the control page"), ("osc", "x")]
+    async with async_playwright() as p:
+        browser = await p.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS)
+        page = await browser.new_page()
+        await page.set_content(page_html)
+        await page.add_script_tag(path=str(ROOT / "web_viewer" / "chatlog.js"))
+        for source, user in lines:
+            await page.evaluate("""(m) => window.dispatchEvent(new CustomEvent(
+                "kansei:message", {detail: m}))""", {
+                "type": "analysis", "id": 1, "source": source, "user": user, "text": "yay",
+                "gain": 0.9, "mix": {"happiness": 1.0}})
+        shown = await page.eval_on_selector_all(
+            "#chatlog li", "items => items.map(i => [i.children[0].textContent, "
+            "i.children[1].textContent])")
+        await browser.close()
+    assert shown == [["sammi", "SAMMI"], ["trovo", "Tro"], ["kick", "Kay"],
+                     ["youtube", "Mika"], ["twitch", "Aki"]]
