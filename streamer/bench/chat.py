@@ -13,6 +13,13 @@ an output, the chat input connected over loopback) in two phases, each on its ow
 * ``every_line``: rates wide open, every line analysed and blended into the mood — the
   engine's own headroom.
 
+A YouTube-sized channel follows (``youtube_policy``, ``youtube_every_line``): the YouTube
+Data API test peer (:mod:`streamer.bench.youtube_peer`, in a thread) gains
+:data:`YOUTUBE_PAGE` messages every :data:`YOUTUBE_PAGE_SECONDS` (2,000 a minute) while the
+chat input polls it as it polls YouTube (the peer's ``pollingIntervalMillis`` is the page
+period), in cycles of :data:`YOUTUBE_CYCLE` seconds of pages and as many without; a frame is
+*flood* within a second of a page's lines arriving.
+
 Each phase reports frame-clock lateness (p50/p99/max) and process CPU while silent and while
 flooded, frames skipped, lines read / taken / dropped by reason, texts the engine accepted or
 coalesced, lines folded into the mood, and RSS sampled every second (bounded: the peak does
@@ -40,6 +47,11 @@ USERS = 500
 CYCLE = 5.0
 #: Seconds of silence after the join before the first flood.
 IDLE = 2.0
+#: A YouTube-sized channel: 2,000 messages a minute, read in pages of 75.
+YOUTUBE_PAGE = 75
+YOUTUBE_PAGE_SECONDS = 60.0 * YOUTUBE_PAGE / 2000.0
+#: Seconds of pages, then as many without (four pages each way).
+YOUTUBE_CYCLE = 4 * YOUTUBE_PAGE_SECONDS
 
 
 def _rss_mb() -> float | None:
@@ -113,7 +125,20 @@ class _Probe:
 
 
 async def _phase(analyser: Any, port: int, policy: Any, seconds: float) -> dict[str, Any]:
-    from adapters.chat import ChatInput, ChatSettings
+    from adapters.chat import ChatSettings
+
+    return await _run_phase(analyser, f"irc://127.0.0.1:{port}/#kanseitest",
+                            ChatSettings(policy=policy), "joined", seconds)
+
+
+async def _run_phase(analyser: Any, target: str, settings: Any, ready: str, seconds: float,
+                     feed: Callable[[], Any] | None = None, window: float = 0.25,
+                     cycle: float = CYCLE) -> dict[str, Any]:
+    """One phase: the chat input reads ``target`` into a served engine until ``seconds`` of
+    flood (and as many of silence) are over; ``ready``: the word of the report line that
+    says the chat is being read; ``feed``: a coroutine that makes the flood (None: the
+    server does)."""
+    from adapters.chat import ChatInput
     from adapters.ws_server import WebSocketServer, WsConfig
     from streamer.chat.targets import parse_target
     from streamer.engine.analysis import ThreadWorker
@@ -121,10 +146,10 @@ async def _phase(analyser: Any, port: int, policy: Any, seconds: float) -> dict[
 
     engine = Engine(analyser, fps=60, worker=ThreadWorker())
     joined = asyncio.Event()
-    chat = ChatInput((parse_target(f"irc://127.0.0.1:{port}/#kanseitest", "bench"),),
-                     ChatSettings(policy=policy), engine,
-                     report=lambda line: joined.set() if "joined" in line else None)
-    probe = _Probe(engine, lambda: chat.connections[0].lines if chat.connections else 0)
+    chat = ChatInput((parse_target(target, "bench"),), settings, engine,
+                     report=lambda line: joined.set() if ready in line else None)
+    probe = _Probe(engine, lambda: chat.connections[0].lines if chat.connections else 0,
+                   window)
     ws = WebSocketServer(WsConfig(port=0, ping_interval=None), control=engine)
     await ws.start(engine.info)
     engine.outputs += [probe, ws]
@@ -134,15 +159,20 @@ async def _phase(analyser: Any, port: int, policy: Any, seconds: float) -> dict[
     probe.recording = True
     skipped0 = engine.skipped
     rss: list[float] = []
-    # The server waits IDLE s after the join, then alternates CYCLE s of flood and silence
-    # until `seconds` of flood are done; a little more for the last lines to drain.
-    end = time.monotonic() + IDLE + 2 * seconds + 1.0
+    feeding = asyncio.create_task(feed()) if feed is not None else None
+    # The server (or the feed) waits IDLE s after the join, then alternates `cycle` s of
+    # flood and silence until `seconds` of flood are done; a little more for the last lines
+    # to drain.
+    end = time.monotonic() + IDLE + 2 * seconds + max(1.0, cycle / 2)
     while time.monotonic() < end:
         value = _rss_mb()
         if value is not None:
             rss.append(value)
         await asyncio.sleep(1.0)
     probe.recording = False
+    if feeding is not None:
+        feeding.cancel()
+        await asyncio.gather(feeding, return_exceptions=True)
     conn = chat.connections[0]
     mixer = engine._moods.get(conn.target.group)
     out = {
@@ -194,9 +224,60 @@ async def _report(seconds: float) -> dict[str, Any]:
     finally:
         proc.terminate()
         await proc.wait()
+    yt_cycle = max(YOUTUBE_PAGE_SECONDS, min(YOUTUBE_CYCLE, seconds))
+    out["youtube"] = {"messages_per_minute": 2000, "page": YOUTUBE_PAGE,
+                      "page_seconds": YOUTUBE_PAGE_SECONDS, "cycle_seconds": yt_cycle}
+    for name, policy in (("youtube_policy", PolicyConfig()),
+                         ("youtube_every_line", PolicyConfig(rates=wide))):
+        _progress(f"{name}: {YOUTUBE_PAGE} messages every {YOUTUBE_PAGE_SECONDS:g} s, "
+                  f"{yt_cycle:g} s on / {yt_cycle:g} s off, {seconds:g} s of pages")
+        out[name] = await _youtube_phase(analyser, policy, seconds, yt_cycle)
     out["load_after"] = _load()
     out["target"] = {"flood_p99_within_ms_of_silent": 2.0}
     return out
+
+
+async def _youtube_phase(analyser: Any, policy: Any, seconds: float,
+                         cycle: float) -> dict[str, Any]:
+    from adapters.chat import ChatSettings
+    from streamer.bench.youtube_peer import KEY, YouTubePeer, message
+
+    peer = YouTubePeer()
+    peer.interval_ms = round(YOUTUBE_PAGE_SECONDS * 1000)
+    peer.start()
+    made = 0
+
+    async def feed() -> None:
+        nonlocal made
+        await asyncio.sleep(IDLE)
+        fed = 0.0
+        while fed < seconds:
+            for _ in range(round(cycle / YOUTUBE_PAGE_SECONDS)):
+                # A page's worth appended at once: the reader's next poll gets it whole.
+                peer.chat += [message(f"b{made + i}", _YOUTUBE_LINES[(made + i) % len(
+                    _YOUTUBE_LINES)], author=f"UC{(made + i) % USERS}", name=f"viewer{i}")
+                    for i in range(YOUTUBE_PAGE)]
+                made += YOUTUBE_PAGE
+                await asyncio.sleep(YOUTUBE_PAGE_SECONDS)
+            fed += cycle
+            await asyncio.sleep(cycle)
+
+    settings = ChatSettings(policy=policy, youtube_api=peer.url, youtube_key=KEY,
+                            youtube_interval=min(YOUTUBE_PAGE_SECONDS, 6.0))
+    try:
+        out = await _run_phase(analyser, "youtube:video1", settings, "reading youtube:",
+                               seconds, feed, window=1.0, cycle=cycle)
+    finally:
+        peer.stop()
+    out["messages_served"] = made
+    out["polls"] = peer.polls()
+    return out
+
+
+#: What the YouTube-sized channel says (a mix that moves the face and that does not).
+_YOUTUBE_LINES = ("so happy to be here", "lol that was great", "hello from brazil",
+                  "this is so scary", "what is this game", "I love this song",
+                  "that made me sad", "gg", "first time here!", "no way that happened")
 
 
 def report(args: argparse.Namespace) -> dict[str, Any]:

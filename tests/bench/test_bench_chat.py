@@ -12,7 +12,7 @@ from streamer.bench import chat
 
 
 @pytest.mark.usefixtures("pipeline")  # the default model's space is cached
-def test_bench_chat_reports_both_phases() -> None:
+def test_bench_chat_reports_every_phase() -> None:
     figures = chat.report(argparse.Namespace(seconds=2.0, quick=True))
     json.dumps(figures)
     for phase in ("policy", "every_line"):
@@ -22,3 +22,10 @@ def test_bench_chat_reports_both_phases() -> None:
         assert result["submitted"] == result["policy"]["taken"]
         assert result["lateness_flood"]["n"] > 0 and result["lateness_silent"]["n"] > 0
     assert figures["every_line"]["policy"]["taken"] > figures["policy"]["policy"]["taken"]
+    # The YouTube-sized channel: pages of 75 through the YouTube test peer.
+    for phase in ("youtube_policy", "youtube_every_line"):
+        result = figures[phase]
+        assert result["messages_served"] >= 75 and result["polls"] >= 2
+        assert result["lines_read"] == result["messages_served"]
+        assert result["lateness_silent"]["n"] > 0 and result["rss_mb"]["peak"] is not None
+    assert figures["youtube_every_line"]["submitted"] > figures["youtube_policy"]["submitted"]
