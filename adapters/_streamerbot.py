@@ -87,6 +87,8 @@ class StreamerbotReader:
         self._flood_log = RateLimitedLog(log, f"chat {name}: Streamer.bot sends too much; "
                                          "dropped unread", first=1, every=1000)
         self._unknown: set[str] = set()
+        #: why we closed the connection ourselves (a timeout), for the retry line
+        self._ended = ""
 
     def __repr__(self) -> str:  # never the password
         return f"StreamerbotReader({self.name!r}, {self.core.state.name})"
@@ -133,6 +135,7 @@ class StreamerbotReader:
                     "; is its WebSocket server started (Servers/Clients > WebSocket Server)?")
         self.connections += 1
         self._conn = conn
+        self._ended = ""
         loop = asyncio.get_running_loop()
         self.core.opened(loop.time())
         self.state = "logging in"
@@ -174,12 +177,14 @@ class StreamerbotReader:
                 if self.core.has_outgoing:
                     self._wake.set()
         except ConnectionClosed as exc:
+            if self._ended:
+                return self._ended
             code = exc.rcvd.code if exc.rcvd is not None else \
                 exc.sent.code if exc.sent is not None else 1006
             if code == 1009:
                 return f"Streamer.bot sent a message over {self._max_message:,} bytes"
             return f"Streamer.bot closed the connection (code {code})"
-        return "Streamer.bot closed the connection"
+        return self._ended or "Streamer.bot closed the connection"
 
     async def _write(self, conn: ClientConnection) -> None:
         while True:
@@ -189,6 +194,7 @@ class StreamerbotReader:
                 try:
                     await asyncio.wait_for(conn.send(text), _SEND_TIMEOUT)
                 except TimeoutError:
+                    self._ended = f"Streamer.bot took nothing we sent for {_SEND_TIMEOUT:g} s"
                     await conn.close(1008, "not reading")
                     return
 
@@ -198,7 +204,9 @@ class StreamerbotReader:
             await asyncio.sleep(_TICK)
             events = self.core.tick(loop.time())
             self._handle(events)
-            if any(isinstance(e, sb.TimedOut) for e in events):
+            timed_out = next((e for e in events if isinstance(e, sb.TimedOut)), None)
+            if timed_out is not None:
+                self._ended = f"no answer to {timed_out.what} in {self.core.config.timeout:g} s"
                 await conn.close(1000, "timed out")
                 return
 

@@ -211,6 +211,8 @@ async def _recovers_from(fault: str) -> None:
         await asyncio.gather(task, return_exceptions=True)
     assert sum("retrying" in r for r in reports) == 1, reports  # then rate-limited
     assert reader.connections >= 3 and got[0].text == "back again"
+    if fault == "silent":
+        assert "no answer to Hello in 0.3 s" in reports[0]
 
 
 @pytest.mark.parametrize("fault", ["close_mid_auth", "silent"])
