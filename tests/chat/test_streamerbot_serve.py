@@ -7,7 +7,9 @@ from __future__ import annotations
 
 import asyncio
 import logging
+import os
 import random
+import sys
 from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
 from dataclasses import replace
@@ -16,6 +18,7 @@ from typing import Any
 
 import pytest
 from fixtures.doubles import KeywordAnalyser, ListOutput
+from fixtures.serve_process import ROOT
 from fixtures.streamerbot_peer import StreamerbotPeer
 
 from adapters._streamerbot import StreamerbotReader
@@ -263,3 +266,34 @@ def test_the_password_comes_from_the_environment_or_the_secret_file(
 def test_bad_streamerbot_targets_are_refused(bad: str) -> None:
     with pytest.raises(ConfigError, match="streamerbot://"):
         parse_target(bad, "--chat")
+
+
+@pytest.mark.usefixtures("pipeline")  # the default model's space is cached
+async def test_kansei_serve_reads_streamerbot_and_a_redemption_runs_its_action() -> None:
+    """The done-when: a real ``kansei serve --chat streamerbot://...`` with a trigger table
+    entry for a channel-point reward; the redemption fires it and its Streamer.bot action
+    runs; the password is in no output."""
+    async with StreamerbotPeer(password=PASSWORD) as peer:
+        proc = await asyncio.create_subprocess_exec(
+            sys.executable, "-m", "streamer", "serve", "--ws", "127.0.0.1:0", "--chat",
+            _target(peer), "--trigger", "reward:Hug me=happiness+streamerbot:Confetti",
+            cwd=ROOT, stdin=asyncio.subprocess.DEVNULL, stderr=asyncio.subprocess.PIPE,
+            env={**os.environ, "PYTHONUNBUFFERED": "1",
+                 "KANSEI_STREAMERBOT_PASSWORD": PASSWORD})
+        assert proc.stderr is not None
+        said: list[str] = []
+        try:
+            while not any("chat: reading streamerbot://" in line for line in said):
+                line = (await asyncio.wait_for(proc.stderr.readline(), 120)).decode()
+                assert line, f"serve exited: {said}"
+                said.append(line)
+            await peer.subscribed("Twitch", "RewardRedemption")
+            await peer.emit("Twitch", "RewardRedemption", redemption("Hug me"))
+            await _until(lambda: peer.ran, 30.0)
+        finally:
+            proc.terminate()
+            rest = (await asyncio.wait_for(proc.stderr.read(), 30)).decode()
+            await proc.wait()
+    # The flag's trigger is named after its match; "reward:Hug me" has a space: trigger1.
+    assert peer.ran == [("Confetti", {"kanseiTrigger": "trigger1"})]
+    assert PASSWORD not in "".join(said) + rest
