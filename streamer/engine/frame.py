@@ -108,7 +108,8 @@ class TriggerEvent:
 class ActionEvent:
     """A trigger's action for an output to carry out at ``t``: ``kind`` is ``vts_hotkey``,
     ``vts_expression``, ``vrchat``, ``vmc`` or ``streamerbot``; ``name`` the hotkey,
-    expression, parameter, clip or Streamer.bot action; ``value`` the value to set; ``hold`` seconds before it is set back (0: never)."""
+    expression, parameter, clip or Streamer.bot action; ``value`` the value to set; ``hold``
+    seconds before it is set back (0: never)."""
 
     t: float
     kind: str
