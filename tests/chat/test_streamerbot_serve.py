@@ -234,6 +234,10 @@ async def test_the_frame_clock_keeps_ticking_under_a_flood_of_events() -> None:
             for i in range(2000):
                 await peer.emit("Twitch", "ChatMessage",
                                 twitch_chat(f"f{i}", f"u{i % 50}", f"so happy {i}"))
+                if i % 16 == 0:
+                    # The peer shares the test's event loop: it must not hold the frame
+                    # clock itself (a real Streamer.bot is another process).
+                    await asyncio.sleep(0)
             await _until(lambda: chat.connections[0].lines >= 1000, 30.0)
             await asyncio.sleep(0.3)
     finally:
