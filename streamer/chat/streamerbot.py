@@ -472,14 +472,23 @@ class StreamerbotClient:
     def _twitch_notice(kind: str) -> _Reader:
         def read(self: StreamerbotClient, data: Mapping[str, Any]) -> Event | None:
             user = _dict(data.get("user"))
-            login = _text(user.get("login"), 100) or _text(data.get("userName"), 100) \
-                or _text(data.get("user_login"), 100)
-            name = _text(user.get("name"), 100) or _text(data.get("displayName"), 100) \
-                or login
+            login = next((_text(v, 100) for v in (
+                user.get("login"), data.get("username"), data.get("userName"),
+                data.get("user_login"), data.get("from_broadcaster_user_login")) if
+                _text(v, 100)), "")
+            name = next((_text(v, 100) for v in (
+                user.get("name"), data.get("displayName"), data.get("user_name"),
+                data.get("from_broadcaster_user_name")) if _text(v, 100)), login)
+            if not login:
+                return None
             text = _text(data.get("message")) or _text(data.get("text"))
+            # A cheer is a chat line with bits, as on Twitch's IRC; the rest are notices
+            # with Twitch's msg-ids (sub, resub, subgift, raid), celebrated like theirs.
             return self._line("twitch", data, login=login.lower(), user=name,
-                              text=" ".join(text.split()), kind=kind,
-                              bits=_int(data.get("bits")) if kind == "cheer" else 0)
+                              text=" ".join(text.split()),
+                              kind="message" if kind == "cheer" else kind,
+                              bits=_int(data.get("bits")) if kind == "cheer" else 0,
+                              msg_id=_text(data.get("msgId"), 100))
         return read
 
     @staticmethod

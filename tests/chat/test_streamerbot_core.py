@@ -177,3 +177,27 @@ def test_long_texts_are_cut() -> None:
         "data": {"text": "a" * 100_000, "user": {"login": "k" * 1000}}}), 1.0)
     assert isinstance(event, sb.Line)
     assert len(event.line.text) == sb.MAX_TEXT and len(event.line.login) == 100
+
+
+def test_cheers_subs_and_raids_read_as_twitchs_own() -> None:
+    client = _client()
+    _ready(client)
+
+    def one(kind: str, data: dict[str, Any]) -> sb.Line:
+        (event,) = client.receive(json.dumps({"event": {"source": "Twitch", "type": kind},
+                                              "data": data}), 1.0)
+        assert isinstance(event, sb.Line)
+        return event
+
+    cheer = one("Cheer", {"msgId": "c1", "username": "Bitty", "displayName": "Bitty",
+                          "message": "cheer100 great stream", "bits": 100, "role": 1})
+    assert (cheer.line.kind, cheer.line.bits, cheer.line.login) == ("message", 100, "bitty")
+    sub = one("Sub", {"subTier": 1000, "message": "", "userId": "1", "userName": "newbie",
+                      "displayName": "Newbie", "role": 1})
+    assert (sub.line.kind, sub.line.user) == ("sub", "Newbie")
+    raid = one("Raid", {"from_broadcaster_user_login": "friend",
+                        "from_broadcaster_user_name": "Friend", "viewers": 12})
+    assert (raid.line.kind, raid.line.login) == ("raid", "friend")
+    (nobody,) = client.receive(json.dumps({"event": {"source": "Twitch", "type": "Sub"},
+                                           "data": {"subTier": 1000}}), 1.0)
+    assert isinstance(nobody, sb.BadMessage)
