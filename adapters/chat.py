@@ -74,7 +74,7 @@ from streamer.chat.streamerbot import Config as StreamerbotConfig
 from streamer.chat.targets import TWITCH_SERVER, ChatTarget, parse_target
 from streamer.chat.twitch import ChatLine, chat_line
 from streamer.chat.youtube import Config as YouTubeConfig
-from streamer.endpoint import Endpoint
+from streamer.endpoint import Endpoint, is_loopback_host
 from streamer.engine.frame import TRIGGER_KEY, ActionEvent, TextEvent
 from streamer.engine.ports import Control, EventSink, LinkState, LinkStatus
 from streamer.engine.registry import AdapterSpec, BuildContext
@@ -852,6 +852,13 @@ def _build(values: Mapping[str, Any], ctx: BuildContext) -> ChatInput:
         raise ConfigError(f"--chat {youtube} needs a YouTube Data API key: set {KEY_ENV} or "
                           f"put the key in {_secret_path(KEY_SECRET)} (see "
                           "docs/streaming/youtube.md)")
+    for target in targets:
+        if target.streamerbot and not settings.streamerbot_password \
+                and not is_loopback_host(target.host):
+            log.warning("%s is on another computer and Kansei Face has no password for it: "
+                        "turn on Authentication in Streamer.bot's WebSocket Server settings "
+                        "and set %s (or the %s secret)", target, PASSWORD_ENV,
+                        PASSWORD_SECRET)
     server = settings.twitch_server
     targets = tuple(
         ChatTarget(t.source, server.host, server.port, t.channel, t.tls, t.nick)

@@ -301,3 +301,18 @@ async def test_kansei_serve_reads_streamerbot_and_a_redemption_runs_its_action()
     # The flag's trigger is named after its match; "reward:Hug me" has a space: trigger1.
     assert peer.ran == [("Confetti", {"kanseiTrigger": "trigger1"})]
     assert PASSWORD not in "".join(said) + rest
+
+
+def test_a_streamerbot_on_another_computer_without_a_password_is_warned_of(
+        caplog: Any, monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
+    from adapters.chat import SPEC
+    from streamer.engine.registry import BuildContext
+
+    monkeypatch.setenv("KANSEI_CONFIG_DIR", str(tmp_path))
+    monkeypatch.delenv("KANSEI_STREAMERBOT_PASSWORD", raising=False)
+    values = {o.key: o.default for o in SPEC.section.options}
+    for host, warned in (("192.168.1.20", True), ("127.0.0.1", False)):
+        caplog.clear()
+        values["channels"] = (parse_target(f"streamerbot://{host}:8080", "--chat"),)
+        SPEC.build(values, BuildContext(control=None))
+        assert ("is on another computer" in caplog.text) is warned, host
