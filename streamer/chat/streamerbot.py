@@ -19,7 +19,9 @@ state               sent on entering it                            left on
 ==================  =============================================  ======================
 ``HELLO``           nothing: the server speaks first               ``Hello``
 ``AUTHENTICATING``  ``Authenticate``                               its answer
-``SUBSCRIBING``     ``Subscribe`` (the events in :data:`EVENTS`),  its answer
+``LISTING``         ``GetEvents`` (what this instance offers)      its answer
+``SUBSCRIBING``     ``Subscribe`` (those of :data:`EVENTS` it      its answer
+                    offers; all of them if it did not say),
                     ``GetActions``
 ``READY``           ``DoAction`` for each trigger that asks         the connection's end
 ``REFUSED``         none: the password was refused (no retry)      never
@@ -79,6 +81,7 @@ def auth_response(password: str, salt: str, challenge: str) -> str:
 class State(enum.Enum):
     HELLO = "waiting for Streamer.bot's Hello"
     AUTHENTICATING = "logging in"
+    LISTING = "asking for its events"
     SUBSCRIBING = "subscribing"
     READY = "reading events"
     REFUSED = "refused"
@@ -302,12 +305,22 @@ class StreamerbotClient:
             self._request("Authenticate", now, authentication=auth_response(
                 password, salt, challenge))
             return []
-        self._subscribe(now)
+        self._list(now)
         return []
 
-    def _subscribe(self, now: float) -> None:
+    def _list(self, now: float) -> None:
+        self.state = State.LISTING
+        self._request("GetEvents", now)
+
+    def _subscribe(self, offered: Any, now: float) -> None:
+        """Subscribe to the events of :data:`EVENTS` the instance offers (an older
+        Streamer.bot has no Kick, say, and refuses a Subscribe that names it)."""
+        offered = _dict(offered)
+        events = {source: [k for k in kinds if isinstance(offered.get(source), list)
+                           and k in offered[source]] for source, kinds in EVENTS.items()
+                  } if offered else {k: list(v) for k, v in EVENTS.items()}
         self.state = State.SUBSCRIBING
-        self._request("Subscribe", now, events={k: list(v) for k, v in EVENTS.items()})
+        self._request("Subscribe", now, events={k: v for k, v in events.items() if v})
         self._request("GetActions", now)
 
     def _answer(self, body: Mapping[str, Any], now: float) -> list[Event]:
@@ -325,7 +338,10 @@ class StreamerbotClient:
                                 "KANSEI_STREAMERBOT_PASSWORD or the streamerbot-password "
                                 "secret against Servers/Clients > WebSocket Server > "
                                 "Authentication in Streamer.bot")]
-            self._subscribe(now)
+            self._list(now)
+            return []
+        if name == "GetEvents":
+            self._subscribe(body.get("events") if ok else None, now)
             return []
         if name == "Subscribe":
             if not ok:

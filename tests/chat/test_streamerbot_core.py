@@ -33,6 +33,8 @@ def _sent(client: sb.StreamerbotClient) -> list[dict[str, Any]]:
 
 def _ready(client: sb.StreamerbotClient, actions: list[dict[str, Any]] | None = None) -> None:
     client.receive(json.dumps(HELLO), 0.0)
+    (listing,) = _sent(client)
+    client.receive(json.dumps({"id": listing["id"], "status": "ok", "events": {}}), 0.0)
     sent = _sent(client)
     client.receive(json.dumps({"id": sent[0]["id"], "status": "ok", "events": {}}), 0.0)
     client.receive(json.dumps({"id": sent[1]["id"], "status": "ok",
@@ -83,16 +85,27 @@ def test_login_sends_authenticate_then_subscribe_and_get_actions() -> None:
     assert auth == {"request": "Authenticate", "id": auth["id"],
                     "authentication": expected_auth("pw", "s", "c")}
     assert client.receive(json.dumps({"id": auth["id"], "status": "ok"}), 0.0) == []
+    (listing,) = _sent(client)
+    assert listing["request"] == "GetEvents"
+    # An older instance without Kick: what it does not offer is not asked for.
+    offered = {"Twitch": ["ChatMessage", "RewardRedemption", "Follow"],
+               "YouTube": ["Message"], "General": ["Custom"]}
+    client.receive(json.dumps({"id": listing["id"], "status": "ok", "events": offered}), 0.0)
     subscribe, actions = _sent(client)
     assert subscribe["request"] == "Subscribe" and actions["request"] == "GetActions"
-    assert subscribe["events"]["YouTube"][0] == "Message"
-    assert "General" in subscribe["events"] and "Kick" in subscribe["events"]
+    assert subscribe["events"] == {"Twitch": ["ChatMessage", "RewardRedemption"],
+                                   "YouTube": ["Message"], "General": ["Custom"]}
 
 
 def test_an_open_server_is_subscribed_to_at_once_and_a_refused_password_stops() -> None:
     client = _client()
     client.receive(json.dumps(HELLO), 0.0)
-    assert [m["request"] for m in _sent(client)] == ["Subscribe", "GetActions"]
+    (listing,) = _sent(client)
+    # GetEvents refused: subscribe to everything we read.
+    client.receive(json.dumps({"id": listing["id"], "status": "error", "error": "no"}), 0.0)
+    subscribe, actions = _sent(client)
+    assert (subscribe["request"], actions["request"]) == ("Subscribe", "GetActions")
+    assert set(subscribe["events"]) == set(sb.EVENTS)
     refused = _client("wrong")
     refused.receive(json.dumps({**HELLO, "authentication": {"salt": "s", "challenge": "c"}}),
                     0.0)
@@ -112,7 +125,7 @@ def test_silence_and_unanswered_requests_time_out() -> None:
     client.opened(10.0)
     client.receive(json.dumps(HELLO), 10.0)
     assert client.tick(14.9) == []
-    assert client.tick(15.0) == [sb.TimedOut("Subscribe")]
+    assert client.tick(15.0) == [sb.TimedOut("GetEvents")]
 
 
 def test_do_action_by_name_by_id_unknown_and_not_connected() -> None:
