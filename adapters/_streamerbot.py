@@ -79,7 +79,7 @@ class StreamerbotReader:
         self.retry_at: float | None = None
         self.inbound = InboundBudget(_INBOUND_MESSAGES, _INBOUND_SECONDS)
         self._trouble_log = RateLimitedLog(log, f"chat {name}: Streamer.bot connection "
-                                           "failed again", first=1, every=100)
+                                           "failed again", first=0, every=100)
         self._bad_log = RateLimitedLog(log, f"chat {name}: dropped messages from "
                                        "Streamer.bot", first=3, every=1000)
         self._action_log = RateLimitedLog(log, f"chat {name}: a Streamer.bot action did "
@@ -132,7 +132,7 @@ class StreamerbotReader:
                                  ping_timeout=20.0)
         except (OSError, TimeoutError, InvalidHandshake, InvalidURI) as exc:
             return (f"cannot reach Streamer.bot at {self.url} ({str(exc) or type(exc).__name__})"
-                    "; is its WebSocket server started (Servers/Clients > WebSocket Server)?")
+                    ": start its WebSocket server (Servers/Clients > WebSocket Server)")
         self.connections += 1
         self._conn = conn
         self._ended = ""

@@ -9,6 +9,7 @@ import asyncio
 import logging
 import os
 import random
+import socket
 import sys
 from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
@@ -316,3 +317,25 @@ def test_a_streamerbot_on_another_computer_without_a_password_is_warned_of(
         values["channels"] = (parse_target(f"streamerbot://{host}:8080", "--chat"),)
         SPEC.build(values, BuildContext(control=None))
         assert ("is on another computer" in caplog.text) is warned, host
+
+
+async def test_no_streamerbot_listening_is_one_line_with_the_fix_then_quiet(
+        caplog: Any) -> None:
+    caplog.set_level(logging.WARNING)
+    with socket.socket() as sock:  # a port nobody listens on
+        sock.bind(("127.0.0.1", 0))
+        port = sock.getsockname()[1]
+    reports: list[str] = []
+    reader = StreamerbotReader(
+        "sb", f"ws://127.0.0.1:{port}/", sb.Config(None, timeout=1.0), "g",
+        lambda line, source, named: None, lambda e: None, reports.append,
+        rng=random.Random(2), backoff_base=0.01, backoff_cap=0.02)
+    task = asyncio.create_task(reader.run())
+    await _until(lambda: reader._backoff.failures >= 20)
+    reader.close()
+    task.cancel()
+    await asyncio.gather(task, return_exceptions=True)
+    assert len(reports) == 1
+    assert "cannot reach Streamer.bot" in reports[0]
+    assert "start its WebSocket server (Servers/Clients > WebSocket Server)" in reports[0]
+    assert "failed again" not in caplog.text  # the next one logged is the 100th
