@@ -71,7 +71,7 @@ from streamer.chat.policy import (
     Weights,
 )
 from streamer.chat.streamerbot import Config as StreamerbotConfig
-from streamer.chat.targets import TWITCH_SERVER, ChatTarget, parse_target
+from streamer.chat.targets import BOTS, TWITCH_SERVER, ChatTarget, parse_target
 from streamer.chat.twitch import ChatLine, chat_line
 from streamer.chat.youtube import Config as YouTubeConfig
 from streamer.endpoint import Endpoint, is_loopback_host
@@ -668,8 +668,12 @@ class ChatInput:
                                       "--chat streamerbot://... to run it", first=1)
         self._tasks: list[asyncio.Task[None]] = []
         self.log_budget = LogBudget(LOG_LINES_PER_MINUTE)
+        self._sink: EventSink | None = None
+        #: bots' lines (POST /api/event), made when the first comes
+        self.bots_channel: ChatConnection | None = None
 
     async def start(self, sink: EventSink) -> None:
+        self._sink = sink
         for target in self.targets:
             if self._control is not None and self.settings.mood.enabled:
                 self._control.configure_mood(target.group, self.settings.mood)
@@ -698,6 +702,23 @@ class ChatInput:
         bots = {bot.name: bot for bot in self.bots}
         return tuple(_bot_link(bots[str(conn.target)], now) if str(conn.target) in bots
                      else conn.link(now) for conn in self.connections)
+
+    def take_bot(self, event: TextEvent, trigger: str) -> None:
+        """A bot's line (``POST /api/event``, the WebSocket's ``event``): judged as chat by
+        the same policy (bot filter, allow/deny, rates, roles, mood, triggers), in a channel
+        of its own, ``bots`` (:class:`~streamer.engine.ports.BotGate`)."""
+        conn = self.bots_channel
+        if conn is None:
+            if self._sink is None:
+                return
+            if self._control is not None and self.settings.mood.enabled:
+                self._control.configure_mood(BOTS.group, self.settings.mood)
+            conn = self.bots_channel = ChatConnection(
+                BOTS, self.settings, self.policy, self._sink, self._control, self._report,
+                self._rng, self.log_budget)
+        user = event.user or event.source
+        conn.take(ChatLine(channel=BOTS.channel, login=user.casefold(), user=user,
+                           text=event.text), event.source, trigger)
 
     def send_action(self, action: ActionEvent) -> None:
         """A trigger's ``streamerbot`` action: run by every Streamer.bot connection

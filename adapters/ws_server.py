@@ -52,7 +52,8 @@ or ``Authorization: Bearer`` — or gets 401.
 "source"}``, as the WebSocket's ``event`` message) is read on the same port by
 :class:`adapters._post.PostReader` (the WebSocket library takes no request body), under the
 same Origin and token rules, its body at most ``max_message_bytes``, one request per
-connection. Both go through the trigger table as a chat line does.
+connection. Both go through the trigger table as a chat line does, and through the chat
+input's policy when there is one (:meth:`WebSocketServer.use_gate`).
 """
 
 from __future__ import annotations
@@ -109,6 +110,7 @@ from streamer.engine.frame import (
     TriggerEvent,
 )
 from streamer.engine.ports import (
+    BotGate,
     Control,
     EngineInfo,
     LinkState,
@@ -344,6 +346,8 @@ class WebSocketServer:
                  face: str = "default") -> None:
         self.config = config or WsConfig()
         self.control = control
+        #: the chat input, when there is one: bots' lines meet its policy (use_gate)
+        self._bot_gate: BotGate | None = None
         # Only a shipped style's name means something to a browser (a file path does not).
         self.face = face if face.isidentifier() else "default"
         self._server: Server | None = None
@@ -603,8 +607,15 @@ class WebSocketServer:
             return HTTPStatus.BAD_REQUEST, messages.encode_error(code, str(exc))
         return HTTPStatus.ACCEPTED, messages.to_json({"type": "accepted"})
 
+    def use_gate(self, gate: BotGate) -> None:
+        """Bots' lines go to the chat input's policy from now on
+        (:class:`~streamer.engine.ports.BotDoor`)."""
+        self._bot_gate = gate
+
     def _submit_event(self, request: messages.EventRequest, client: str) -> None:
-        """A bot's line or named trigger: through the trigger table, as a chat line goes."""
+        """A bot's line or named trigger: through the chat's policy when there is a chat
+        input (:meth:`use_gate`), else through the trigger table; either way as a chat line
+        goes."""
         control = self.control
         if control is None:
             raise messages.WireError("bad_message", "this server is a replay: read-only")
@@ -617,11 +628,17 @@ class WebSocketServer:
                     f"{did_you_mean(request.trigger, names)}; the trigger table names "
                     f"{', '.join(names[:20]) or 'none'} ([[triggers]] name = ...)")
             meta[NAMED_KEY] = request.trigger
-        event = control.match_triggers(TextEvent(
-            request.text, None, request.source, f"{client}/{request.user}", user=request.user,
-            meta=MappingProxyType(meta)))
-        if event is not None and (event.text.strip() or not request.trigger):
-            control.submit(event)
+        elif not request.text.strip():
+            raise messages.WireError("bad_text", "empty text: send a line, or a trigger's "
+                                     "name as 'trigger'")
+        event = TextEvent(request.text, None, request.source, f"{client}/{request.user}",
+                          user=request.user, meta=MappingProxyType(meta))
+        if self._bot_gate is not None:
+            self._bot_gate.take_bot(event, request.trigger)
+            return
+        after = control.match_triggers(event)
+        if after is not None and (after.text.strip() or not request.trigger):
+            control.submit(after)
 
     def _file(self, path: str) -> Response:
         # A lookup, not a path join: whatever the request holds (NUL, 300-character

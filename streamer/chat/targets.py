@@ -24,7 +24,8 @@ from streamer.chat.irc import normalise_channel
 from streamer.endpoint import Endpoint
 from streamer.errors import ConfigError
 
-__all__ = ["DEFAULT_PORTS", "STREAMERBOT_PORT", "TWITCH_SERVER", "ChatTarget", "parse_target"]
+__all__ = ["BOTS", "DEFAULT_PORTS", "STREAMERBOT_PORT", "TWITCH_SERVER", "ChatTarget",
+           "parse_target"]
 
 TWITCH_SERVER: Final = Endpoint("irc.chat.twitch.tv", 6697)
 #: scheme -> (default port, TLS)
@@ -41,7 +42,7 @@ _ENDPOINT: Final = re.compile(r"/[A-Za-z0-9._~/-]{0,100}")
 class ChatTarget:
     """One channel to read. ``source`` is what text events from it say they come from."""
 
-    source: str  # "twitch", "irc", "youtube" or "streamerbot"
+    source: str  # "twitch", "irc", "youtube", "streamerbot", or "bot" (POST /api/event)
     host: str
     port: int
     channel: str
@@ -71,6 +72,8 @@ class ChatTarget:
         """The channel's name among every chat input (its mood group)."""
         if self.streamerbot:
             return f"streamerbot:{self.host}:{self.port}"
+        if self.source == "bot":
+            return "bots"
         if self.youtube:
             return f"youtube:{self.channel}"
         if self.twitch:
@@ -80,12 +83,19 @@ class ChatTarget:
     def __str__(self) -> str:
         if self.streamerbot:
             return "streamerbot" + self.url[2:]
+        if self.source == "bot":
+            return "bots"
         if self.youtube:
             return self.group
         if self.twitch:
             return f"twitch:{self.channel.lstrip('#')}"
         host = f"[{self.host}]" if ":" in self.host else self.host
         return f"{'ircs' if self.tls else 'irc'}://{host}:{self.port}/{self.channel}"
+
+
+#: Where bots' lines (``POST /api/event``, the WebSocket's ``event``) are judged: one more
+#: channel of the chat input, its own mood.
+BOTS: Final = ChatTarget("bot", "", 0, "bots", False)
 
 
 def _channel(name: str, what: str, value: str) -> str:

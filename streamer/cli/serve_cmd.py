@@ -25,7 +25,15 @@ from streamer.animation.pronunciation import default_lexicon
 from streamer.cli.commands import HelpFormatter, summary
 from streamer.engine.analysis import ProcessWorker, ThreadWorker, Worker
 from streamer.engine.engine import Analyser, Engine, settle_heap
-from streamer.engine.ports import ActionTaker, Input, LinkBoard, Output, Reporting
+from streamer.engine.ports import (
+    ActionTaker,
+    BotDoor,
+    BotGate,
+    Input,
+    LinkBoard,
+    Output,
+    Reporting,
+)
 from streamer.engine.ratelimit import RateConfig
 from streamer.engine.registry import AdapterSpec, BuildContext
 from streamer.engine.settings import INPUTS, TEXT, TOP, ServeSettings, load_settings
@@ -206,14 +214,17 @@ def build_adapters(settings: ServeSettings, specs: Sequence[AdapterSpec],
 
 def show_links(started: Sequence[tuple[AdapterSpec, Any]]) -> None:
     """Hand every adapter with a connection state to those that show them (the control
-    page), outputs apart from sources."""
+    page), outputs apart from sources; and the chat input to the door bots come in by."""
     def reporting(role: str) -> list[Reporting]:
         return [a for spec, a in started if spec.role == role and isinstance(a, Reporting)]
 
     outputs, sources = reporting("output"), reporting("input")
+    gates = [a for spec, a in started if spec.role == "input" and isinstance(a, BotGate)]
     for _spec, adapter in started:
         if isinstance(adapter, LinkBoard):
             adapter.show_links(outputs, sources)
+        if gates and isinstance(adapter, BotDoor):
+            adapter.use_gate(gates[0])  # bots' lines meet the chat's policy
 
 
 async def serve(settings: ServeSettings, analyser: Analyser, *,

@@ -27,8 +27,9 @@ from streamer.engine.frame import (
 from streamer.triggers.spec import Trigger
 from streamer.vocab import AU_NAMES, EMOTIONS, GAZE_AXES, HEAD_AXES, VISEMES
 
-__all__ = ["ActionTaker", "Audience", "Control", "ControlsListener", "EngineInfo", "EventSink",
-           "Input", "LinkBoard", "LinkState", "LinkStatus", "Output", "Reporting"]
+__all__ = ["ActionTaker", "Audience", "BotDoor", "BotGate", "Control", "ControlsListener",
+           "EngineInfo", "EventSink", "Input", "LinkBoard", "LinkState", "LinkStatus", "Output",
+           "Reporting"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -144,6 +145,23 @@ class LinkBoard(Protocol):
 
     def show_links(self, outputs: Sequence[Reporting], sources: Sequence[Reporting]) -> None:
         """The outputs and sources to report on, once every adapter has started."""
+
+
+@runtime_checkable
+class BotGate(Protocol):
+    """An input that judges bots' lines by its own policy (the chat input: bot filter,
+    allow/deny, rates, roles, mood and triggers, one policy for every source)."""
+
+    def take_bot(self, event: TextEvent, trigger: str) -> None:
+        """A bot's line (``trigger``: a trigger it asks for by name, or "")."""
+
+
+@runtime_checkable
+class BotDoor(Protocol):
+    """An output that takes bots' lines in (the WebSocket server's ``POST /api/event``)."""
+
+    def use_gate(self, gate: BotGate) -> None:
+        """From now on, hand bots' lines to ``gate`` instead of straight to the engine."""
 
 
 class Input(Protocol):

@@ -214,3 +214,62 @@ async def test_a_bot_names_a_trigger_and_it_fires_with_the_bots_source() -> None
     assert told == [("hug", True, None, "sammi", "Aki"), ("wave", True, None, "mixitup", ""),
                     ("hug", False, "cooldown", "discord", "")]
     assert [(a.kind, a.name) for a in out.actions] == [("vts_hotkey", "Hug")]
+
+
+async def test_with_a_chat_input_bots_lines_meet_the_chats_policy() -> None:
+    """One policy for every source: a bot's lines go through the chat input's bot filter,
+    deny list, per-viewer rate and triggers (``kansei serve`` hands the server the chat input
+    as its gate)."""
+    from adapters.chat import ChatInput, ChatSettings
+    from streamer.chat.policy import PolicyConfig
+
+    engine = Engine(KeywordAnalyser(), fps=60, animation=AnimationConfig(idle=False),
+                    worker=InlineWorker(), outputs=[out := ListOutput()])
+    engine.set_triggers(parse_triggers([{"name": "hug", "command": "!hug",
+                                         "emotion": "happiness"}]))
+    chat = ChatInput((), ChatSettings(policy=PolicyConfig(deny=("spammer",))), engine,
+                     report=lambda line: None)
+    await chat.start(engine.submit)
+    server = WebSocketServer(WsConfig(port=0, ping_interval=None), control=engine)
+    await server.start(engine.info)
+    server.use_gate(chat)
+    run = asyncio.create_task(engine.run())
+    try:
+        for body in ({"text": "so happy to be here", "user": "Aki", "source": "mixitup"},
+                     {"text": "so happy again", "user": "Aki", "source": "mixitup"},
+                     {"text": "so happy thrice", "user": "Aki", "source": "mixitup"},
+                     {"text": "buy followers", "user": "Nightbot", "source": "mixitup"},
+                     {"text": "so happy spam", "user": "Spammer", "source": "discord"},
+                     {"trigger": "hug", "user": "Bo", "source": "sammi"}):
+            status, _ = await post(server, body)
+            assert status == 202
+        for _ in range(200):
+            if len(out.dropped) >= 3 and out.events and out.triggers:
+                break
+            await asyncio.sleep(0.02)
+    finally:
+        engine.stop()
+        await run
+        await server.close()
+        await chat.close()
+    counts = {k: v for k, v in chat.policy.counts.items() if v}
+    assert counts == {"taken": 2, "user rate": 1, "bot": 1, "deny": 1}  # a burst of 2
+    assert out.events and {e.event.source for e in out.events} == {"mixitup"}
+    assert out.events[0].event.text == "so happy to be here"
+    assert out.events[0].event.meta["chat"] == "bots"
+    assert {d.event.source for d in out.dropped} >= {"mixitup", "discord"}
+    assert [(t.name, t.fired, t.source, t.user) for t in out.triggers] == [
+        ("hug", True, "sammi", "Bo")]
+
+
+def test_serve_hands_the_chat_input_to_the_server_as_the_bots_gate() -> None:
+    from adapters import chat as chat_adapter
+    from adapters import ws_server
+    from streamer.cli.serve_cmd import show_links
+
+    server = WebSocketServer(WsConfig(port=0))
+    show_links([(ws_server.SPEC, server)])
+    assert server._bot_gate is None  # no chat input: bots' lines go straight to the engine
+    chat = chat_adapter.ChatInput(())
+    show_links([(ws_server.SPEC, server), (chat_adapter.SPEC, chat)])
+    assert server._bot_gate is chat
