@@ -28,6 +28,11 @@ of :data:`LOG_LINES_PER_MINUTE`.
 A YouTube target is read by :class:`adapters._youtube.YouTubeReader` (the Data API v3, with
 the key from ``KANSEI_YOUTUBE_KEY`` or the ``youtube-key`` secret); its lines and withdrawals
 go through the same :class:`ChatConnection` policy, holdback and engine path as IRC's.
+
+A Streamer.bot target is read by :class:`adapters._streamerbot.StreamerbotReader` (its
+WebSocket server, the password from ``KANSEI_STREAMERBOT_PASSWORD`` or the
+``streamerbot-password`` secret); each line keeps its own platform as its ``source``. The
+chat input also carries out the triggers' ``streamerbot`` actions (``DoAction``).
 """
 
 from __future__ import annotations
@@ -50,6 +55,7 @@ from typing import Any, Final, cast
 from adapters._eventsub import DEFAULT_API as TWITCH_API
 from adapters._eventsub import REFRESH_SECRET, EventSubReader
 from adapters._eventsub import TOKEN_SECRET as EVENTS_TOKEN_SECRET
+from adapters._streamerbot import PASSWORD_ENV, PASSWORD_SECRET, StreamerbotReader
 from adapters._youtube import DEFAULT_API, KEY_ENV, KEY_SECRET, YouTubeReader
 from streamer import checks
 from streamer.animation.mood import MoodConfig
@@ -69,11 +75,12 @@ from streamer.chat.policy import (
     Verdict,
     Weights,
 )
-from streamer.chat.targets import TWITCH_SERVER, ChatTarget, parse_target
+from streamer.chat.streamerbot import Config as StreamerbotConfig
+from streamer.chat.targets import BOTS, TWITCH_SERVER, ChatTarget, parse_target
 from streamer.chat.twitch import ChatLine, chat_line
 from streamer.chat.youtube import Config as YouTubeConfig
-from streamer.endpoint import Endpoint
-from streamer.engine.frame import TRIGGER_KEY, TextEvent
+from streamer.endpoint import Endpoint, is_loopback_host
+from streamer.engine.frame import TRIGGER_KEY, ActionEvent, TextEvent
 from streamer.engine.ports import Control, EventSink, LinkState, LinkStatus
 from streamer.engine.registry import AdapterSpec, BuildContext
 from streamer.errors import ConfigError, KanseiError
@@ -142,6 +149,8 @@ class ChatSettings:
     eventsub_url: str = EVENTSUB_URL
     twitch_api: str = TWITCH_API
     twitch_auth_url: str = twitch_auth.DEFAULT_AUTH
+    #: Streamer.bot's WebSocket server password (never logged, never shown in a repr)
+    streamerbot_password: str | None = field(default=None, repr=False)
 
 
 def _report(line: str) -> None:
@@ -507,22 +516,25 @@ class ChatConnection:
     def _on_line(self, event: irc.Message | irc.UserNotice) -> None:
         self.take(chat_line(event))
 
-    def take(self, line: ChatLine) -> None:
-        """One line from this channel, whatever its platform: judged, held, handed on."""
+    def take(self, line: ChatLine, source: str | None = None, asked: str = "") -> None:
+        """One line from this channel, whatever its platform: judged, held, handed on.
+        ``source``: its platform when the channel carries several (Streamer.bot);
+        ``asked``: a trigger it asks for by name."""
         self.lines += 1
         now = self._now()
+        source = source or self.target.source
         control = self._control
         # Who may move the face at all comes first; then the streamer's own commands and
         # triggers (a trigger is a command, a reward or a sub: it must not be dropped as
         # one), then the policy's rules and rates for ordinary chat.
         refused = self.policy.screen(line)
         if refused is not None:
-            self._reject(line, refused)
+            self._reject(line, refused, source=source)
             return
         seen = text_event(line, Verdict(True, "taken", self.policy.text_of(line) or line.text,
                                         self.settings.policy.weights.of(line)),
-                          self.target.source, self.target.group,
-                          mood=self.settings.mood.enabled)
+                          source, self.target.group, mood=self.settings.mood.enabled,
+                          named=asked)
         held: str | None = None  # a trigger the line matched, held back by its cooldown
         if control is not None:
             if self._command(line, seen):
@@ -537,20 +549,21 @@ class ChatConnection:
             held = named if isinstance(named, str) else None
         verdict = self.policy.judge(line, now)
         if not verdict.taken:
-            self._reject(line, verdict.reason, held)
+            self._reject(line, verdict.reason, held, source)
             return
-        text = text_event(line, verdict, self.target.source, self.target.group,
+        text = text_event(line, verdict, source, self.target.group,
                           mood=self.settings.mood.enabled)
         if held is not None:
             text = dataclasses.replace(text, meta=MappingProxyType({**text.meta,
                                                                     TRIGGER_KEY: held}))
         self._hold_or_submit(text, now)
 
-    def _reject(self, line: ChatLine, reason: str, trigger: str | None = None) -> None:
+    def _reject(self, line: ChatLine, reason: str, trigger: str | None = None,
+                source: str | None = None) -> None:
         if self._control is None:
             return
-        event = text_event(line, Verdict(False, reason, line.text), self.target.source,
-                           self.target.group, mood=False)
+        event = text_event(line, Verdict(False, reason, line.text),
+                           source or self.target.source, self.target.group, mood=False)
         self._control.reject(event, SHOWN_AS.get(reason, reason), trigger)
 
     def _command(self, line: ChatLine, event: TextEvent) -> bool:
@@ -690,10 +703,17 @@ class ChatInput:
         self.event_readers: list[EventSubReader] = []
         #: the connection (policy, holdback, engine path) each event reader hands lines to
         self.event_connections: list[ChatConnection] = []
+        self.bots: list[StreamerbotReader] = []
+        self._no_bot = RateLimitedLog(log, "trigger: a streamerbot action with no "
+                                      "--chat streamerbot://... to run it", first=1)
         self._tasks: list[asyncio.Task[None]] = []
         self.log_budget = LogBudget(LOG_LINES_PER_MINUTE)
+        self._sink: EventSink | None = None
+        #: bots' lines (POST /api/event), made when the first comes
+        self.bots_channel: ChatConnection | None = None
 
     async def start(self, sink: EventSink) -> None:
+        self._sink = sink
         for target in self.targets:
             if self._control is not None and self.settings.mood.enabled:
                 self._control.configure_mood(target.group, self.settings.mood)
@@ -705,6 +725,15 @@ class ChatInput:
                 reader = self._youtube(target, conn, context)
                 self.readers.append(reader)
                 self._tasks.append(asyncio.create_task(reader.run(), name=f"chat {target}"))
+                continue
+            if target.streamerbot:
+                s = self.settings
+                bot = StreamerbotReader(
+                    str(target), target.url, StreamerbotConfig(s.streamerbot_password),
+                    target.group, conn.take, conn.clear, self._report, rng=self._rng,
+                    backoff_base=s.backoff_base, backoff_cap=s.backoff_cap)
+                self.bots.append(bot)
+                self._tasks.append(asyncio.create_task(bot.run(), name=f"chat {target}"))
                 continue
             self._tasks.append(asyncio.create_task(conn.run(), name=f"chat {target}"))
         for target in self.settings.events:
@@ -719,7 +748,9 @@ class ChatInput:
 
     def status(self, now: float) -> tuple[LinkStatus, ...]:
         """One link per channel (:class:`~streamer.engine.ports.Reporting`)."""
-        return (*(conn.link(now) for conn in self.connections),
+        bots = {bot.name: bot for bot in self.bots}
+        return (*(_bot_link(bots[str(conn.target)], now) if str(conn.target) in bots
+                  else conn.link(now) for conn in self.connections),
                 *(reader.link(now) for reader in self.event_readers))
 
     def _eventsub(self, target: ChatTarget, conn: ChatConnection) -> EventSubReader:
@@ -735,6 +766,34 @@ class ChatInput:
                               auth_url=s.twitch_auth_url, take=conn.take, report=self._report,
                               keep_tokens=_keep_tokens, context=conn._ssl(), rng=self._rng,
                               backoff_base=s.backoff_base, backoff_cap=s.backoff_cap)
+
+    def take_bot(self, event: TextEvent, trigger: str) -> None:
+        """A bot's line (``POST /api/event``, the WebSocket's ``event``): judged as chat by
+        the same policy (bot filter, allow/deny, rates, roles, mood, triggers), in a channel
+        of its own, ``bots`` (:class:`~streamer.engine.ports.BotGate`)."""
+        conn = self.bots_channel
+        if conn is None:
+            if self._sink is None:
+                return
+            if self._control is not None and self.settings.mood.enabled:
+                self._control.configure_mood(BOTS.group, self.settings.mood)
+            conn = self.bots_channel = ChatConnection(
+                BOTS, self.settings, self.policy, self._sink, self._control, self._report,
+                self._rng, self.log_budget)
+        user = event.user or event.source
+        conn.take(ChatLine(channel=BOTS.channel, login=user.casefold(), user=user,
+                           text=event.text), event.source, trigger)
+
+    def send_action(self, action: ActionEvent) -> None:
+        """A trigger's ``streamerbot`` action: run by every Streamer.bot connection
+        (:class:`~streamer.engine.ports.ActionTaker`)."""
+        if action.kind != "streamerbot":
+            return
+        if not self.bots:
+            self._no_bot("trigger %s names Streamer.bot action %r: add --chat "
+                         "streamerbot://127.0.0.1:8080 to run it", action.trigger, action.name)
+        for bot in self.bots:
+            bot.do_action(action)
 
     def _youtube(self, target: ChatTarget, conn: ChatConnection,
                  context: ssl.SSLContext | None) -> YouTubeReader:
@@ -753,12 +812,26 @@ class ChatInput:
             reader.close()
         for events in self.event_readers:
             events.close()
+        for bot in self.bots:
+            bot.close()
         for conn in self.connections:
             await conn.close()
         for task in self._tasks:
             task.cancel()
         await asyncio.gather(*self._tasks, return_exceptions=True)
         self._tasks.clear()
+
+
+def _bot_link(bot: StreamerbotReader, now: float) -> LinkStatus:
+    if bot.state == "connected":
+        return LinkStatus(bot.name, LinkState.CONNECTED, f"{bot.core.lines} lines")
+    if bot.state == "logging in":
+        return LinkStatus(bot.name, LinkState.AUTHORISING, bot.core.state.value)
+    if bot.state == "retrying" and bot.retry_at is not None:
+        return LinkStatus.retrying(bot.name, bot.retry_at, now)
+    if bot.state == "stopped":
+        return LinkStatus(bot.name, LinkState.STOPPED, "not reconnecting (see the log)")
+    return LinkStatus(bot.name, LinkState.CONNECTING, bot.url)
 
 
 # -- settings ---------------------------------------------------------------------------------
@@ -874,10 +947,15 @@ def _ws_url(value: Any, what: str) -> str:
     if not url.startswith(("wss://", "ws://")) or " " in url:
         raise ConfigError(f"{what} must be a ws(s) address like {EVENTSUB_URL}, not {url!r}")
     return url
+def _streamerbot_password() -> str | None:
+    from streamer.userconfig import read_secret
+
+    return os.environ.get(PASSWORD_ENV, "") or read_secret(PASSWORD_SECRET)
 
 
 def settings_from(values: Mapping[str, Any], token: str | None = None,
-                  youtube_key: str | None = None) -> ChatSettings:
+                  youtube_key: str | None = None,
+                  streamerbot_password: str | None = None) -> ChatSettings:
     policy = PolicyConfig(
         ignore_commands=values["ignore_commands"],
         command_prefixes=tuple(values["command_prefixes"]),
@@ -897,13 +975,16 @@ def settings_from(values: Mapping[str, Any], token: str | None = None,
                         eventsub_url=values.get("eventsub_url", EVENTSUB_URL),
                         twitch_api=values.get("twitch_api", TWITCH_API),
                         twitch_auth_url=values.get("twitch_auth_url",
-                                                   twitch_auth.DEFAULT_AUTH))
+                                                   twitch_auth.DEFAULT_AUTH),
+                        streamerbot_password=streamerbot_password)
 
 
 def _build(values: Mapping[str, Any], ctx: BuildContext) -> ChatInput:
     targets: tuple[ChatTarget, ...] = values["channels"] or ()
     settings = settings_from(values, _token(ctx) if any(t.twitch for t in targets) else None,
-                             _youtube_key() if any(t.youtube for t in targets) else None)
+                             _youtube_key() if any(t.youtube for t in targets) else None,
+                             _streamerbot_password() if any(t.streamerbot for t in targets)
+                             else None)
     if settings.token and not settings.nick:
         raise ConfigError(f"{TOKEN_ENV} is set: set [inputs.chat] nick (or --chat-nick) to "
                           "the Twitch login the token belongs to")
@@ -915,6 +996,13 @@ def _build(values: Mapping[str, Any], ctx: BuildContext) -> ChatInput:
     events = next(iter(settings.events), None)
     if events is not None and not settings.twitch_client_id:
         raise ConfigError(_NO_CLIENT_ID.format(target=events))
+    for target in targets:
+        if target.streamerbot and not settings.streamerbot_password \
+                and not is_loopback_host(target.host):
+            log.warning("%s is on another computer and Kansei Face has no password for it: "
+                        "turn on Authentication in Streamer.bot's WebSocket Server settings "
+                        "and set %s (or the %s secret)", target, PASSWORD_ENV,
+                        PASSWORD_SECRET)
     server = settings.twitch_server
     targets = tuple(
         ChatTarget(t.source, server.host, server.port, t.channel, t.tls, t.nick)
@@ -929,6 +1017,11 @@ def _describe(chat: ChatInput) -> str:
         if t.youtube:
             key = f"key from {KEY_ENV} or the {KEY_SECRET} secret"
             lines.append(f"chat: {t} (YouTube Data API at {chat.settings.youtube_api}, {key})")
+            continue
+        if t.streamerbot:
+            password = f"password from {PASSWORD_ENV} or the {PASSWORD_SECRET} secret" \
+                if chat.settings.streamerbot_password else "no password"
+            lines.append(f"chat: {t} (Streamer.bot's WebSocket server, {password})")
             continue
         lines.append(f"chat: {t} ({t.host}:{t.port}, {'TLS' if t.tls else 'plain TCP'}, "
                      f"{conn.login})")
@@ -948,9 +1041,10 @@ def _describe(chat: ChatInput) -> str:
 SPEC: Final = AdapterSpec(
     name="chat",
     role="input",
-    section=Section("inputs.chat", "chat (Twitch, YouTube, IRC)", (
+    section=Section("inputs.chat", "chat (Twitch, YouTube, Streamer.bot, IRC)", (
         Option("channels", _targets,
                "read this chat: twitch:CHANNEL, youtube:VIDEO_ID, youtube:@handle, "
+               "streamerbot://HOST[:PORT] (Streamer.bot's WebSocket server), "
                "irc://HOST[:PORT]/#channel or ircs://HOST[:PORT]/#channel (repeatable)", None,
                flag="--chat", metavar="URL", takes="append", toml="array of strings"),
         Option("nick", _nick, "IRC nick (default kanseiNNN; on Twitch: justinfanNNNNN, "

@@ -13,6 +13,13 @@ an output, the chat input connected over loopback) in two phases, each on its ow
 * ``every_line``: rates wide open, every line analysed and blended into the mood — the
   engine's own headroom.
 
+A YouTube-sized channel follows (``youtube_policy``, ``youtube_every_line``): the YouTube
+Data API test peer (:mod:`streamer.bench.youtube_peer`, in a thread) gains
+:data:`YOUTUBE_PAGE` messages every :data:`YOUTUBE_PAGE_SECONDS` (2,000 a minute) while the
+chat input polls it as it polls YouTube (the peer's ``pollingIntervalMillis`` is the page
+period), in cycles of :data:`YOUTUBE_CYCLE` seconds of pages and as many without; a frame is
+*flood* within a second of a page's lines arriving.
+
 A third phase, ``eventsub``, is Twitch EventSub: bursts of ``500`` notifications in one
 second (cheers, redemptions and resubs with text, follows, subs, gifts, raids), one every
 10 s, over the EventSub WebSocket transport from a stand-in server in another process
@@ -46,6 +53,11 @@ USERS = 500
 CYCLE = 5.0
 #: Seconds of silence after the join before the first flood.
 IDLE = 2.0
+#: A YouTube-sized channel: 2,000 messages a minute, read in pages of 75.
+YOUTUBE_PAGE = 75
+YOUTUBE_PAGE_SECONDS = 60.0 * YOUTUBE_PAGE / 2000.0
+#: Seconds of pages, then as many without (four pages each way).
+YOUTUBE_CYCLE = 4 * YOUTUBE_PAGE_SECONDS
 #: EventSub: this many notifications in one second, once every EVENTSUB_CYCLE seconds.
 BURST = 500
 EVENTSUB_CYCLE = 10.0
@@ -183,10 +195,13 @@ async def _eventsub_phase(analyser: Any, seconds: float) -> dict[str, Any]:
 
 
 async def _measure(analyser: Any, make: Callable[[Any, asyncio.Event], Any],
-                   connection: Callable[[Any], Any], duration: float) -> dict[str, Any]:
+                   connection: Callable[[Any], Any], duration: float,
+                   feed: Callable[[], Any] | None = None,
+                   window: float = 0.25) -> dict[str, Any]:
     """Run the engine with the chat input ``make`` builds for ``duration`` s after it is
     ready (joined, or listening), reading the lines of its ``connection``: lateness and CPU
-    silent and flooded, RSS each second."""
+    silent and flooded, RSS each second; ``feed``: a coroutine that makes the flood (None:
+    the server does), a frame counting as flood within ``window`` s of a line."""
     from adapters.ws_server import WebSocketServer, WsConfig
     from streamer.engine.analysis import ThreadWorker
     from streamer.engine.engine import Engine
@@ -194,7 +209,7 @@ async def _measure(analyser: Any, make: Callable[[Any, asyncio.Event], Any],
     engine = Engine(analyser, fps=60, worker=ThreadWorker())
     ready = asyncio.Event()
     chat = make(engine, ready)
-    probe = _Probe(engine, lambda: connection(chat).lines if ready.is_set() else 0)
+    probe = _Probe(engine, lambda: connection(chat).lines if ready.is_set() else 0, window)
     ws = WebSocketServer(WsConfig(port=0, ping_interval=None), control=engine)
     await ws.start(engine.info)
     engine.outputs += [probe, ws]
@@ -204,6 +219,7 @@ async def _measure(analyser: Any, make: Callable[[Any, asyncio.Event], Any],
     probe.recording = True
     skipped0 = engine.skipped
     rss: list[float] = []
+    feeding = asyncio.create_task(feed()) if feed is not None else None
     end = time.monotonic() + duration
     while time.monotonic() < end:
         value = _rss_mb()
@@ -211,6 +227,9 @@ async def _measure(analyser: Any, make: Callable[[Any, asyncio.Event], Any],
             rss.append(value)
         await asyncio.sleep(1.0)
     probe.recording = False
+    if feeding is not None:
+        feeding.cancel()
+        await asyncio.gather(feeding, return_exceptions=True)
     conn = connection(chat)
     mixer = engine._moods.get(conn.target.group)
     out = {
@@ -265,9 +284,67 @@ async def _report(seconds: float) -> dict[str, Any]:
     _progress(f"eventsub: bursts of {BURST} events in a second, every {EVENTSUB_CYCLE:g} s, "
               f"for {seconds:g} s")
     out["eventsub"] = await _eventsub_phase(analyser, seconds)
+    yt_cycle = max(YOUTUBE_PAGE_SECONDS, min(YOUTUBE_CYCLE, seconds))
+    out["youtube"] = {"messages_per_minute": 2000, "page": YOUTUBE_PAGE,
+                      "page_seconds": YOUTUBE_PAGE_SECONDS, "cycle_seconds": yt_cycle}
+    for name, policy in (("youtube_policy", PolicyConfig()),
+                         ("youtube_every_line", PolicyConfig(rates=wide))):
+        _progress(f"{name}: {YOUTUBE_PAGE} messages every {YOUTUBE_PAGE_SECONDS:g} s, "
+                  f"{yt_cycle:g} s on / {yt_cycle:g} s off, {seconds:g} s of pages")
+        out[name] = await _youtube_phase(analyser, policy, seconds, yt_cycle)
     out["load_after"] = _load()
     out["target"] = {"flood_p99_within_ms_of_silent": 2.0}
     return out
+
+
+async def _youtube_phase(analyser: Any, policy: Any, seconds: float,
+                         cycle: float) -> dict[str, Any]:
+    from adapters.chat import ChatInput, ChatSettings
+    from streamer.bench.youtube_peer import KEY, YouTubePeer, message
+    from streamer.chat.targets import parse_target
+
+    peer = YouTubePeer()
+    peer.interval_ms = round(YOUTUBE_PAGE_SECONDS * 1000)
+    peer.start()
+    made = 0
+
+    async def feed() -> None:
+        nonlocal made
+        await asyncio.sleep(IDLE)
+        fed = 0.0
+        while fed < seconds:
+            for _ in range(round(cycle / YOUTUBE_PAGE_SECONDS)):
+                # A page's worth appended at once: the reader's next poll gets it whole.
+                peer.chat += [message(f"b{made + i}", _YOUTUBE_LINES[(made + i) % len(
+                    _YOUTUBE_LINES)], author=f"UC{(made + i) % USERS}", name=f"viewer{i}")
+                    for i in range(YOUTUBE_PAGE)]
+                made += YOUTUBE_PAGE
+                await asyncio.sleep(YOUTUBE_PAGE_SECONDS)
+            fed += cycle
+            await asyncio.sleep(cycle)
+
+    settings = ChatSettings(policy=policy, youtube_api=peer.url, youtube_key=KEY,
+                            youtube_interval=min(YOUTUBE_PAGE_SECONDS, 6.0))
+    try:
+        def make(engine: Any, ready: asyncio.Event) -> Any:
+            return ChatInput((parse_target("youtube:video1", "bench"),), settings, engine,
+                             report=lambda line: ready.set() if "reading youtube:" in line
+                             else None)
+
+        # The feed waits IDLE s, then alternates `cycle` s of pages and as many without.
+        out = await _measure(analyser, make, lambda chat: chat.connections[0],
+                             IDLE + 2 * seconds + max(1.0, cycle / 2), feed, window=1.0)
+    finally:
+        peer.stop()
+    out["messages_served"] = made
+    out["polls"] = peer.polls()
+    return out
+
+
+#: What the YouTube-sized channel says (a mix that moves the face and that does not).
+_YOUTUBE_LINES = ("so happy to be here", "lol that was great", "hello from brazil",
+                  "this is so scary", "what is this game", "I love this song",
+                  "that made me sad", "gg", "first time here!", "no way that happened")
 
 
 def report(args: argparse.Namespace) -> dict[str, Any]:

@@ -26,3 +26,10 @@ def test_bench_chat_reports_every_phase() -> None:
     assert events["lines_read"] >= events["burst_events"]  # at least one burst, all read
     assert sum(events["policy"].values()) == events["lines_read"]
     assert events["lateness_flood"]["n"] > 0 and events["lateness_silent"]["n"] > 0
+    # The YouTube-sized channel: pages of 75 through the YouTube test peer.
+    for phase in ("youtube_policy", "youtube_every_line"):
+        result = figures[phase]
+        assert result["messages_served"] >= 75 and result["polls"] >= 2
+        assert result["lines_read"] == result["messages_served"]
+        assert result["lateness_silent"]["n"] > 0 and result["rss_mb"]["peak"] is not None
+    assert figures["youtube_every_line"]["submitted"] > figures["youtube_policy"]["submitted"]
