@@ -25,6 +25,7 @@ from streamer.expression.synthesis import (
     synthesise,
 )
 from streamer.expression.table import AUTable, default_table
+from streamer.meaning.fusion import Adjust, Fusion, shipped_fusion
 from streamer.meaning.lexicon import data_lexicon
 from streamer.meaning.model import EmotionModel, load_model
 from streamer.meaning.term import Term
@@ -51,6 +52,7 @@ __all__ = [
     "Pipeline",
     "affect_vocabulary",
     "build_speller",
+    "fusion_for",
     "load_pipeline",
 ]
 
@@ -77,6 +79,7 @@ LEMMA_CACHE_SIZE: Final = 65_536
 
 _ZERO_EMOTIONS: Final = MappingProxyType(dict.fromkeys(EMOTIONS, 0.0))
 _ZERO_AUS: Final = MappingProxyType(dict.fromkeys(AU_NAMES, 0.0))
+_EMPTY: Final[Mapping[str, Any]] = MappingProxyType({})
 
 
 @dataclass(frozen=True, eq=False)
@@ -112,6 +115,9 @@ class Expression:
     register: str = "statement"
     #: a language the text step has no lexicon for ("ko"; "" when the line was read)
     language: str = ""
+    #: what each reader contributed (``lexicon``, ``model``, ``rules``, ``fused``:
+    #: :meth:`streamer.meaning.fusion.ReaderTrace.to_dict`); empty without the sentence reader
+    reader: Mapping[str, Any] = field(default_factory=lambda: _EMPTY)
 
     def __getstate__(self) -> dict[str, Any]:
         # Read-only views do not pickle; a process worker sends expressions back as dicts.
@@ -161,6 +167,7 @@ class Expression:
             "gain": self.gain,
             "register": self.register,
             "language": self.language,
+            **({"reader": dict(self.reader)} if self.reader else {}),
             "correlations": dict(self.correlations),
             "mix": dict(self.mix),
             "epsilon": self.epsilon,
@@ -186,10 +193,13 @@ class Pipeline:
         rules: TextRules | None = None,
         max_chars: int = DEFAULT_MAX_CHARS,
         speller: Spelling | None = None,
+        fusion: Fusion | None = None,
         _lemmatize: Lemmatizer | None = None,
         _affect: Callable[[str], bool] | None = None,
     ) -> None:
         self.model = model
+        #: the sentence reader fused with the lexicon (None: the lexicon alone, as ``paper``)
+        self.fusion = fusion
         self.params = params or SynthesisParams()
         self.table = table
         self.max_chars = max_chars
@@ -225,9 +235,19 @@ class Pipeline:
             rules=self._analyzer.rules,
             max_chars=self.max_chars,
             speller=self.speller,
+            fusion=self.fusion,
             _lemmatize=self._lemmatize,
             _affect=self._affect,
         )
+
+    def with_adjust(self, adjust: Adjust | None) -> Pipeline:
+        """The same pipeline whose sentence reader's probabilities pass through ``adjust``
+        (a per-channel correction: :data:`streamer.meaning.fusion.Adjust`); unchanged
+        without a sentence reader."""
+        copy = self.with_params()
+        if copy.fusion is not None:
+            copy.fusion = copy.fusion.with_adjust(adjust)
+        return copy
 
     def warm(self) -> None:
         """Read a line once and build a deferred speller now, so that the first real line
@@ -282,6 +302,13 @@ class Pipeline:
                 language=reading.language,
             )
         correlations = self.model.correlations(reading.terms)
+        trace: Mapping[str, Any] = _EMPTY
+        strength = reading.strength
+        if self.fusion is not None and not is_japanese(text):
+            fused = self.fusion.fuse(text, correlations, strength,
+                                     calmed=reading.register != "statement")
+            correlations, strength = fused.fused, fused.strength
+            trace = MappingProxyType(fused.to_dict(_rules_applied(reading)))
         synthesis = synthesise(correlations, self.params, self.table or default_table())
         return Expression(
             text=text,
@@ -293,14 +320,25 @@ class Pipeline:
             g=synthesis.g,
             au=synthesis.au,
             intensity=synthesis.intensity,
-            strength=reading.strength,
+            strength=strength,
             params=self.params,
             model=self.model.name,
             epsilon=synthesis.epsilon,
             weights=tuple(t.weight for t in reading.terms),
             salience=self.model.salience(synthesis.correlations),
             register=reading.register,
+            reader=trace,
         )
+
+
+def _rules_applied(reading: TextAnalysis) -> list[str]:
+    """What the rules did to a line, for :attr:`Expression.reader`: its calm rule, its
+    emphasis, and the words read through negation, derivation or typo correction."""
+    rules = [f"register: {reading.register}"]
+    if reading.strength != 1.0:
+        rules.append(f"strength: {reading.strength:.2f}")
+    rules += [w for w in reading.words if w.startswith("not ") or "(" in w]
+    return rules
 
 
 @lru_cache(maxsize=1)
@@ -368,4 +406,11 @@ def load_pipeline(
     model = load_model(mode, source=source, progress=progress)
     rules = rules_with(lexicons)
     speller = DeferredSpeller(lambda: build_speller(model, rules)) if spelling else None
-    return Pipeline(model, params, rules=rules, max_chars=max_chars, speller=speller)
+    return Pipeline(model, params, rules=rules, max_chars=max_chars, speller=speller,
+                    fusion=fusion_for(mode))
+
+
+def fusion_for(mode: str) -> Fusion | None:
+    """The sentence reader a model ``mode`` reads with: the shipped one, except for
+    ``paper``, which reads words exactly as the paper did."""
+    return None if mode == "paper" else shipped_fusion()

@@ -18,6 +18,15 @@ Figures (measured, never asserted in tests), per line over a fixed set of chat l
 ``ja_analyse_us``, ``ja_analyse_p99_us``
     :meth:`~streamer.pipeline.Pipeline.analyse` of Japanese chat lines (:data:`JA_LINES`),
     median and 99th percentile of single calls (the issue 23 bound: p99 <= 1 ms).
+``line_us``, ``line_p99_us``
+    :meth:`~streamer.pipeline.Pipeline.analyse` of the English chat lines, the sentence
+    reader and its fusion included: median and 99th percentile of single calls (the issue
+    22 bounds: median <= 0.5 ms, p99 <= 1 ms).
+``reader_us``
+    The sentence reader alone (:meth:`streamer.meaning.reader.SentenceReader.read`), median.
+``reader_load_ms``, ``reader_mb``
+    Loading the reader's shipped arrays (once per process, with the model), and the memory
+    they take.
 """
 
 from __future__ import annotations
@@ -33,6 +42,7 @@ from functools import partial
 from typing import Any
 
 from streamer.expression.synthesis import synthesise
+from streamer.meaning.reader import load_reader_file
 from streamer.pipeline import Pipeline, load_pipeline
 
 __all__ = ["CHAT_LINES", "JA_LINES", "report"]
@@ -76,6 +86,34 @@ def _japanese(pipeline: Pipeline, repeat: int) -> dict[str, float]:
             "ja_analyse_p99_us": round(calls[int(0.99 * (len(calls) - 1))], 1)}
 
 
+def _single_calls_us(fn: Callable[[str], object], lines: tuple[str, ...], repeat: int,
+                     ) -> list[float]:
+    calls: list[float] = []
+    for _ in range(repeat):
+        for line in lines:
+            begin = time.perf_counter()
+            fn(line)
+            calls.append((time.perf_counter() - begin) * 1e6)
+    calls.sort()
+    return calls
+
+
+def _reader(pipeline: Pipeline, repeat: int) -> dict[str, float]:
+    lines = _single_calls_us(pipeline.analyse, CHAT_LINES, repeat)
+    out = {"line_us": round(statistics.median(lines), 1),
+           "line_p99_us": round(lines[int(0.99 * (len(lines) - 1))], 1)}
+    if pipeline.fusion is None:
+        return out
+    reader = pipeline.fusion.reader
+    alone = _single_calls_us(reader.read, CHAT_LINES, repeat)
+    start = time.perf_counter()
+    loaded = load_reader_file()
+    load_ms = (time.perf_counter() - start) * 1e3
+    size = loaded.weights.nbytes + loaded.idf.nbytes + loaded.bias.nbytes
+    return {**out, "reader_us": round(statistics.median(alone), 1),
+            "reader_load_ms": round(load_ms, 1), "reader_mb": round(size / 2**20, 1)}
+
+
 def _per_call_us(fn: Callable[[], object], repeat: int) -> float:
     start = time.perf_counter()
     for _ in range(repeat):
@@ -101,6 +139,7 @@ def measure(pipeline: Pipeline, quick: bool = False) -> dict[str, Any]:
     full = [_per_call_us(partial(pipeline.analyse, line), repeat) for line in CHAT_LINES]
     correlations = [pipeline.analyse(line).correlations for line in CHAT_LINES]
     synth = [_per_call_us(partial(synthesise, c, pipeline.params), repeat) for c in correlations]
+    reader = _reader(pipeline, repeat // 5)
     japanese = _japanese(pipeline, repeat // 5)
     junk = _junk_lines(20 if quick else 200)
     start = time.perf_counter()
@@ -118,6 +157,7 @@ def measure(pipeline: Pipeline, quick: bool = False) -> dict[str, Any]:
         "analyse_us_max": round(max(full), 1),
         "cold_text_us": round(cold, 1),
         "cold_lines": len(junk),
+        **reader,
         **japanese,
         "load_average": list(os.getloadavg()),
     }

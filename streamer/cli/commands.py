@@ -19,6 +19,7 @@ COMMANDS: Final[Mapping[str, str]] = {
     "au": "show what the face does for a text: emotions and Action Units",
     "emotions": "how strongly words relate to each basic emotion (correlations, eq. 7)",
     "evaluate": "measure the meaning model on a labelled word or chat-line file",
+    "train": "rebuild the sentence reader's weights from GoEmotions and the shipped chat lines",
     "space": "build or describe the cached semantic space",
     "doctor": "check the set-up (dictionary, cache, ports, avatar apps) and say how to fix it",
     "bench": "measure speed and memory; prints JSON",

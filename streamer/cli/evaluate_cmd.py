@@ -6,7 +6,10 @@ Two kinds of file, told apart by their first column (``--format`` overrides):
   balanced accuracy, mean rank, confusion (:mod:`streamer.meaning.evaluate`);
 * chat lines, ``label<TAB>text`` with label an emotion or ``neutral``
   (:mod:`streamer.meaning.sentences`): top-1, balanced accuracy, neutral-calm rate, visible
-  rate, confusion, through the whole pipeline (``gain`` included).
+  rate, 7-class macro-F1, confusion, through the whole pipeline (``gain`` included);
+* a GoEmotions file, ``text<TAB>label ids<TAB>comment id`` (``--goemotions FILE``, or told
+  by its columns): its single-label lines, scored as chat lines; the label ids are read from
+  a ``labels.txt`` beside the file, else in GoEmotions' Ekman order.
 """
 
 from __future__ import annotations
@@ -31,23 +34,27 @@ from streamer.meaning.lexicon import (
 )
 from streamer.meaning.model import MODES, EmotionModel, load_model
 from streamer.meaning.sentences import (
+    GOEMOTIONS_EKMAN,
+    LabelledLine,
     LineReading,
     evaluate_lines,
     format_sentence_report,
+    looks_like_goemotions,
     looks_like_sentences,
+    parse_goemotions,
     parse_sentences,
     summarise_lines,
 )
 from streamer.meaning.steering import AFFECT_FILE, affect_entries
 from streamer.meaning.term import Term
-from streamer.pipeline import Pipeline
+from streamer.pipeline import Pipeline, fusion_for
 
 __all__ = ["register", "run"]
 
 BUNDLED_PREFIX: Final = "bundled:"
 #: bundled:affect-dev, the held-out part of the authored affect lexicon.
 AFFECT_DEV: Final = "affect-dev"
-FORMATS: Final = ("auto", "words", "sentences")
+FORMATS: Final = ("auto", "words", "sentences", "goemotions")
 #: bundled chat line sets: name -> file in streamer/meaning/data (the Japanese test set is
 #: not listed: it is looked at rarely, by path).
 CHAT_SETS: Final = {"chat-dev": "chat_dev.tsv", "chat-ja-dev": "chat_ja_dev.tsv"}
@@ -75,12 +82,19 @@ def register(subparsers: Any) -> None:
 """,
         formatter_class=HelpFormatter,
     )
-    parser.add_argument("file", metavar="FILE", help="TSV file, or bundled:SPLIT")
+    parser.add_argument("file", metavar="FILE", nargs="?",
+                        help="TSV file, or bundled:SPLIT")
+    parser.add_argument(
+        "--goemotions", type=Path, metavar="FILE",
+        help="a GoEmotions Ekman TSV (text, label ids, id; labels.txt beside it or Ekman "
+        "order): its single-label lines, with 7-class macro-F1",
+    )
     parser.add_argument("--mode", choices=MODES, default="default", help="which model (default)")
     parser.add_argument("--json", action="store_true", help="print the figures as JSON")
     parser.add_argument(
         "--format", choices=FORMATS, default="auto",
-        help="words (word<TAB>emotion) or sentences (label<TAB>text); auto: by the first column",
+        help="words (word<TAB>emotion), sentences (label<TAB>text) or goemotions (text<TAB>"
+        "ids<TAB>id); auto: by the columns",
     )
     parser.add_argument(
         "--misses", action="store_true",
@@ -101,13 +115,18 @@ def register(subparsers: Any) -> None:
 
 def _read_text(path: Path) -> str:
     try:
+        if path.suffix == ".gz":
+            import gzip
+
+            return gzip.decompress(path.read_bytes()).decode("utf-8")
         return path.read_text(encoding="utf-8")
     except FileNotFoundError as exc:
         raise LexiconError(f"{path}: no such file") from exc
     except UnicodeDecodeError as exc:
         raise LexiconError(f"{path}: not UTF-8 text ({exc.reason})") from exc
-    except OSError as exc:
-        raise LexiconError(f"{path}: cannot read ({exc.strerror})") from exc
+    except (OSError, EOFError) as exc:  # EOFError, BadGzipFile: a cut or false .gz
+        reason = getattr(exc, "strerror", None) or exc
+        raise LexiconError(f"{path}: cannot read ({reason})") from exc
 
 
 def _source(name: str) -> tuple[str, str]:
@@ -155,7 +174,7 @@ def _line_reader(pipeline: Pipeline) -> Any:
 
 def _pipeline(args: argparse.Namespace, model: EmotionModel) -> Pipeline:
     rules, speller = text_setup(args, model)
-    return Pipeline(model, rules=rules, speller=speller)
+    return Pipeline(model, rules=rules, speller=speller, fusion=fusion_for(model.name))
 
 
 def _model(args: argparse.Namespace) -> EmotionModel:
@@ -172,12 +191,28 @@ def _model(args: argparse.Namespace) -> EmotionModel:
     return relearn(model, DefaultParams(affect_part="train"), args.source)
 
 
+def _goemotions_classes(path: Path) -> tuple[str, ...]:
+    labels = path.with_name("labels.txt")
+    if labels.is_file():
+        return tuple(_read_text(labels).split())
+    return GOEMOTIONS_EKMAN
+
+
 def run(args: argparse.Namespace) -> int:
-    text, name = _source(args.file)
-    sentences = args.format == "sentences" or (
+    if (args.file is None) == (args.goemotions is None):
+        raise ConfigError("give a FILE or --goemotions FILE (one of them)")
+    path = args.goemotions or Path(args.file)
+    text, name = _source(str(path) if args.goemotions else args.file)
+    goemotions = args.goemotions is not None or args.format == "goemotions" or (
+        args.format == "auto" and not args.file.startswith(BUNDLED_PREFIX)
+        and looks_like_goemotions(text))
+    sentences = goemotions or args.format == "sentences" or (
         args.format == "auto" and looks_like_sentences(text)
     )
-    if sentences:
+    lines: list[LabelledLine] = []
+    if goemotions:
+        lines = parse_goemotions(text, name, _goemotions_classes(path))
+    elif sentences:
         lines = parse_sentences(text, name)
     else:
         lexicon: Lexicon = parse_lexicon(text, name)
@@ -197,9 +232,9 @@ def run(args: argparse.Namespace) -> int:
     if args.confusion_png is not None:
         import cv2
 
-        path: Path = args.confusion_png
-        if not cv2.imwrite(str(path), confusion_image(evaluation)):
-            raise ConfigError(f"cannot write PNG {path}")
+        png: Path = args.confusion_png
+        if not cv2.imwrite(str(png), confusion_image(evaluation)):
+            raise ConfigError(f"cannot write PNG {png}")
     if args.json:
         json.dump(evaluation.to_dict(), sys.stdout, indent=2)
         sys.stdout.write("\n")

@@ -25,13 +25,21 @@ visible
 shown accuracy
     all lines, with the shown reading as prediction: ``neutral`` when ``gain`` is at most
     :data:`CALM_GAIN`, else the top emotion.
+macro-F1
+    the mean over the seven classes (six emotions and ``neutral``) of the F1 of the shown
+    reading (``calm`` is the prediction ``neutral``), as GoEmotions' Ekman benchmark is scored.
 confusion
     rows: the label (six emotions, then ``neutral``); columns: the shown reading (six
     emotions, then ``calm``).
+
+A GoEmotions file (``text<TAB>label ids<TAB>comment id``, ids into ``labels.txt``, by
+default the Ekman order :data:`GOEMOTIONS_EKMAN`) is read by :func:`parse_goemotions`: its
+lines with exactly one label, as the benchmark's single-label figures are made.
 """
 
 from __future__ import annotations
 
+import re
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -44,6 +52,7 @@ from streamer.vocab import EMOTIONS, canonical_emotion
 __all__ = [
     "CALM",
     "CALM_GAIN",
+    "GOEMOTIONS_EKMAN",
     "NEUTRAL",
     "VISIBLE_GAIN",
     "LabelledLine",
@@ -51,8 +60,11 @@ __all__ = [
     "LineResult",
     "SentenceEvaluation",
     "evaluate_lines",
+    "f1_scores",
     "format_sentence_report",
+    "looks_like_goemotions",
     "looks_like_sentences",
+    "parse_goemotions",
     "parse_sentences",
     "read_sentences",
     "summarise_lines",
@@ -66,6 +78,9 @@ CALM_GAIN: Final = 0.25
 #: A face at this gain or above counts as clearly showing its emotion.
 VISIBLE_GAIN: Final = 0.5
 LABELS: Final[tuple[str, ...]] = (*EMOTIONS, NEUTRAL)
+#: GoEmotions' data/ekman/labels.txt: the class of each label id, in order.
+GOEMOTIONS_EKMAN: Final = ("anger", "disgust", "fear", "joy", "neutral", "sadness", "surprise")
+_GOEMOTIONS_IDS: Final = re.compile(r"^\d+(?:,\d+)*$")
 
 
 @dataclass(frozen=True, slots=True)
@@ -148,6 +163,46 @@ def read_sentences(path: Path) -> list[LabelledLine]:
     return parse_sentences(read_text(path, "file"), str(path))
 
 
+def looks_like_goemotions(text: str) -> bool:
+    """True when the first line is ``text<TAB>label ids<TAB>id`` (a GoEmotions file)."""
+    for raw in text.removeprefix("\ufeff").splitlines():
+        if not raw.strip():
+            continue
+        fields = raw.split("\t")
+        return len(fields) == 3 and bool(_GOEMOTIONS_IDS.match(fields[1].strip()))
+    return False
+
+
+def parse_goemotions(text: str, name: str = "<goemotions>",
+                     classes: Sequence[str] = GOEMOTIONS_EKMAN) -> list[LabelledLine]:
+    """The single-label lines of a GoEmotions file (``classes``: its labels.txt)."""
+    labels = []
+    for position, cls in enumerate(classes):
+        label = _label(cls)
+        if label is None:
+            raise LexiconError(f"{name}: label id {position} is {cls!r}, not an Ekman emotion "
+                               "or neutral; give the Ekman labels.txt")
+        labels.append(label)
+    out: list[LabelledLine] = []
+    for number, raw in enumerate(text.removeprefix("\ufeff").splitlines(), start=1):
+        if not raw.strip():
+            continue
+        fields = raw.split("\t")
+        if len(fields) < 2 or not _GOEMOTIONS_IDS.match(fields[1].strip()):
+            raise LexiconError(f"{name}:{number}: expected 'text<TAB>label ids<TAB>id'")
+        ids = {int(i) for i in fields[1].split(",")}
+        if len(ids) != 1 or not fields[0].strip():
+            continue
+        (index,) = ids
+        if index >= len(labels):
+            raise LexiconError(f"{name}:{number}: label id {index}; labels.txt has "
+                               f"{len(labels)}")
+        out.append(LabelledLine(labels[index], fields[0].strip()))
+    if not out:
+        raise LexiconError(f"{name}: no single-label GoEmotions lines")
+    return out
+
+
 def looks_like_sentences(text: str) -> bool:
     """True when the first entry's first field is a label and its second is not (a
     ``label<TAB>text`` file).
@@ -207,6 +262,12 @@ class SentenceEvaluation:
     support: Mapping[str, int]
     confusion: Mapping[str, Mapping[str, int]]
     results: tuple[LineResult, ...] = ()
+    #: per-class F1 of the shown reading over :data:`LABELS`
+    f1: Mapping[str, float] = field(default_factory=dict)
+
+    @property
+    def macro_f1(self) -> float:
+        return sum(self.f1.values()) / len(self.f1) if self.f1 else 0.0
 
     def to_dict(self, lines: bool = False) -> dict[str, Any]:
         out: dict[str, Any] = {
@@ -221,6 +282,8 @@ class SentenceEvaluation:
             "neutral_calm": self.neutral_calm,
             "visible": self.visible,
             "shown_accuracy": self.shown_accuracy,
+            "macro_f1": self.macro_f1,
+            "f1": dict(self.f1),
             "recall": dict(self.recall),
             "support": dict(self.support),
             "thresholds": {"calm_gain": CALM_GAIN, "visible_gain": VISIBLE_GAIN},
@@ -237,6 +300,18 @@ class SentenceEvaluation:
 
 def _ratio(num: float, den: float) -> float:
     return num / den if den else 0.0
+
+
+def f1_scores(truth: Sequence[str], predicted: Sequence[str],
+              labels: Sequence[str] = LABELS) -> dict[str, float]:
+    """Per-class F1 over ``labels`` (0 for a class never right)."""
+    out: dict[str, float] = {}
+    for label in labels:
+        tp = sum(1 for t, p in zip(truth, predicted, strict=True) if t == p == label)
+        wrong = sum(1 for t, p in zip(truth, predicted, strict=True)
+                    if (t == label) != (p == label))
+        out[label] = 2 * tp / (2 * tp + wrong) if tp else 0.0
+    return out
 
 
 def summarise_lines(
@@ -269,6 +344,7 @@ def summarise_lines(
         support={**support, NEUTRAL: len(neutral)},
         confusion=confusion,
         results=tuple(results),
+        f1=f1_scores([r.line.label for r in results], [r.shown for r in results]),
     )
 
 
@@ -287,12 +363,15 @@ def format_sentence_report(e: SentenceEvaluation, misses: bool = False) -> str:
         f"{f'neutral calm (gain <= {CALM_GAIN:.2f})':32}{_pct(e.neutral_calm):>8}",
         f"{f'visible (hit, gain >= {VISIBLE_GAIN:.2f})':32}{_pct(e.visible):>8}",
         f"{'shown accuracy (all lines)':32}{_pct(e.shown_accuracy):>8}",
+        f"{'macro-F1 (7 classes, shown)':32}{_pct(e.macro_f1):>8}",
         "",
-        f"{'recall':12}{'top-1':>8}{'lines':>7}",
+        f"{'recall':12}{'top-1':>8}{'F1':>8}{'lines':>7}",
     ]
     for emotion in EMOTIONS:
-        out.append(f"{emotion:12}{_pct(e.recall[emotion]):>8}{e.support[emotion]:>7}")
-    out.append(f"{NEUTRAL:12}{_pct(e.neutral_calm):>8}{e.support[NEUTRAL]:>7}  (calm)")
+        out.append(f"{emotion:12}{_pct(e.recall[emotion]):>8}{_pct(e.f1.get(emotion, 0)):>8}"
+                   f"{e.support[emotion]:>7}")
+    out.append(f"{NEUTRAL:12}{_pct(e.neutral_calm):>8}{_pct(e.f1.get(NEUTRAL, 0)):>8}"
+               f"{e.support[NEUTRAL]:>7}  (calm)")
     columns = [*EMOTIONS, CALM]
     out += ["", "confusion (rows: label, columns: what the face shows)"]
     out.append(f"{'':11}" + "".join(f"{c[:8]:>9}" for c in columns))

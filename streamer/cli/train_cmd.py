@@ -1,0 +1,86 @@
+"""``kansei train``: rebuild the sentence reader's weights (:mod:`streamer.meaning.train`).
+
+Needs scikit-learn (``pip install "kansei-face[train]"``) and GoEmotions' Ekman folder
+(``--goemotions DIR``: train.tsv, dev.tsv, labels.txt, plain or .gz; the source checkout
+has a copy in ``data/goemotions``). Prints progress, the reader's own dev figures and the
+SHA-256 of the arrays, and says whether they are the shipped ones, bit for bit.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+from streamer.cli.commands import HelpFormatter, summary
+
+__all__ = ["register", "run"]
+
+
+def register(subparsers: Any) -> None:
+    parser = subparsers.add_parser(
+        "train",
+        help=summary("train"),
+        description=(
+            "Train the sentence reader that is fused with the lexicon (the default model) "
+            "from GoEmotions' train split and the chat lines shipped with Kansei Face, "
+            "write its weights, print its dev figures (GoEmotions dev, the reader's chat dev "
+            "set, the bundled chat dev set) and whether the weights equal the shipped ones "
+            "bit for bit. Needs scikit-learn: pip install \"kansei-face[train]\"."
+        ),
+        epilog="""examples:
+  kansei train --goemotions data/goemotions              writes reader.npz here
+  kansei train --goemotions DIR --out my_reader.npz
+""",
+        formatter_class=HelpFormatter,
+    )
+    parser.add_argument("--goemotions", type=Path, required=True, metavar="DIR",
+                        help="GoEmotions Ekman folder (train.tsv, dev.tsv, labels.txt)")
+    parser.add_argument("--out", type=Path, default=Path("reader.npz"), metavar="FILE",
+                        help="where to write the weights (default reader.npz)")
+    parser.set_defaults(func=run)
+
+
+def _figures(name: str, f1: dict[str, float]) -> str:
+    classes = "  ".join(f"{k} {100 * v:.1f}" for k, v in f1.items() if k != "macro")
+    return f"  {name}: macro-F1 {100 * f1['macro']:.1f}  ({classes})"
+
+
+def run(args: argparse.Namespace) -> int:
+    from streamer.meaning.reader import READER_FILE, reader_from_arrays
+    from streamer.meaning.train import (
+        arrays_digest,
+        chat_train,
+        read_goemotions,
+        read_labelled,
+        reader_f1,
+        train_arrays,
+        write_arrays,
+    )
+
+    start = time.monotonic()
+
+    def progress(message: str) -> None:
+        print(f"[{time.monotonic() - start:6.1f} s] {message}", file=sys.stderr, flush=True)
+
+    progress(f"reading {args.goemotions}")
+    examples = read_goemotions(args.goemotions, "train") + chat_train()
+    arrays = train_arrays(examples, progress=progress)
+    write_arrays(args.out, arrays)
+    digest = arrays_digest(arrays)
+    progress(f"wrote {args.out} (arrays sha256 {digest})")
+    reader = reader_from_arrays(arrays)
+    data = resources.files("streamer.meaning.data")
+    print("the reader alone, top class, on dev sets:")
+    dev = read_goemotions(args.goemotions, "dev", single_only=True)
+    print(_figures(f"GoEmotions dev ({len(dev)} single-label lines)", reader_f1(reader, dev)))
+    for name in ("reader_chat_dev.tsv", "chat_dev.tsv"):
+        lines = read_labelled(data.joinpath(name).read_text("utf-8"))
+        print(_figures(f"{name} ({len(lines)} lines)", reader_f1(reader, lines)))
+    shipped = data.joinpath(READER_FILE)
+    same = shipped.is_file() and shipped.read_bytes() == args.out.read_bytes()
+    print(f"same as the shipped weights, byte for byte: {'yes' if same else 'no'}")
+    return 0

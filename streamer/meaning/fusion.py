@@ -1,0 +1,129 @@
+"""Fusing the lexicon's reading of a line with the sentence reader's (issue 22).
+
+The lexicon and the rules see emotes, slang, typos, negation, shouting and calm lines; the
+sentence reader (:mod:`streamer.meaning.reader`) sees situations and context. With
+``lexicon`` the model's correlations (eq. 7), ``strength`` the rules' line strength and ``p``
+the reader's seven probabilities (:class:`FusionParams` names the constants)::
+
+    weak     = max(lexicon) < STRONG          # a stray word, not an emote or a clear word
+    fused_e  = max(0, p_e - FLOOR) x MODEL
+               + lexicon_e x (LEXICON x (1 - DAMPING x p_neutral) if weak else 1)
+    strength = max(strength x (1 - STRENGTH_DAMPING x p_neutral if weak else 1),
+                   LIFT x max(0, max_e p_e - LIFT_FLOOR) / (1 - LIFT_FLOOR) if calmed else 0)
+
+So the reader adds an emotion only where it is confident (above ``FLOOR``, which its class
+priors do not reach), a line it reads as neutral damps a weak lexicon reading (GoEmotions'
+neutral comments with one emotional word), a clear lexicon reading (an emote, ``so happy``)
+is kept whole, and a situation the reader is sure of lifts the calm factor the rules give
+a question, an instruction or a statement of fact (``calmed``: "don't open that door");
+a line the rules softened ("slightly sad") stays soft. The constants were tuned on
+dev sets only (GoEmotions dev, the bundled chat dev set and the reader's chat dev set;
+docs/model-card.md).
+
+``adjust`` is the hook for per-channel corrections: a callable given the line and the
+reader's seven probabilities (keyed by :data:`~streamer.meaning.reader.READER_LABELS`),
+returning the probabilities to fuse instead (same keys, any non-negative values).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field, replace
+from functools import lru_cache
+from types import MappingProxyType
+from typing import Any, Final
+
+from streamer.meaning.reader import NEUTRAL, READER_LABELS, SentenceReader, shipped_reader
+from streamer.vocab import EMOTIONS
+
+__all__ = ["Adjust", "Fusion", "FusionParams", "ReaderTrace", "shipped_fusion"]
+
+#: ``adjust(text, probabilities) -> probabilities`` (see the module docstring).
+Adjust = Callable[[str, Mapping[str, float]], Mapping[str, float]]
+
+
+@dataclass(frozen=True, slots=True)
+class FusionParams:
+    """The weights of the fusion formula (module docstring)."""
+
+    lexicon: float = 0.6
+    model: float = 1.6
+    floor: float = 0.3
+    damping: float = 0.9
+    strong: float = 0.6
+    strength_damping: float = 0.9
+    lift: float = 0.8
+    lift_floor: float = 0.7
+
+
+#: The shipped fusion weights (tuned on the dev sets).
+DEFAULT_FUSION: Final = FusionParams()
+
+
+@dataclass(frozen=True, slots=True)
+class ReaderTrace:
+    """What each reader contributed to one line: ``kansei au --json`` ``reader``."""
+
+    lexicon: Mapping[str, float]
+    model: Mapping[str, float]
+    fused: Mapping[str, float]
+    #: the line's strength after the fusion (the rules' strength, damped or lifted)
+    strength: float = 1.0
+    adjusted: bool = False
+
+    def to_dict(self, rules: list[str] | None = None) -> dict[str, Any]:
+        out: dict[str, Any] = {
+            "lexicon": {e: round(self.lexicon[e], 4) for e in EMOTIONS},
+            "model": {label: round(self.model[label], 4) for label in READER_LABELS},
+            "rules": rules or [],
+            "fused": {e: round(self.fused[e], 4) for e in EMOTIONS},
+            "strength": round(self.strength, 4),
+        }
+        if self.adjusted:
+            out["adjusted"] = True
+        return out
+
+
+@dataclass(frozen=True)
+class Fusion:
+    """The sentence reader, the fusion weights and an optional per-channel ``adjust``."""
+
+    reader: SentenceReader
+    params: FusionParams = field(default_factory=FusionParams)
+    adjust: Adjust | None = None
+
+    def with_adjust(self, adjust: Adjust | None) -> Fusion:
+        return replace(self, adjust=adjust)
+
+    def probabilities(self, text: str) -> Mapping[str, float]:
+        """The reader's seven probabilities for ``text``, after ``adjust``."""
+        scores: Mapping[str, float] = self.reader.read(text).scores
+        if self.adjust is not None:
+            adjusted = self.adjust(text, scores)
+            scores = {label: max(0.0, float(adjusted.get(label, 0.0)))
+                      for label in READER_LABELS}
+        return scores
+
+    def fuse(self, text: str, lexicon: Mapping[str, float], strength: float = 1.0,
+             calmed: bool = False) -> ReaderTrace:
+        """Fused correlations and strength for a line the lexicon read as ``lexicon`` (eq. 7
+        values) and the rules as ``strength``, ``calmed`` by a calm rule or not (see the
+        module docstring)."""
+        p = self.probabilities(text)
+        k = self.params
+        weak = max(float(lexicon[e]) for e in EMOTIONS) < k.strong
+        keep = k.lexicon * (1.0 - k.damping * p[NEUTRAL]) if weak else 1.0
+        fused = {e: keep * float(lexicon[e]) + k.model * max(0.0, p[e] - k.floor)
+                 for e in EMOTIONS}
+        damped = strength * (1.0 - k.strength_damping * p[NEUTRAL]) if weak else strength
+        sure = max(p[e] for e in EMOTIONS)
+        lifted = k.lift * max(0.0, sure - k.lift_floor) / (1.0 - k.lift_floor) if calmed else 0.0
+        return ReaderTrace(MappingProxyType(dict(lexicon)), MappingProxyType(dict(p)),
+                           MappingProxyType(fused), min(2.0, max(damped, lifted, 0.0)),
+                           self.adjust is not None)
+
+
+@lru_cache(maxsize=1)
+def shipped_fusion() -> Fusion:
+    """The shipped reader with :data:`DEFAULT_FUSION` (the arrays load on first call)."""
+    return Fusion(shipped_reader(), DEFAULT_FUSION)

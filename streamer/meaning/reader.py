@@ -1,0 +1,183 @@
+"""The learned sentence reader: a whole line -> seven class scores (six emotions + neutral).
+
+The lexicon reads words; this reads the line as a whole, so feelings carried by a situation
+rather than a word ("don't open that door", "nobody asked for your opinion, leave") get a
+reading too. It is a hashed TF-IDF logistic regression (word 1-2-grams and character
+2-4-grams inside words), trained by ``kansei train`` (:mod:`streamer.meaning.train`) on
+GoEmotions and on chat lines written for Kansei Face; its weights ship as numpy arrays
+(``data/reader.npz``, sources and licences in ``data/reader.md``), read by numpy only.
+
+:func:`line_features` is the one definition of the features, used by training and here, so a
+rebuilt model reads exactly as the shipped one. Scoring a chat line costs some tens of
+microseconds: a few hundred CRC-32 hashes and one small matrix product.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+import zlib
+from collections import Counter
+from collections.abc import Mapping
+from dataclasses import dataclass
+from functools import lru_cache
+from importlib import resources
+from types import MappingProxyType
+from typing import Final
+
+import numpy as np
+import numpy.typing as npt
+
+from streamer.errors import ConfigError
+from streamer.vocab import EMOTIONS
+
+__all__ = [
+    "BUCKETS",
+    "CHAR_NGRAMS",
+    "NEUTRAL",
+    "READER_FILE",
+    "READER_LABELS",
+    "ReaderScores",
+    "SentenceReader",
+    "line_features",
+    "load_reader_file",
+    "reader_from_arrays",
+    "shipped_reader",
+]
+
+#: The classes the reader scores, in the order of its weight columns.
+NEUTRAL: Final = "neutral"
+READER_LABELS: Final[tuple[str, ...]] = (*EMOTIONS, NEUTRAL)
+#: Hashed feature space (a power of two: a bucket is ``crc32 & (BUCKETS - 1)``).
+BUCKETS: Final = 1 << 18
+#: Character n-gram lengths, taken inside each word padded with spaces (typos, slang).
+CHAR_NGRAMS: Final = (2, 3, 4)
+#: The shipped weights (streamer/meaning/data).
+READER_FILE: Final = "reader.npz"
+#: Characters of a line the reader looks at (a pasted essay costs no more than a chat line).
+MAX_READ_CHARS: Final = 600
+
+_TOKEN: Final = re.compile(r"[^\W_]+(?:'[^\W_]+)*|[^\w\s]")
+_RUN: Final = re.compile(r"(.)\1{2,}")
+
+FloatArray = npt.NDArray[np.float32]
+
+
+def _tokens(text: str) -> list[str]:
+    # lower case, letter runs folded to two ("sooooo" -> "soo"), apostrophes kept in words
+    folded = _RUN.sub(r"\1\1", text[:MAX_READ_CHARS].lower().replace("\u2019", "'"))
+    return _TOKEN.findall(folded)
+
+
+def line_features(text: str) -> dict[int, int]:
+    """The hashed features of a line: bucket -> count (word unigrams ``w``, bigrams ``b``,
+    character n-grams ``c`` of :data:`CHAR_NGRAMS` inside letter words)."""
+    tokens = _tokens(text)
+    if not tokens:
+        return {}
+    features: list[str] = []
+    add = features.append
+    previous = "<s>"
+    for token in tokens:
+        add("w" + token)
+        add("b" + previous + " " + token)
+        previous = token
+        if token[0].isalpha():
+            padded = f" {token} "
+            for n in CHAR_NGRAMS:
+                features.extend(["c" + padded[i : i + n] for i in range(len(padded) - n + 1)])
+    add("b" + previous + " </s>")
+    mask = BUCKETS - 1
+    crc32 = zlib.crc32
+    return dict(Counter([crc32(f.encode("utf-8")) & mask for f in features]))
+
+
+def tfidf(counts: Mapping[int, int], idf: npt.NDArray[np.floating]) -> tuple[
+        npt.NDArray[np.int64], FloatArray]:
+    """Buckets and their L2-normalised sublinear TF-IDF values (``(1 + ln tf) x idf``)."""
+    index = np.array(list(counts), dtype=np.int64)
+    tf = np.array([1.0 + math.log(c) if c > 1 else 1.0 for c in counts.values()],
+                  dtype=np.float32)
+    values = tf * idf[index].astype(np.float32)
+    norm = float(np.sqrt(values @ values))
+    if norm > 0.0:
+        values /= norm
+    return index, values
+
+
+@dataclass(frozen=True, slots=True)
+class ReaderScores:
+    """The reader's probabilities for one line, keyed by :data:`READER_LABELS` (sum 1)."""
+
+    scores: Mapping[str, float]
+
+    @property
+    def neutral(self) -> float:
+        return self.scores[NEUTRAL]
+
+    @property
+    def top(self) -> str:
+        return max(READER_LABELS, key=lambda label: self.scores[label])
+
+    def to_dict(self) -> dict[str, float]:
+        return {label: round(self.scores[label], 4) for label in READER_LABELS}
+
+
+class SentenceReader:
+    """Scores lines with a weight matrix ``(BUCKETS, 7)``, biases ``(7,)`` and IDF
+    ``(BUCKETS,)`` (see the module docstring)."""
+
+    def __init__(self, weights: npt.NDArray[np.floating], bias: npt.NDArray[np.floating],
+                 idf: npt.NDArray[np.floating]) -> None:
+        if weights.shape != (BUCKETS, len(READER_LABELS)) or bias.shape != (
+                len(READER_LABELS),) or idf.shape != (BUCKETS,):
+            raise ConfigError(
+                f"the sentence reader's arrays have shapes {weights.shape}, "
+                f"{bias.shape}, {idf.shape}; rebuild them with `kansei train`"
+            )
+        self.weights = weights
+        self.bias = bias.astype(np.float32)
+        self.idf = idf
+
+    def logits(self, text: str) -> FloatArray:
+        counts = line_features(text)
+        if not counts:
+            return self.bias.copy()
+        index, values = tfidf(counts, self.idf)
+        out: FloatArray = values @ self.weights[index].astype(np.float32) + self.bias
+        return out
+
+    def read(self, text: str) -> ReaderScores:
+        """The seven probabilities for ``text`` (a softmax of :meth:`logits`)."""
+        logits = self.logits(text).astype(np.float64)
+        exp = np.exp(logits - logits.max())
+        probs = exp / exp.sum()
+        return ReaderScores(MappingProxyType(
+            {label: float(p) for label, p in zip(READER_LABELS, probs, strict=True)}))
+
+
+def reader_from_arrays(arrays: Mapping[str, npt.NDArray[np.floating]]) -> SentenceReader:
+    try:
+        return SentenceReader(arrays["weights"], arrays["bias"], arrays["idf"])
+    except KeyError as exc:
+        raise ConfigError(
+            f"the sentence reader's file lacks {exc.args[0]!r}; rebuild it with "
+            "`kansei train`"
+        ) from exc
+
+
+def load_reader_file() -> SentenceReader:
+    """The shipped arrays, read afresh (:func:`shipped_reader` keeps one copy)."""
+    data = resources.files("streamer.meaning.data").joinpath(READER_FILE)
+    try:
+        with data.open("rb") as handle, np.load(handle) as arrays:
+            return reader_from_arrays({name: arrays[name] for name in arrays.files})
+    except (OSError, ValueError) as exc:
+        raise ConfigError(f"cannot read the sentence reader's weights ({exc}); "
+                          "reinstall kansei-face") from exc
+
+
+@lru_cache(maxsize=1)
+def shipped_reader() -> SentenceReader:
+    """The reader whose weights ship in the package (loaded once, tens of ms)."""
+    return load_reader_file()

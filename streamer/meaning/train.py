@@ -1,0 +1,233 @@
+"""Training the sentence reader (:mod:`streamer.meaning.reader`): ``kansei train``.
+
+Data: the GoEmotions train split mapped to Ekman's six emotions + neutral (a directory with
+``train.tsv``, ``dev.tsv`` and ``labels.txt``, as in GoEmotions' ``data/ekman``; plain or
+``.gz``) and the chat lines written for Kansei Face (``data/reader_chat_train.tsv`` in the
+package, ``label<TAB>text``). A comment with several labels counts once per label, each
+with weight ``1 / labels``; a chat line counts :data:`CHAT_WEIGHT` times.
+
+The model: :func:`~streamer.meaning.reader.line_features` hashed counts, sublinear TF-IDF
+(smoothed IDF of the training lines), L2-normalised, then a multinomial logistic regression
+(scikit-learn, L-BFGS, fixed ``C``, no randomness). Everything is ordered and
+deterministic, and the arrays are written to a zip with fixed timestamps, so the same data
+gives the same file, byte for byte (:data:`ARRAYS_SHA256` of the shipped one is checked by
+the tests). scikit-learn is needed only here: ``pip install "kansei-face[train]"``.
+"""
+
+from __future__ import annotations
+
+import gzip
+import hashlib
+import io
+import math
+import zipfile
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+from typing import Any, Final
+
+import numpy as np
+import numpy.typing as npt
+
+from streamer.errors import ConfigError
+from streamer.meaning.reader import (
+    BUCKETS,
+    NEUTRAL,
+    READER_LABELS,
+    SentenceReader,
+    line_features,
+)
+from streamer.meaning.sentences import f1_scores
+from streamer.vocab import canonical_emotion
+
+__all__ = [
+    "CHAT_TRAIN",
+    "CHAT_WEIGHT",
+    "C",
+    "Example",
+    "arrays_digest",
+    "read_goemotions",
+    "read_labelled",
+    "reader_f1",
+    "train_arrays",
+    "write_arrays",
+]
+
+#: Inverse regularisation strength of the logistic regression (tuned on GoEmotions dev).
+C: Final = 4.0
+#: How many GoEmotions comments one chat line written for Kansei Face counts as.
+CHAT_WEIGHT: Final = 3.0
+#: Class weights are ``(n / (7 n_class)) ** CLASS_BALANCE``: 0 none, 1 fully balanced.
+CLASS_BALANCE: Final = 0.5
+MAX_ITER: Final = 300
+TOL: Final = 1e-4
+#: The chat lines the reader learns from (streamer/meaning/data).
+CHAT_TRAIN: Final = "reader_chat_train.tsv"
+_FIXED_TIME: Final = (1980, 1, 1, 0, 0, 0)
+
+
+@dataclass(frozen=True, slots=True)
+class Example:
+    text: str
+    label: str  # one of READER_LABELS
+    weight: float = 1.0
+
+
+def _label(name: str) -> str | None:
+    name = name.strip().lower()
+    return NEUTRAL if name == NEUTRAL else canonical_emotion(name)
+
+
+def _open_text(path: Path) -> str:
+    for candidate in (path, path.with_name(path.name + ".gz")):
+        if candidate.is_file():
+            raw = candidate.read_bytes()
+            if candidate.suffix == ".gz":
+                raw = gzip.decompress(raw)
+            return raw.decode("utf-8")
+    raise ConfigError(f"{path} not found; give --goemotions the folder with "
+                      "GoEmotions' Ekman train.tsv, dev.tsv and labels.txt")
+
+
+def read_goemotions(folder: Path, split: str, single_only: bool = False) -> list[Example]:
+    """``split`` (``train`` or ``dev``) of a GoEmotions Ekman folder as examples."""
+    if split not in ("train", "dev"):
+        raise ConfigError("the reader is trained and tuned on train and dev only")
+    names = [_label(n) for n in _open_text(folder / "labels.txt").split()]
+    if None in names:
+        raise ConfigError(f"{folder / 'labels.txt'} names a class that is not an "
+                          f"Ekman emotion or neutral: {names}")
+    return parse_goemotions(_open_text(folder / f"{split}.tsv"), names, single_only)
+
+
+def parse_goemotions(text: str, names: Sequence[str | None], single_only: bool = False,
+                     ) -> list[Example]:
+    out: list[Example] = []
+    for number, line in enumerate(text.splitlines(), start=1):
+        if not line.strip():
+            continue
+        fields = line.split("\t")
+        if len(fields) < 2:
+            raise ConfigError(f"GoEmotions line {number}: expected "
+                              "'text<TAB>label ids<TAB>id'")
+        try:
+            ids = sorted({int(i) for i in fields[1].split(",")})
+            labels = [names[i] for i in ids]
+        except (ValueError, IndexError) as exc:
+            raise ConfigError(f"GoEmotions line {number}: bad label ids "
+                              f"{fields[1]!r}") from exc
+        if single_only and len(labels) != 1:
+            continue
+        for label in labels:
+            assert label is not None
+            out.append(Example(fields[0], label, 1.0 / len(labels)))
+    return out
+
+
+def read_labelled(text: str, weight: float = 1.0) -> list[Example]:
+    """``label<TAB>text`` lines (``#`` comments) as examples."""
+    out: list[Example] = []
+    for line in text.splitlines():
+        if not line.strip() or line.startswith("#"):
+            continue
+        head, _, body = line.partition("\t")
+        label = _label(head)
+        if label is None or not body.strip():
+            raise ConfigError(f"bad labelled line {line!r}")
+        out.append(Example(body.strip(), label, weight))
+    return out
+
+
+def chat_train() -> list[Example]:
+    data = resources.files("streamer.meaning.data").joinpath(CHAT_TRAIN)
+    return read_labelled(data.read_text("utf-8"), CHAT_WEIGHT)
+
+
+def _matrix(texts: Iterable[str]) -> Any:
+    from scipy.sparse import csr_matrix
+
+    indptr = [0]
+    indices: list[int] = []
+    data: list[float] = []
+    for text in texts:
+        counts = line_features(text)
+        for bucket in sorted(counts):
+            indices.append(bucket)
+            data.append(1.0 + math.log(counts[bucket]))
+        indptr.append(len(indices))
+    return csr_matrix((np.asarray(data), np.asarray(indices, dtype=np.int64),
+                       np.asarray(indptr, dtype=np.int64)), shape=(len(indptr) - 1, BUCKETS))
+
+
+def _normalise_rows(matrix: Any) -> Any:
+    squares = np.asarray(matrix.multiply(matrix).sum(axis=1)).ravel()
+    norms = np.sqrt(squares)
+    norms[norms == 0] = 1.0
+    from scipy.sparse import diags
+
+    return diags(1.0 / norms) @ matrix
+
+
+def train_arrays(examples: Sequence[Example], c: float = C,
+                 progress: Callable[[str], None] = lambda _: None,
+                 ) -> dict[str, npt.NDArray[Any]]:
+    """The reader's arrays (``weights`` float16, ``bias`` float32, ``idf`` float16)."""
+    try:
+        from sklearn.linear_model import LogisticRegression
+    except ImportError as exc:
+        raise ConfigError('training needs scikit-learn: pip install '
+                          '"kansei-face[train]"') from exc
+    progress(f"features of {len(examples):,} examples")
+    tf = _matrix(e.text for e in examples)
+    df = np.bincount(tf.indices, minlength=BUCKETS)
+    idf64 = np.where(df > 0, np.log((1 + len(examples)) / (1 + df)) + 1.0, 0.0)
+    idf = idf64.astype(np.float16)
+    x = _normalise_rows(tf @ _diag(idf.astype(np.float64)))
+    y = np.asarray([READER_LABELS.index(e.label) for e in examples])
+    weight = np.asarray([e.weight for e in examples])
+    totals = np.bincount(y, weights=weight, minlength=len(READER_LABELS))
+    balance = (totals.sum() / (len(READER_LABELS) * np.maximum(totals, 1e-9))) ** CLASS_BALANCE
+    progress(f"logistic regression (C={c}, {x.nnz:,} non-zeros)")
+    regression = LogisticRegression(C=c, solver="lbfgs", max_iter=MAX_ITER, tol=TOL)
+    regression.fit(x, y, sample_weight=weight * balance[y])
+    weights = regression.coef_.T.astype(np.float16)
+    weights[df == 0] = 0.0
+    return {"weights": np.ascontiguousarray(weights),
+            "bias": regression.intercept_.astype(np.float32), "idf": idf}
+
+
+def _diag(values: npt.NDArray[np.float64]) -> Any:
+    from scipy.sparse import diags
+
+    return diags(values)
+
+
+def arrays_digest(arrays: Mapping[str, npt.NDArray[Any]]) -> str:
+    """SHA-256 over the arrays' names, dtypes, shapes and bytes, in name order."""
+    digest = hashlib.sha256()
+    for name in sorted(arrays):
+        array = np.ascontiguousarray(arrays[name])
+        digest.update(f"{name}:{array.dtype.str}:{array.shape};".encode())
+        digest.update(array.tobytes())
+    return digest.hexdigest()
+
+
+def write_arrays(path: Path, arrays: Mapping[str, npt.NDArray[Any]]) -> None:
+    """An ``.npz`` numpy reads, with fixed timestamps and order (same arrays, same bytes)."""
+    buffer = io.BytesIO()
+    with zipfile.ZipFile(buffer, "w") as archive:
+        for name in sorted(arrays):
+            member = io.BytesIO()
+            np.lib.format.write_array(member, np.ascontiguousarray(arrays[name]),
+                                      allow_pickle=False)
+            info = zipfile.ZipInfo(f"{name}.npy", date_time=_FIXED_TIME)
+            info.compress_type = zipfile.ZIP_DEFLATED
+            archive.writestr(info, member.getvalue(), compresslevel=9)
+    path.write_bytes(buffer.getvalue())
+
+
+def reader_f1(reader: SentenceReader, examples: Sequence[Example]) -> dict[str, float]:
+    """The reader alone (its top class) on labelled examples."""
+    f1 = f1_scores([e.label for e in examples], [reader.read(e.text).top for e in examples])
+    return {**f1, "macro": sum(f1.values()) / len(f1)}

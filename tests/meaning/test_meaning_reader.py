@@ -1,0 +1,210 @@
+"""The learned sentence reader, its fusion with the lexicon, and GoEmotions evaluation."""
+
+from __future__ import annotations
+
+import json
+import sys
+import zlib
+from collections.abc import Mapping
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from streamer.cli import main
+from streamer.errors import ConfigError, LexiconError
+from streamer.meaning.fusion import Fusion, FusionParams, shipped_fusion
+from streamer.meaning.reader import (
+    BUCKETS,
+    READER_LABELS,
+    SentenceReader,
+    line_features,
+    shipped_reader,
+)
+from streamer.meaning.sentences import (
+    f1_scores,
+    looks_like_goemotions,
+    parse_goemotions,
+)
+from streamer.pipeline import Pipeline, fusion_for
+from streamer.vocab import EMOTIONS
+
+
+def _bucket(feature: str) -> int:
+    return zlib.crc32(feature.encode()) & (BUCKETS - 1)
+
+
+def test_features_are_hashed_words_bigrams_and_character_ngrams() -> None:
+    counts = line_features("Sooooo scary")
+    # runs folded to two letters, lower case; a word, its bigrams, its padded n-grams
+    assert counts[_bucket("wsoo")] >= 1
+    assert counts[_bucket("wscary")] >= 1
+    assert counts[_bucket("bsoo scary")] >= 1
+    assert counts[_bucket("b<s> soo")] >= 1
+    assert counts[_bucket("bscary </s>")] >= 1
+    assert counts[_bucket("c sc")] >= 1
+    assert _bucket("wsooooo") not in counts
+    assert line_features("") == {}
+
+
+def _one_hot_reader(feature: str, label: str, strength: float = 40.0) -> SentenceReader:
+    weights = np.zeros((BUCKETS, len(READER_LABELS)), np.float16)
+    weights[_bucket(feature), READER_LABELS.index(label)] = strength
+    return SentenceReader(weights, np.zeros(len(READER_LABELS), np.float32),
+                          np.ones(BUCKETS, np.float16))
+
+
+def test_a_reader_scores_its_features() -> None:
+    reader = _one_hot_reader("wdoor", "fear")
+    assert reader.read("the door").top == "fear"
+    assert sum(reader.read("the door").scores.values()) == pytest.approx(1.0)
+    flat = reader.read("the table")
+    assert flat.scores["fear"] == pytest.approx(1 / 7)
+
+
+def test_wrong_shapes_say_how_to_rebuild() -> None:
+    with pytest.raises(ConfigError, match="kansei train"):
+        SentenceReader(np.zeros((3, 7)), np.zeros(7), np.zeros(3))
+
+
+LEXICON = {"happiness": 0.5, "surprise": 0.0, "fear": 0.0, "anger": 0.0, "disgust": 0.0,
+           "sadness": 0.0}
+
+
+def test_fusion_adds_what_the_reader_is_sure_of_and_keeps_the_lexicon() -> None:
+    fusion = Fusion(_one_hot_reader("wdoor", "fear"), FusionParams(1.0, 1.0, 0.15, 0.5))
+    sure = fusion.fuse("open the door", LEXICON)
+    assert sure.model["fear"] > 0.9
+    assert sure.fused["fear"] == pytest.approx(sure.model["fear"] - 0.15)
+    assert sure.fused["happiness"] == pytest.approx(0.5 * (1 - 0.5 * sure.model["neutral"]))
+    unsure = fusion.fuse("the table", LEXICON)  # the reader's flat answer adds nothing
+    assert unsure.fused["fear"] == 0.0
+    assert unsure.fused["happiness"] == pytest.approx(0.5 * (1 - 0.5 / 7))
+
+
+def test_a_neutral_reading_damps_the_lexicon() -> None:
+    fusion = Fusion(_one_hot_reader("wgame", "neutral"), FusionParams(1.0, 1.0, 0.15, 0.5))
+    trace = fusion.fuse("what game", LEXICON)
+    assert trace.model["neutral"] > 0.9
+    assert trace.fused["happiness"] < 0.5 * 0.6
+
+
+def test_the_adjust_hook_changes_the_probabilities_fused() -> None:
+    seen: list[tuple[str, Mapping[str, float]]] = []
+
+    def adjust(text: str, scores: Mapping[str, float]) -> Mapping[str, float]:
+        seen.append((text, dict(scores)))
+        return {**scores, "surprise": 1.0, "fear": 0.0}
+
+    fusion = Fusion(_one_hot_reader("wdoor", "fear")).with_adjust(adjust)
+    trace = fusion.fuse("the door", LEXICON)
+    assert seen and seen[0][0] == "the door" and seen[0][1]["fear"] > 0.5
+    assert trace.fused["surprise"] > trace.fused["fear"] == 0.0
+    assert trace.to_dict()["adjusted"] is True
+
+
+def test_the_shipped_reader_reads_situations() -> None:
+    reader = shipped_reader()
+    assert reader.read("don't open that door, something is behind it").top == "fear"
+    assert reader.read("nobody asked for your opinion, leave").top == "anger"
+    assert reader.read("what game is this").top == "neutral"
+
+
+def test_the_default_pipeline_shows_what_each_reader_contributed(pipeline: Pipeline) -> None:
+    record = pipeline.analyse("something is following you in the dark, turn around").to_dict()
+    reader = record["reader"]
+    assert set(reader) == {"lexicon", "model", "rules", "fused", "strength"}
+    assert set(reader["model"]) == set(READER_LABELS)
+    assert set(reader["fused"]) == set(EMOTIONS)
+    # the rules call it a calm statement of fact; the reader sees the threat and lifts it
+    assert reader["rules"] == ["register: fact", "strength: 0.20"]
+    assert reader["model"]["fear"] > 0.5
+    assert max(record["correlations"], key=record["correlations"].get) == "fear"
+    assert record["strength"] > 0.2 and record["gain"] > 0.5
+    json.dumps(record)
+
+
+def test_the_pipeline_passes_the_reader_through_an_adjustment(pipeline: Pipeline) -> None:
+    def to_sadness(text: str, scores: Mapping[str, float]) -> Mapping[str, float]:
+        return dict.fromkeys(READER_LABELS, 0.0) | {"sadness": 1.0}
+
+    line = "don't open that door"
+    adjusted = pipeline.with_adjust(to_sadness).analyse(line)
+    assert max(adjusted.correlations, key=lambda e: adjusted.correlations[e]) == "sadness"
+    assert pipeline.analyse(line).reader["model"]["sadness"] < 0.5  # the original is kept
+
+
+def test_paper_mode_reads_words_as_before(paper_pipeline: Pipeline) -> None:
+    assert fusion_for("paper") is None
+    assert fusion_for("default") is shipped_fusion()
+    line = "i am so happy and a little scared"
+    expression = paper_pipeline.analyse(line)
+    reading = paper_pipeline.read(line)
+    assert "reader" not in expression.to_dict()
+    assert dict(expression.correlations) == pytest.approx(
+        dict(paper_pipeline.model.correlations(reading.terms)))
+
+
+GOEMOTIONS = (
+    "I am so happy for you\t3\teaaa1\n"
+    "This is terrifying\t2\teaaa2\n"
+    "Two labels here\t3,6\teaaa3\n"
+    "what time is it\t4\teaaa4\n"
+)
+
+
+def test_goemotions_files_are_told_and_read_single_label() -> None:
+    assert looks_like_goemotions(GOEMOTIONS)
+    assert not looks_like_goemotions("fear\tdon't go in there\n")
+    lines = parse_goemotions(GOEMOTIONS)
+    assert [(x.label, x.text) for x in lines] == [
+        ("happiness", "I am so happy for you"), ("fear", "This is terrifying"),
+        ("neutral", "what time is it")]
+    with pytest.raises(LexiconError, match=":2: expected"):
+        parse_goemotions("ok\t1\tid\nbroken line\n")
+    with pytest.raises(LexiconError, match="not an Ekman emotion"):
+        parse_goemotions(GOEMOTIONS, classes=("admiration",))
+
+
+def test_f1_is_per_class() -> None:
+    f1 = f1_scores(["fear", "fear", "neutral"], ["fear", "neutral", "neutral"],
+                   ("fear", "neutral"))
+    assert f1 == {"fear": pytest.approx(2 / 3), "neutral": pytest.approx(2 / 3)}
+
+
+def test_evaluate_reads_a_goemotions_file_with_macro_f1(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    path = tmp_path / "dev.tsv"
+    path.write_text(GOEMOTIONS, encoding="utf-8")
+    assert main(["evaluate", "--goemotions", str(path), "--json", "--no-spelling"]) == 0
+    figures = json.loads(capsys.readouterr().out)
+    assert figures["n"] == 3
+    assert set(figures["f1"]) == {*EMOTIONS, "neutral"}
+    assert 0.0 <= figures["macro_f1"] <= 1.0
+    assert main(["evaluate", str(path), "--no-spelling"]) == 0  # told by its columns
+    assert "macro-F1" in capsys.readouterr().out
+
+
+def test_training_without_scikit_learn_names_the_extra(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    from streamer.meaning.train import Example, train_arrays
+
+    monkeypatch.setitem(sys.modules, "sklearn", None)
+    monkeypatch.setitem(sys.modules, "sklearn.linear_model", None)
+    with pytest.raises(ConfigError, match=r'pip install "kansei-face\[train\]"'):
+        train_arrays([Example("hello", "neutral")])
+
+
+def test_a_clear_lexicon_reading_is_kept_and_a_sure_situation_lifts_the_calm_rules() -> None:
+    fusion = Fusion(_one_hot_reader("wdoor", "fear"))
+    clear = dict(LEXICON, happiness=0.7)  # an emote or a clear word: not damped
+    trace = fusion.fuse("what game", clear, strength=1.0)
+    assert trace.fused["happiness"] == pytest.approx(0.7)
+    assert trace.strength == pytest.approx(1.0)
+    calm = fusion.fuse("don't open the door", LEXICON, strength=0.2, calmed=True)
+    assert calm.model["fear"] > 0.9
+    assert calm.strength > 0.5  # an "instruction" the reader reads as a threat
+    soft = fusion.fuse("slightly open the door", LEXICON, strength=0.5)  # softened, no calm
+    assert soft.strength == pytest.approx(0.5 * (1 - 0.9 * soft.model["neutral"]))
+    flat = fusion.fuse("the table", LEXICON, strength=0.2, calmed=True)  # the reader unsure
+    assert flat.strength == pytest.approx(0.2 * (1 - 0.9 / 7))
