@@ -208,3 +208,12 @@ def test_a_clear_lexicon_reading_is_kept_and_a_sure_situation_lifts_the_calm_rul
     assert soft.strength == pytest.approx(0.5 * (1 - 0.9 * soft.model["neutral"]))
     flat = fusion.fuse("the table", LEXICON, strength=0.2, calmed=True)  # the reader unsure
     assert flat.strength == pytest.approx(0.2 * (1 - 0.9 / 7))
+
+
+def test_an_expression_with_its_reader_survives_a_process_worker(pipeline: Pipeline) -> None:
+    import pickle
+
+    expression = pipeline.analyse("don't open that door")
+    back = pickle.loads(pickle.dumps(expression))
+    assert back.to_dict() == expression.to_dict()
+    assert back.reader["model"] == expression.reader["model"]
