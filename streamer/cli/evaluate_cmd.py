@@ -73,12 +73,15 @@ def register(subparsers: Any) -> None:
             "calm and emotional ones show clearly. Use bundled:train|dev|test for the "
             "WordNet-derived word splits, bundled:affect-dev for the held-out part of Kansei "
             "Face's own affect lexicon (with --held-out-affect), bundled:chat-dev for the "
-            "chat dev set and bundled:chat-ja-dev for the Japanese chat dev set."
+            "chat dev set and bundled:chat-ja-dev for the Japanese chat dev set. A GoEmotions "
+            "file ('text<TAB>label ids<TAB>id', plain or .gz) is read directly: its "
+            "single-label lines, with 7-class macro-F1."
         ),
         epilog="""examples:
   kansei evaluate bundled:chat-dev              the chat lines shipped with Kansei Face
   kansei evaluate my_lines.tsv --misses         which of your lines it reads wrong
   kansei evaluate words.tsv --confusion-png c.png --json
+  kansei evaluate --goemotions data/goemotions/dev.tsv.gz
 """,
         formatter_class=HelpFormatter,
     )

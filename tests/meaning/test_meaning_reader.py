@@ -183,6 +183,15 @@ def test_evaluate_reads_a_goemotions_file_with_macro_f1(
     assert 0.0 <= figures["macro_f1"] <= 1.0
     assert main(["evaluate", str(path), "--no-spelling"]) == 0  # told by its columns
     assert "macro-F1" in capsys.readouterr().out
+    import gzip
+
+    packed = tmp_path / "dev.tsv.gz"
+    packed.write_bytes(gzip.compress(GOEMOTIONS.encode()))
+    assert main(["evaluate", "--goemotions", str(packed), "--json", "--no-spelling"]) == 0
+    assert json.loads(capsys.readouterr().out)["n"] == 3
+    packed.write_bytes(b"not gzip")
+    assert main(["evaluate", "--goemotions", str(packed), "--no-spelling"]) == 1
+    assert "dev.tsv.gz: cannot read" in capsys.readouterr().err
 
 
 def test_training_without_scikit_learn_names_the_extra(
