@@ -47,6 +47,7 @@ __all__ = [
     "AFFECT_SALIENCE",
     "AFFECT_VOCABULARY_FILES",
     "LEMMA_CACHE_SIZE",
+    "LIFTED_REGISTERS",
     "Expression",
     "ParamsOnly",
     "Pipeline",
@@ -73,6 +74,11 @@ AFFECT_VOCABULARY_FILES: Final[tuple[str, ...]] = (*AFFECT_FILES, "kansei_affect
 #: A headword the model alone reads at least this salient counts as an affect word for the
 #: ``fact`` calm rule ("gone" 0.48 does; "fire" 0.26, "big" 0.34 do not: round 7).
 AFFECT_SALIENCE: Final = 0.45
+
+#: The calm rules whose quiet the sentence reader may lift when it is sure of an emotion
+#: (streamer.meaning.fusion). Not questions: GoEmotions' Ekman mapping counts curiosity and
+#: confusion as surprise, so the reader reads "what game is this?" as surprised.
+LIFTED_REGISTERS: Final = frozenset({"instruction", "naming", "fact"})
 
 #: Distinct tokens whose lemma is remembered per model (bounded: chat floods invent words).
 LEMMA_CACHE_SIZE: Final = 65_536
@@ -306,7 +312,7 @@ class Pipeline:
         strength = reading.strength
         if self.fusion is not None and not is_japanese(text):
             fused = self.fusion.fuse(text, correlations, strength,
-                                     calmed=reading.register != "statement")
+                                     calmed=reading.register in LIFTED_REGISTERS)
             correlations, strength = fused.fused, fused.strength
             trace = MappingProxyType(fused.to_dict(_rules_applied(reading)))
         synthesis = synthesise(correlations, self.params, self.table or default_table())

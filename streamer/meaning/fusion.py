@@ -15,8 +15,9 @@ So the reader adds an emotion only where it is confident (above ``FLOOR``, which
 priors do not reach), a line it reads as neutral damps a weak lexicon reading (GoEmotions'
 neutral comments with one emotional word), a clear lexicon reading (an emote, ``so happy``)
 is kept whole, and a situation the reader is sure of lifts the calm factor the rules give
-a question, an instruction or a statement of fact (``calmed``: "don't open that door");
-a line the rules softened ("slightly sad") stays soft. The constants were tuned on
+an instruction, a naming line or a statement of fact (``calmed``: "don't open that door";
+the pipeline's ``LIFTED_REGISTERS``); a question and a line the rules softened ("slightly
+sad") stay as the rules made them. The constants were tuned on
 dev sets only (GoEmotions dev, the bundled chat dev set and the reader's chat dev set;
 docs/model-card.md).
 

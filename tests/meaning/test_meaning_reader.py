@@ -226,3 +226,10 @@ def test_an_expression_with_its_reader_survives_a_process_worker(pipeline: Pipel
     back = pickle.loads(pickle.dumps(expression))
     assert back.to_dict() == expression.to_dict()
     assert back.reader["model"] == expression.reader["model"]
+
+
+def test_a_question_is_not_lifted_by_the_reader(pipeline: Pipeline) -> None:
+    # GoEmotions' Ekman surprise includes curiosity: the reader alone finds this surprised
+    expression = pipeline.analyse("what game is this?")
+    assert expression.register == "question"
+    assert expression.gain <= 0.25
