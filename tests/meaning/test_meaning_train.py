@@ -17,6 +17,7 @@ from streamer.meaning.train import Example, arrays_digest, train_arrays, write_a
 ROOT = Path(__file__).resolve().parents[2]
 
 
+@pytest.mark.slow  # fits a 2^18-feature regression twice: seconds
 def test_the_same_examples_give_the_same_bytes(tmp_path: Path) -> None:
     examples = [Example("so scared of the dark", "fear"), Example("i love this", "happiness"),
                 Example("what game is this", "neutral"), Example("go away", "anger")] * 3
