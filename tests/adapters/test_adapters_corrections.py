@@ -70,18 +70,18 @@ async def test_a_correction_from_a_client_changes_the_next_reading_and_can_be_un
             connect(server.ws_url) as page, connect(server.ws_url) as viewer:
         await page.send(json.dumps({"type": "text", "text": DOOR}))
         first = await _until(page, _kind("analysis"))
-        assert _top(first) != "fear" and "corrected" not in first
-        await page.send(json.dumps({"type": "correct", "id": first["id"], "emotion": "fear"}))
+        assert _top(first) != "surprise" and "corrected" not in first
+        await page.send(json.dumps({"type": "correct", "id": first["id"], "emotion": "surprise"}))
         told = await _until(viewer, _kind("correction"))
         assert told["action"] == "added" and told["source"] == "ws"
-        assert told["correction"]["label"] == "fear" and told["correction"]["text"] == DOOR
+        assert told["correction"]["label"] == "surprise" and told["correction"]["text"] == DOOR
         assert told["correction"]["channel"] == "local"
         await page.send(json.dumps({"type": "text", "text": DOOR}))
         again = await _until(page, _kind("analysis"))
-        assert _top(again) == "fear" and again["corrected"]["label"] == "fear"
+        assert _top(again) == "surprise" and again["corrected"]["label"] == "surprise"
         await page.send(json.dumps({"type": "corrections"}))
         listed = await _until(page, _kind("corrections"))
-        assert [c["label"] for c in listed["corrections"]] == ["fear"]
+        assert [c["label"] for c in listed["corrections"]] == ["surprise"]
         await page.send(json.dumps({"type": "undo_correction", "channel": "local"}))
         undone = await _until(viewer, _kind("correction"))
         assert undone["action"] == "undone" and undone["correction"]["number"] == 1
@@ -94,11 +94,11 @@ async def test_a_correction_from_a_client_changes_the_next_reading_and_can_be_un
 async def test_a_bad_correction_is_one_clear_error_reply(pipeline: Pipeline,
                                                          tmp_path: Path) -> None:
     bad = [
-        ({"type": "correct", "id": 5, "text": "x", "emotion": "fear"}, "'id'"),
-        ({"type": "correct", "id": 99, "emotion": "fear"}, "not among the last"),
+        ({"type": "correct", "id": 5, "text": "x", "emotion": "surprise"}, "'id'"),
+        ({"type": "correct", "id": 99, "emotion": "surprise"}, "not among the last"),
         ({"type": "correct", "text": "hi", "emotion": "hungry"}, "unknown emotion"),
-        ({"type": "correct", "text": "hi", "emotion": "fear", "why": 1}, "unknown field"),
-        ({"type": "correct", "id": True, "emotion": "fear"}, "whole number"),
+        ({"type": "correct", "text": "hi", "emotion": "surprise", "why": 1}, "unknown field"),
+        ({"type": "correct", "id": True, "emotion": "surprise"}, "whole number"),
         ({"type": "undo_correction", "number": 3}, "no corrections to undo"),
         ({"type": "corrections", "channel": 7}, "'channel'"),
     ]
@@ -114,7 +114,7 @@ async def test_a_bad_correction_is_one_clear_error_reply(pipeline: Pipeline,
 async def test_without_corrections_as_under_paper_mode_they_are_refused(
         pipeline: Pipeline) -> None:
     async with _serving(pipeline, None) as server, connect(server.ws_url) as page:
-        await page.send(json.dumps({"type": "correct", "text": DOOR, "emotion": "fear"}))
+        await page.send(json.dumps({"type": "correct", "text": DOOR, "emotion": "surprise"}))
         reply = await _until(page, _kind("error"))
     assert reply["error"] == "bad_correction" and "--mode paper" in reply["message"]
 
@@ -128,7 +128,7 @@ async def test_corrections_are_recorded_and_a_replay_tells_them(pipeline: Pipeli
     await recorder.start(engine.info)
     first = engine.submit(TextEvent(DOOR))
     assert first is not None and engine.corrections is not None
-    engine.corrections.correct("fear", line=first.id, source="ws", user="page")
+    engine.corrections.correct("surprise", line=first.id, source="ws", user="page")
     engine.submit(TextEvent(DOOR))
     engine.corrections.undo(source="cli")
     await recorder.close()
@@ -137,8 +137,8 @@ async def test_corrections_are_recorded_and_a_replay_tells_them(pipeline: Pipeli
         jsonschema.validate(json.loads(line), schema)
     rec = read_recording(path)
     assert [(c.action, c.correction["label"], c.source) for c in rec.corrections] == [
-        ("added", "fear", "ws"), ("undone", "fear", "cli")]
-    assert rec.events[1].analysis["corrected"]["label"] == "fear"
+        ("added", "surprise", "ws"), ("undone", "surprise", "cli")]
+    assert rec.events[1].analysis["corrected"]["label"] == "surprise"
     out = ListOutput()
     with RecordingReader(path) as reader:
         await Player(reader, [out], _Instant()).run()
@@ -158,8 +158,8 @@ async def test_osc_corrects_the_newest_local_line_or_a_line_by_id(pipeline: Pipe
             sock.sendto(_osc("/kansei/text", "so tense right now"), ("127.0.0.1", osc.port))
             await _settle(lambda: len(out.events) >= 2)
             for dgram in (_osc("/kansei/correct", "calm"),
-                          _osc("/kansei/correct", "fear", out.events[0].id),
-                          _osc("/kansei/correct", "fear", 0),
+                          _osc("/kansei/correct", "surprise", out.events[0].id),
+                          _osc("/kansei/correct", "surprise", 0),
                           _osc("/kansei/correct", "hungry")):
                 sock.sendto(dgram, ("127.0.0.1", osc.port))
             await _settle(lambda: osc.rejected >= 2)
@@ -167,7 +167,7 @@ async def test_osc_corrects_the_newest_local_line_or_a_line_by_id(pipeline: Pipe
         await osc.close()
     assert engine.corrections is not None
     assert [(c["text"], c["label"], c["source"]) for c in engine.corrections.listed()] == [
-        ("so tense right now", "neutral", "osc"), (DOOR, "fear", "osc")]
+        ("so tense right now", "neutral", "osc"), (DOOR, "surprise", "osc")]
     assert osc.rejected == 2, "the id 0 and the unknown emotion were refused, and counted"
 
 

@@ -63,56 +63,56 @@ def _top(analysis: Any) -> str:
 
 
 def test_the_commands_parse_and_a_bad_one_says_its_usage() -> None:
-    assert parse_correction("!kansei correct fear", "!kansei") == CorrectionCommand("fear")
+    assert parse_correction("!kansei correct surprise", "!kansei") == CorrectionCommand("surprise")
     assert parse_correction("!KANSEI correct calm 12", "!kansei") == CorrectionCommand(
         "calm", 12)
     assert parse_correction("!kansei uncorrect", "!kansei") == CorrectionCommand(undo=True)
     assert parse_correction("!kansei pause", "!kansei") is None
-    assert parse_correction("correct fear", "!kansei") is None
+    assert parse_correction("correct surprise", "!kansei") is None
     with pytest.raises(ConfigError, match="expected correct EMOTION"):
         parse_correction("!kansei correct", "!kansei")
     with pytest.raises(ConfigError, match="not a line id"):
-        parse_correction("!kansei correct fear 1e9", "!kansei")
+        parse_correction("!kansei correct surprise 1e9", "!kansei")
 
 
 async def test_a_moderator_corrects_the_last_line_and_the_next_one_reads_so(
         pipeline: Pipeline, tmp_path: Path) -> None:
     script = [chat("viewer", DOOR),
               chat("viewer", "!kansei correct anger"),
-              chat("mod", "!kansei correct fear", badges="moderator/1")]
+              chat("mod", "!kansei correct surprise", badges="moderator/1")]
     async with _live(pipeline, script, tmp_path) as (engine, out, channel):
         await _until(lambda: len(out.dropped) >= 2)
         assert engine.corrections is not None
         [made] = engine.corrections.listed(channel)
         assert (made["label"], made["text"], made["source"], made["user"]) == (
-            "fear", DOOR, "chat", "mod")
+            "surprise", DOOR, "chat", "mod")
         assert [e.action for e in out.corrections] == ["added"]
-    assert _top(out.events[0].analysis) != "fear"
+    assert _top(out.events[0].analysis) != "surprise"
     assert [d.reason for d in out.dropped] == ["command", "command"]
 
 
 async def test_the_same_channel_reads_the_correction_at_once_and_uncorrect_takes_it_back(
         pipeline: Pipeline, tmp_path: Path) -> None:
     script = [chat("viewer", DOOR),
-              chat("mod", "!kansei correct fear", badges="moderator/1"),
+              chat("mod", "!kansei correct surprise", badges="moderator/1"),
               chat("viewer2", DOOR),
               chat("streamer", "!kansei uncorrect", badges="broadcaster/1"),
               chat("viewer3", DOOR),
-              chat("mod", "!kansei correct fear 99999", badges="moderator/1")]
+              chat("mod", "!kansei correct surprise 99999", badges="moderator/1")]
     async with _live(pipeline, script, tmp_path) as (engine, out, channel):
         await _until(lambda: len(out.events) >= 3 and len(out.dropped) >= 3)
         assert engine.corrections is not None
         assert not engine.corrections.listed(channel)
         assert engine.corrections.refused == 1
     first, corrected, after = (e.analysis for e in out.events[:3])
-    assert _top(corrected) == "fear" and corrected["corrected"]["label"] == "fear"
+    assert _top(corrected) == "surprise" and corrected["corrected"]["label"] == "surprise"
     assert "corrected" not in after and _top(after) == _top(first)
     assert [e.action for e in out.corrections] == ["added", "undone"]
 
 
 async def test_without_control_commands_a_correction_is_just_a_command(
         pipeline: Pipeline, tmp_path: Path) -> None:
-    script = [chat("viewer", DOOR), chat("mod", "!kansei correct fear", badges="moderator/1"),
+    script = [chat("viewer", DOOR), chat("mod", "!kansei correct surprise", badges="moderator/1"),
               chat("viewer", "so happy")]
     async with _live(pipeline, script, tmp_path, settings=FAST) as (engine, out, channel):
         await _until(lambda: len(out.events) >= 2)

@@ -43,17 +43,17 @@ def test_a_correction_by_id_changes_the_next_identical_and_similar_lines_of_its_
         pipeline: Pipeline, tmp_path: Path) -> None:
     engine, out = _engine(pipeline, tmp_path)
     first = engine.submit(_chat(DOOR, "twitch:#aki"))
-    assert first is not None and _top(dict(first.analysis)) != "fear"
+    assert first is not None and _top(dict(first.analysis)) != "surprise"
     assert engine.corrections is not None
-    made = engine.corrections.correct("fear", line=first.id, source="ws", user="me")
+    made = engine.corrections.correct("surprise", line=first.id, source="ws", user="me")
     assert made.channel == "twitch:#aki" and made.shown == _top(dict(first.analysis))
     assert [(e.action, e.correction["label"], e.source) for e in out.corrections] == [
-        ("added", "fear", "ws")]
+        ("added", "surprise", "ws")]
     again = engine.submit(_chat(DOOR, "twitch:#aki"))
-    assert again is not None and _top(dict(again.analysis)) == "fear" and again.moved
-    assert again.analysis["corrected"] == {"label": "fear", "weight": 1.0, "number": 1}
+    assert again is not None and _top(dict(again.analysis)) == "surprise" and again.moved
+    assert again.analysis["corrected"] == {"label": "surprise", "weight": 1.0, "number": 1}
     similar = engine.submit(_chat("don't open that door!!", "twitch:#aki"))
-    assert similar is not None and similar.analysis["em"]["fear"] > first.analysis["em"]["fear"]
+    assert similar is not None and similar.analysis["em"]["surprise"] > first.analysis["em"]["surprise"]
     other = engine.submit(_chat(DOOR, "twitch:#other"))
     assert other is not None and "corrected" not in other.analysis
     assert _top(dict(other.analysis)) == _top(dict(first.analysis))
@@ -72,13 +72,13 @@ def test_the_newest_line_of_a_channel_by_text_and_errors_that_say_the_fix(
     desk = engine.corrections
     assert desk is not None
     with pytest.raises(ConfigError, match="no line of twitch:#aki has been read yet"):
-        desk.correct("fear", channel="twitch:#aki")
+        desk.correct("surprise", channel="twitch:#aki")
     engine.submit(_chat("this is fine", "twitch:#aki"))
     engine.submit(TextEvent("a local line"))
     assert desk.correct("anger", channel="twitch:#aki").text == "this is fine"
     assert desk.correct("calm", text="so tense", source="cli").channel == LOCAL
     with pytest.raises(ConfigError, match="not among the last"):
-        desk.correct("fear", line=999_999)
+        desk.correct("surprise", line=999_999)
     with pytest.raises(ConfigError, match="unknown emotion"):
         desk.correct("hungry", text="x")
     assert desk.refused == 3
@@ -90,11 +90,11 @@ def test_corrections_are_rate_limited(pipeline: Pipeline, tmp_path: Path) -> Non
     engine, _ = _engine(pipeline, tmp_path)
     assert engine.corrections is not None
     for i in range(10):
-        engine.corrections.correct("fear", text=f"line {i}")
+        engine.corrections.correct("surprise", text=f"line {i}")
     with pytest.raises(ConfigError, match="too many corrections at once"):
-        engine.corrections.correct("fear", text="one more")
+        engine.corrections.correct("surprise", text="one more")
     engine.clock.jump(2.5)  # type: ignore[attr-defined]
-    engine.corrections.correct("fear", text="one more")
+    engine.corrections.correct("surprise", text="one more")
 
 
 def test_remembered_lines_are_bounded(pipeline: Pipeline, tmp_path: Path) -> None:
@@ -102,8 +102,8 @@ def test_remembered_lines_are_bounded(pipeline: Pipeline, tmp_path: Path) -> Non
     ids = [engine.submit(TextEvent(f"happy {i}", client=str(i))) for i in range(REMEMBERED + 5)]
     assert engine.corrections is not None and all(a is not None for a in ids)
     with pytest.raises(ConfigError, match="not among the last"):
-        engine.corrections.correct("fear", line=ids[0].id)  # type: ignore[union-attr]
-    engine.corrections.correct("fear", line=ids[-1].id)  # type: ignore[union-attr]
+        engine.corrections.correct("surprise", line=ids[0].id)  # type: ignore[union-attr]
+    engine.corrections.correct("surprise", line=ids[-1].id)  # type: ignore[union-attr]
 
 
 def test_without_corrections_the_engine_reads_as_before(pipeline: Pipeline) -> None:
@@ -121,7 +121,7 @@ def test_a_list_holds_the_newest_corrections_oldest_first(tmp_path: Path) -> Non
     desk = desk_module.CorrectionDesk(files, lambda: 0.0, lambda event: None,
                                       wall=lambda: float(next(clock)))
     for i in range(8):
-        desk.correct("fear", text=f"line {i}", channel="twitch:#b" if i % 2 else "local")
+        desk.correct("surprise", text=f"line {i}", channel="twitch:#b" if i % 2 else "local")
     old, desk_module.LISTED = desk_module.LISTED, 5
     try:
         assert [c["text"] for c in desk.listed()] == [f"line {i}" for i in range(3, 8)]

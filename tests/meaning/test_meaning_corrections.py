@@ -194,15 +194,15 @@ def test_a_folder_that_cannot_be_written_is_a_clear_error(tmp_path: Path) -> Non
 def test_a_reading_corrected_the_same_line_a_similar_one_not_an_unrelated_one(
         pipeline: Pipeline) -> None:
     before = pipeline.analyse(DOOR)
-    assert scores_of(before)["fear"] < 0.5
-    table = _table((DOOR, "fear"))
+    assert scores_of(before)["surprise"] < 0.5
+    table = _table((DOOR, "surprise"))
     same = read_corrected(table, pipeline.analyse(DOOR))
-    assert max(EMOTIONS, key=lambda e: same.em[e]) == "fear" and same.em["fear"] == 100.0
-    assert same.corrected is not None and same.corrected["label"] == "fear"
+    assert max(EMOTIONS, key=lambda e: same.em[e]) == "surprise" and same.em["surprise"] == 100.0
+    assert same.corrected is not None and same.corrected["label"] == "surprise"
     assert same.to_dict()["corrected"]["weight"] == 1.0 and same.gain > 0.5
     assert max(same.intensity.values()) > 0.0
     similar = read_corrected(table, pipeline.analyse("don't open that door!"))
-    assert similar.em["fear"] > pipeline.analyse("don't open that door!").em["fear"]
+    assert similar.em["surprise"] > pipeline.analyse("don't open that door!").em["surprise"]
     unrelated = pipeline.analyse("so happy to see you all")
     assert read_corrected(table, unrelated) is unrelated
     assert "corrected" not in unrelated.to_dict()

@@ -56,27 +56,27 @@ def test_a_line_is_corrected_by_keyboard_and_read_so_then_undone(control: Contro
     control.try_line(DOOR)
     _newest_did(control, "moved the face")
     first = page.locator("#recent .line").first
-    assert "fear" not in first.locator(".did").inner_text()
+    assert "surprise" not in first.locator(".did").inner_text()
     assert page.locator("#no-corrections").is_visible()
     # Keyboard only: the line's "wrong? it was…" list, then its Correct button.
     first.locator(".fix-emotion").focus()
-    page.keyboard.press("f")  # type-ahead: "fear"
-    assert first.locator(".fix-emotion").input_value() == "fear"
+    page.keyboard.press("s")  # type-ahead: "surprise"
+    assert first.locator(".fix-emotion").input_value() == "surprise"
     page.keyboard.press("Tab")
     assert page.evaluate("() => document.activeElement.className") == "fix-send"
     page.keyboard.press("Enter")
     page.wait_for_function("() => window.kanseiControl.state.corrections.length === 1",
                            timeout=10000)
     listed = page.locator("#corrections .correction")
-    assert listed.count() == 1 and "was fear" in listed.first.inner_text()
+    assert listed.count() == 1 and "was surprise" in listed.first.inner_text()
     assert DOOR in listed.first.inner_text()
     assert "Corrected" in page.locator("#message").inner_text()
     [kept] = _kept(config)
-    assert (kept["label"], kept["channel"], kept["text"]) == ("fear", "local", DOOR)
-    # The next reading of the same line shows fear.
+    assert (kept["label"], kept["channel"], kept["text"]) == ("surprise", "local", DOOR)
+    # The next reading of the same line shows surprise.
     page.focus("#line")
     control.try_line(DOOR)
-    _newest_did(control, "moved the face: fear")
+    _newest_did(control, "moved the face: surprise")
     assert axe_violations(control) == []
     # Undo from the list, by keyboard.
     listed.first.locator("button.undo").focus()
@@ -89,7 +89,7 @@ def test_a_line_is_corrected_by_keyboard_and_read_so_then_undone(control: Contro
     page.wait_for_function(
         "() => { const d = document.querySelector('#recent .line .did');"
         " return d && d.textContent.includes('moved the face')"
-        " && !d.textContent.includes('fear'); }",
+        " && !d.textContent.includes('surprise'); }",
         timeout=15000)
     assert control.errors == []
 
