@@ -36,6 +36,9 @@ from streamer.text.analysis import (
     check_text,
 )
 from streamer.text.japanese import JapaneseReader, is_japanese
+from streamer.text.language import variants
+from streamer.text.latin import LEXICON_LANGUAGES, LatinReader, shared_identifier
+from streamer.text.marks import add_marks, find_marks
 from streamer.text.rules import TextRules, rules_with
 from streamer.text.scripts import unread_language
 from streamer.text.spelling import DeferredSpeller, Speller, Spelling
@@ -203,6 +206,7 @@ class Pipeline:
                                       affect=self._affect)
         # The Japanese reader (and its segmenter) is made on the first Japanese line.
         self._japanese: JapaneseReader | None = None
+        self._latin: LatinReader | None = None
 
     def _is_affect(self, lemma: str) -> bool:
         """An affect word: listed in :func:`affect_vocabulary`, or one the model alone reads
@@ -230,9 +234,11 @@ class Pipeline:
         )
 
     def warm(self) -> None:
-        """Read a line once and build a deferred speller now, so that the first real line
-        (or the first typo) does not pay for cold caches."""
+        """Read a line once, load the language identifier and build a deferred speller
+        now, so that the first real line (or the first typo) does not pay for cold caches."""
         self.analyse("hello")
+        if self.model.name != "paper":
+            shared_identifier().load()
         if isinstance(self.speller, DeferredSpeller):
             self.speller.built()
 
@@ -242,23 +248,48 @@ class Pipeline:
         check_text(text, self.max_chars)
 
     def read(self, text: str) -> TextAnalysis:
-        """Only the text step (tokens -> weighted dictionary words); a line with kana or
-        kanji is read by :class:`~streamer.text.japanese.JapaneseReader` (not with the
-        ``paper`` model, which reads English as the paper did)."""
-        # the paper-faithful model reads as the paper did (English only)
+        """Only the text step (tokens -> weighted dictionary words). Laughter, crying and
+        shock marks of any language (:mod:`streamer.text.marks`) are read first; then a
+        line with kana or kanji is read by :class:`~streamer.text.japanese.JapaneseReader`,
+        a line in a script without a lexicon (:mod:`streamer.text.scripts`) or a
+        Latin-script language without one (:mod:`streamer.text.language`) is calm and says
+        which, Spanish, Portuguese and Indonesian are read by
+        :class:`~streamer.text.latin.LatinReader`, and the rest by the English reader. The
+        ``paper`` model reads every line as English, as the paper did."""
         if self.model.name == "paper":
             return self._analyzer.analyse(text)
-        if not is_japanese(text):
-            language = unread_language(text)
-            if language is None:
-                return self._analyzer.analyse(text)
-            check_text(text, self.max_chars)
-            return TextAnalysis(register="language", language=language)
         check_text(text, self.max_chars)
-        if self._japanese is None:
-            self._japanese = JapaneseReader(self._lemmatize, self._analyzer,
-                                            self._analyzer.rules)
-        return self._japanese.analyse(text)
+        found, rest = find_marks(text)
+        if not found:
+            return self._route(text, text)
+        return add_marks(self._route(text, rest), found, self._lemmatize)
+
+    def _english_word(self, word: str) -> bool:
+        """A word the English reader knows (the model's dictionary, or the chat tables),
+        elongated or not (``ewww``)."""
+        rules = self._analyzer.rules
+        return any(form in rules.slang or form in rules.stopwords
+                   or self._lemmatize(form) is not None for form, _ in variants(word))
+
+    def _route(self, text: str, rest: str) -> TextAnalysis:
+        """The reading of ``rest`` (``text`` without its marks) by the reader of its
+        language, told from the whole ``text``."""
+        if is_japanese(rest):
+            if self._japanese is None:
+                self._japanese = JapaneseReader(self._lemmatize, self._analyzer,
+                                                self._analyzer.rules)
+            return self._japanese.analyse(rest)
+        language = unread_language(rest)
+        if language is None:
+            language = shared_identifier().identify(text, self._english_word)
+            if language == "en":
+                return self._analyzer.analyse(rest)
+            if language in LEXICON_LANGUAGES:
+                if self._latin is None:
+                    self._latin = LatinReader(self._lemmatize, self._analyzer,
+                                              self._analyzer.rules)
+                return self._latin.analyse(rest, language)
+        return TextAnalysis(register="language", language=language)
 
     def analyse(self, text: str) -> Expression:
         """The expression for ``text`` (see the module docstring for what raises)."""

@@ -48,9 +48,11 @@ BUNDLED_PREFIX: Final = "bundled:"
 #: bundled:affect-dev, the held-out part of the authored affect lexicon.
 AFFECT_DEV: Final = "affect-dev"
 FORMATS: Final = ("auto", "words", "sentences")
-#: bundled chat line sets: name -> file in streamer/meaning/data (the Japanese test set is
-#: not listed: it is looked at rarely, by path).
-CHAT_SETS: Final = {"chat-dev": "chat_dev.tsv", "chat-ja-dev": "chat_ja_dev.tsv"}
+#: bundled chat line sets: name -> file in streamer/meaning/data (the test sets are not
+#: listed: they are looked at rarely, by path).
+CHAT_SETS: Final = {"chat-dev": "chat_dev.tsv", "chat-ja-dev": "chat_ja_dev.tsv",
+                    "chat-es-dev": "chat_es_dev.tsv", "chat-pt-dev": "chat_pt_dev.tsv",
+                    "chat-id-dev": "chat_id_dev.tsv"}
 
 
 def register(subparsers: Any) -> None:
@@ -66,7 +68,8 @@ def register(subparsers: Any) -> None:
             "calm and emotional ones show clearly. Use bundled:train|dev|test for the "
             "WordNet-derived word splits, bundled:affect-dev for the held-out part of Kansei "
             "Face's own affect lexicon (with --held-out-affect), bundled:chat-dev for the "
-            "chat dev set and bundled:chat-ja-dev for the Japanese chat dev set."
+            "chat dev set, bundled:chat-ja-dev, chat-es-dev, chat-pt-dev and chat-id-dev for the "
+            "Japanese, Spanish, Portuguese and Indonesian chat dev sets."
         ),
         epilog="""examples:
   kansei evaluate bundled:chat-dev              the chat lines shipped with Kansei Face

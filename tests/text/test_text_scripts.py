@@ -21,7 +21,7 @@ def test_the_script_names_the_language(text: str, language: str | None) -> None:
     assert unread_language(text) == language
 
 
-@pytest.mark.parametrize("line", ["정말 무서워 😭", "это ужасно!!", "ขำมาก 555"])
+@pytest.mark.parametrize("line", ["정말 무서워 😭", "это ужасно!!", "ขำมาก"])
 def test_a_line_without_lexicon_is_calm_and_says_why(pipeline: Pipeline, line: str) -> None:
     expression = pipeline.analyse(line)
     assert expression.gain == 0.0 and not expression.words
