@@ -122,6 +122,18 @@ def register(subparsers: Any) -> None:
         "--labels", action="store_true", help="caption the strongest emotions of the mix"
     )
     p.add_argument(
+        "--caption",
+        action="store_true",
+        help="draw TEXT along the top of the picture, in any script (Japanese, Chinese, "
+        "Korean need a CJK font: found per OS, or --font)",
+    )
+    p.add_argument(
+        "--font",
+        type=Path,
+        metavar="FILE",
+        help="the .ttf/.otf/.ttc font for --caption (default: a CJK font of the system)",
+    )
+    p.add_argument(
         "--mode",
         choices=("default", "paper"),
         default="default",
@@ -170,6 +182,7 @@ def register(subparsers: Any) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from streamer.animation import Target
+    from streamer.face.caption import Caption
     from streamer.face.model import load_face
     from streamer.face.video import (
         IMAGE_SUFFIXES,
@@ -189,12 +202,17 @@ def run(args: argparse.Namespace) -> int:
     fmt = None if still else video_format(args.output, args.transparent)
     fps = args.fps if args.fps is not None else (fmt and fmt.default_fps) or DEFAULT_FPS
     model = load_face(args.face)
+    if args.font is not None and not args.caption:
+        raise ConfigError("--font is the caption's font: add --caption")
+    if args.caption and args.text is None:
+        raise ConfigError("--caption draws TEXT; --au has no words to draw")
     spec = ClipSpec(
         size=args.size,
         fps=fps,
         labels=args.labels,
         supersample=args.supersample,
         transparent=args.transparent,
+        caption=Caption.of(args.text, args.font) if args.caption else None,
     )
     if args.au is not None:
         target = Target.make(parse_au_spec(args.au))

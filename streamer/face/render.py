@@ -19,6 +19,7 @@ import numpy.typing as npt
 
 from streamer import checks
 from streamer.errors import ConfigError
+from streamer.face.caption import Caption
 from streamer.face.geometry import sample_curve
 from streamer.face.model import FaceModel, Motion, Shape, default_model
 from streamer.vocab import EMOTIONS
@@ -97,6 +98,7 @@ def render_face(
     background: str | tuple[int, int, int] | None = None,
     labels: Mapping[str, float] | None = None,
     motion: Motion | None = None,
+    caption: Caption | None = None,
 ) -> Image:
     """Draw the face for AU intensities ``au`` (0-1; bad values clamped, unknown names ignored).
 
@@ -104,6 +106,8 @@ def render_face(
     the model's). ``labels``, an emotion -> share (0-1) mapping, adds the strongest emotions
     of the mix as captions with bars along the bottom. ``motion`` turns the head, moves the
     eyes and shapes the mouth for speech (see :class:`~streamer.face.model.Motion`).
+    ``caption`` draws a line of text along the top, in any script
+    (:class:`~streamer.face.caption.Caption`).
     """
     width, height = size
     if not (1 <= width <= MAX_SIZE and 1 <= height <= MAX_SIZE):
@@ -133,6 +137,8 @@ def render_face(
         )
     if labels:
         _draw_labels(canvas, labels)
+    if caption is not None:
+        caption.draw(canvas)
     return canvas
 
 
@@ -144,6 +150,7 @@ def render_face_bgra(
     supersample: int = 2,
     labels: Mapping[str, float] | None = None,
     motion: Motion | None = None,
+    caption: Caption | None = None,
 ) -> Image:
     """The face on a transparent background: BGRA with straight (unpremultiplied) alpha.
 
@@ -156,6 +163,7 @@ def render_face_bgra(
         "supersample": supersample,
         "labels": labels,
         "motion": motion,
+        "caption": caption,
     }
     black = render_face(au, size, background=(0, 0, 0), **kwargs).astype(np.float32)
     white = render_face(au, size, background=(255, 255, 255), **kwargs).astype(np.float32)

@@ -29,6 +29,7 @@ import numpy.typing as npt
 
 from streamer.animation import AnimationConfig, AnimationState, Animator, Target
 from streamer.errors import ConfigError, RecordingError
+from streamer.face.caption import Caption
 from streamer.face.model import FaceModel, Motion
 from streamer.face.render import render_face, render_face_bgra
 
@@ -97,6 +98,7 @@ class ClipSpec:
     labels: bool = False
     supersample: int = 2
     transparent: bool = False  # the face on alpha: .png/.webp stills, .webm clips
+    caption: Caption | None = None  # a line of text along the top (any script)
 
 
 class ClipStates:
@@ -163,11 +165,11 @@ def write_still(
     if spec.transparent:
         if out.suffix.lower() not in ALPHA_SUFFIXES:
             raise ConfigError(f"{out}: a transparent still needs .png or .webp")
-        image = render_face_bgra(
-            au, spec.size, model=model, supersample=spec.supersample, labels=labels
-        )
+        image = render_face_bgra(au, spec.size, model=model, supersample=spec.supersample,
+                                 labels=labels, caption=spec.caption)
     else:
-        image = render_face(au, spec.size, model=model, supersample=spec.supersample, labels=labels)
+        image = render_face(au, spec.size, model=model, supersample=spec.supersample,
+                            labels=labels, caption=spec.caption)
     try:
         ok = cv2.imwrite(str(out), image)
     except cv2.error as exc:
@@ -286,6 +288,7 @@ def _frame_image(state: AnimationState, spec: ClipSpec, model: FaceModel | None)
         supersample=spec.supersample,
         labels=labels,
         motion=Motion.of(state),
+        caption=spec.caption,
     )
 
 
