@@ -14,6 +14,7 @@ import ssl
 import subprocess
 import sys
 from pathlib import Path
+from typing import Any
 
 import pytest
 from chatpeers import Ngircd, make_certificate, ngircd, twitch_chat
@@ -267,3 +268,41 @@ async def test_japanese_and_mixed_lines_through_ngircd(ngircd: Ngircd) -> None:
     assert max(mixed["em"], key=mixed["em"].get) == "happiness"
     angry = analyses["ムカつく！"]
     assert max(angry["em"], key=angry["em"].get) == "anger", angry
+
+
+async def _collect(ws: Any, out: list[dict[str, Any]]) -> None:
+    async for raw in ws:
+        out.append(json.loads(raw))
+
+
+@pytest.mark.usefixtures("_space_cached")
+async def test_other_languages_of_the_chat_through_ngircd(ngircd: Ngircd) -> None:
+    # issue 23 item 4: Spanish read, Korean laughter marks read, French calm and said why
+    seen: list[str] = []
+    proc, url = await _serve_chat(["--no-spelling", "--chat", ngircd.url("#live")], seen)
+    lines = ("jajaja que miedo LUL", "ㅋㅋㅋ 진짜", "j'ai trop peur", "não to triste")
+    try:
+        await _stderr_until(proc, "chat: joined irc #live as kansei", seen)
+        async with connect(url) as ws:
+            assert json.loads(await ws.recv())["type"] == "hello"
+            # read all along: frames flow while each chatter connects (one line each, within
+            # one chatter's rate limit)
+            messages: list[dict[str, Any]] = []
+            reader = asyncio.create_task(_collect(ws, messages))
+            for nick, line in zip(("lupita", "minji", "chloe", "bia"), lines, strict=True):
+                async with sic(ngircd, nick, "#live") as chatter:
+                    await _say(chatter, "#live", line)
+            await asyncio.sleep(2.0)
+            reader.cancel()
+    finally:
+        await _stop(proc)
+    analyses = {m["text"]: m for m in messages if m["type"] == "analysis"}
+    assert set(analyses) == set(lines), analyses
+    spanish = analyses["jajaja que miedo LUL"]
+    assert "que miedo (afraid)" in spanish["words"] and "jajaja (laugh)" in spanish["words"]
+    korean = analyses["ㅋㅋㅋ 진짜"]
+    assert max(korean["em"], key=korean["em"].get) == "happiness", korean
+    french = analyses["j'ai trop peur"]
+    assert (french["words"], french["language"], french["gain"]) == ([], "fr", 0.0), french
+    negated = analyses["não to triste"]
+    assert negated["words"] and all("(not " in w for w in negated["words"]), negated
