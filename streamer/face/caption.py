@@ -47,9 +47,9 @@ FONT_CANDIDATES: Final[dict[str, tuple[str, ...]]] = {
         "/usr/share/fonts/truetype/droid/DroidSansFallbackFull.ttf",
     ),
 }
-NO_FONT: Final = ("kansei: no CJK font found for the caption: install one (Windows: Yu Gothic "
-                  "or Meiryo; macOS: Hiragino; Linux: fonts-noto-cjk) or pass --font FILE; "
-                  "characters outside ASCII are drawn as '?'")
+NO_FONT: Final = ("kansei: warning: no CJK font found for the caption: install one (Windows: "
+                  "Yu Gothic or Meiryo; macOS: Hiragino; Linux: fonts-noto-cjk) or pass "
+                  "--font FILE; characters outside ASCII are drawn as '?'")
 #: Characters of a caption drawn (one line along the top).
 CAPTION_CHARS: Final = 120
 #: Caption height as a share of the picture's height.
