@@ -20,12 +20,20 @@ from streamer.errors import ConfigError
 from streamer.meaning.term import Term
 from streamer.text.analysis import ELONGATION, Lemmatizer, TextAnalysis
 
-__all__ = ["LONG", "MARKS_PER_LINE", "Mark", "add_marks", "find_marks", "load_marks"]
+__all__ = ["LONG", "MARKS_PER_LINE", "WORDS_CHECKED", "WORD_CHARS", "Mark", "add_marks",
+           "find_marks", "load_marks"]
 
 #: Marks read per line (a flood of ``ㅋ`` is one mark: runs are matched whole).
 MARKS_PER_LINE: Final = 16
 #: A mark at least this many characters long (``jajajajaja``) counts as elongated.
 LONG: Final = 7
+#: Characters of a word matched against the Latin marks.
+WORD_CHARS: Final = 64
+#: Words of a line tried as Latin marks (a chat line has a few dozen; bounds a flood).
+WORDS_CHECKED: Final = 256
+#: The words of a line (letters and digits; CJK letters too, which the Latin marks never
+#: match, so a Latin mark glued to CJK text, ``草jaja``, is not one).
+_WORDS: Final = re.compile(r"[^\W_]+")
 
 
 @dataclass(frozen=True, slots=True)
@@ -40,14 +48,13 @@ class Mark:
 @dataclass(frozen=True, slots=True)
 class _Table:
     marks: tuple[Mark, ...]
-    pattern: re.Pattern[str]
+    words: re.Pattern[str]  # the Latin and digit marks, matched against one whole word
+    runs: re.Pattern[str]  # the others (Hangul jamo, hanzi), found anywhere
+    starts: re.Pattern[str]  # the first characters of ``runs`` (where to try them)
 
 
-def _bounded(pattern: str, name: str) -> str:
-    # a Latin or digit mark is a whole word ("kkk" not inside "kkkbox", "555" not in "5555x")
-    if name[0].isascii():
-        return rf"(?<![^\W_])(?:{pattern})(?![^\W_])"
-    return f"(?:{pattern})"
+def _group(index: int, pattern: str) -> str:
+    return f"(?P<m{index}>{pattern})"
 
 
 @cache
@@ -55,39 +62,71 @@ def load_marks() -> _Table:
     """The marks table, one alternation group per mark (ConfigError if it is malformed)."""
     text = resources.files("streamer.text").joinpath("data/marks.tsv").read_text("utf-8")
     marks: list[Mark] = []
-    groups: list[str] = []
+    words: list[str] = []
+    runs: list[str] = []
     for number, raw in enumerate(text.splitlines(), 1):
         if not raw.strip() or raw.startswith("#"):
             continue
         fields = raw.split("\t")
         if len(fields) != 6:
-            raise ConfigError(f"kansei: marks.tsv line {number}: expected 6 tab-separated "
-                              "fields (name, pattern, words, weight, languages, source)")
-        name, pattern, words, weight, languages, source = fields
+            raise ConfigError(f"marks.tsv line {number}: expected 6 tab-separated fields "
+                              "(name, pattern, words, weight, languages, source)")
+        name, pattern, targets, weight, languages, source = fields
         try:
             re.compile(pattern)
             value = float(weight)
         except (re.error, ValueError) as exc:
-            raise ConfigError(f"kansei: marks.tsv line {number}: {exc}") from None
-        marks.append(Mark(name, tuple(words.split()), value, tuple(languages.split()), source))
-        groups.append(f"(?P<m{len(groups)}>{_bounded(pattern, name)})")
-    return _Table(tuple(marks), re.compile("|".join(groups), re.IGNORECASE))
+            raise ConfigError(f"marks.tsv line {number}: {exc}") from None
+        # a Latin or digit mark is a whole word ("kkk" not inside "kkkbox")
+        (words if name[0].isascii() else runs).append(_group(len(marks), pattern))
+        marks.append(Mark(name, tuple(targets.split()), value, tuple(languages.split()),
+                          source))
+    # every character of the other marks' patterns: a superset of where one can start
+    chars = sorted({ch for group in runs for ch in group if not ch.isascii()})
+    return _Table(tuple(marks), re.compile("|".join(words), re.IGNORECASE),
+                  re.compile("|".join(runs)), re.compile(f"[{re.escape(''.join(chars))}]"))
 
 
 def find_marks(text: str) -> tuple[list[tuple[str, Mark]], str]:
     """The marks in ``text`` as (the text matched, its mark), and ``text`` without them
-    (each replaced by a space). Bounded: at most :data:`MARKS_PER_LINE` are read; the rest
-    are still taken out."""
+    (each replaced by a space). Bounded: at most :data:`MARKS_PER_LINE` are read (the rest
+    are still taken out), and a word is matched on its first :data:`WORD_CHARS` characters
+    (a 10,000-letter ``jajaja…`` costs no more than a short one); the first
+    :data:`WORDS_CHECKED` words are tried."""
     table = load_marks()
     found: list[tuple[str, Mark]] = []
 
-    def take(match: re.Match[str]) -> str:
-        if len(found) < MARKS_PER_LINE and match.lastgroup is not None:
-            found.append((match.group(), table.marks[int(match.lastgroup[1:])]))
-        return " "
+    def mark(match: re.Match[str] | None, shown: str) -> bool:
+        if match is None or match.lastgroup is None:
+            return False
+        if len(found) < MARKS_PER_LINE:
+            found.append((shown, table.marks[int(match.lastgroup[1:])]))
+        return True
 
-    rest = table.pattern.sub(take, text)
-    return found, rest
+    checked = 0
+
+    def word(match: re.Match[str]) -> str:
+        nonlocal checked
+        checked += 1
+        if checked > WORDS_CHECKED:
+            return match.group()
+        token = match.group()[:WORD_CHARS]
+        return " " if mark(table.words.fullmatch(token), token) else match.group()
+
+    rest = _WORDS.sub(word, text)
+    pieces: list[str] = []
+    at = 0
+    for start in table.starts.finditer(rest):
+        if start.start() < at:
+            continue
+        found_run = table.runs.match(rest, start.start())
+        if found_run is None:
+            continue
+        mark(found_run, found_run.group()[:WORD_CHARS])
+        pieces += [rest[at : found_run.start()], " "]
+        at = found_run.end()
+    pieces.append(rest[at:])
+    return found, "".join(pieces)
 
 
 def add_marks(reading: TextAnalysis, found: list[tuple[str, Mark]],

@@ -21,7 +21,13 @@ from streamer.text.latin import (
     load_lexicon,
     shared_identifier,
 )
-from streamer.text.marks import MARKS_PER_LINE, find_marks, load_marks
+from streamer.text.marks import (
+    MARKS_PER_LINE,
+    WORD_CHARS,
+    WORDS_CHECKED,
+    find_marks,
+    load_marks,
+)
 from streamer.vocab import EMOTIONS
 
 TABLE = Path(__file__).parent / "data" / "langid_chat.tsv"
@@ -144,8 +150,13 @@ def test_the_marks_table_has_sources_and_a_bounded_line() -> None:
     assert all(m.source and m.languages and m.words for m in table.marks)
     assert {"es", "pt", "id", "ko", "zh", "fr", "th"} <= {
         lang for m in table.marks for lang in m.languages}
-    found, rest = find_marks("jaja " * 10_000)
-    assert len(found) == MARKS_PER_LINE and "jaja" not in rest
+    found, rest = find_marks("jaja " * 2_000)
+    # 16 read, the first 256 words taken out, the rest left to the line's reader
+    assert len(found) == MARKS_PER_LINE and rest.count("jaja") == 2_000 - WORDS_CHECKED
+    found, rest = find_marks("ja" * 5_000)  # one 10,000-letter word: matched on its start
+    assert [shown for shown, _ in found] == ["ja" * (WORD_CHARS // 2)] and not rest.strip()
+    found, rest = find_marks("哈" * 10_000 + " ㅋㅋ" * 3_000)
+    assert len(found) == MARKS_PER_LINE and not rest.strip()
 
 
 def test_every_mark_and_lexicon_word_is_one_the_model_reads(pipeline: Pipeline) -> None:
