@@ -40,7 +40,7 @@ from streamer.text.language import variants
 from streamer.text.latin import LEXICON_LANGUAGES, LatinReader, shared_identifier
 from streamer.text.marks import add_marks, find_marks
 from streamer.text.rules import TextRules, rules_with
-from streamer.text.scripts import unread_language
+from streamer.text.scripts import looks_chinese, unread_language
 from streamer.text.spelling import DeferredSpeller, Speller, Spelling
 from streamer.vocab import AU_NAMES, EMOTIONS
 
@@ -278,7 +278,11 @@ class Pipeline:
             if self._japanese is None:
                 self._japanese = JapaneseReader(self._lemmatize, self._analyzer,
                                                 self._analyzer.rules)
-            return self._japanese.analyse(rest)
+            reading = self._japanese.analyse(rest)
+            # a Chinese line the Japanese reader found nothing in says why it is calm
+            if reading.empty and looks_chinese(rest):
+                return TextAnalysis(register="language", language="zh")
+            return reading
         language = unread_language(rest)
         if language is None:
             language = shared_identifier().identify(text, self._english_word)

@@ -232,6 +232,22 @@ def test_a_language_without_a_lexicon_is_calm_and_says_which(
     assert (expression.register, expression.language) == ("language", language)
 
 
+@pytest.mark.parametrize("line", ["我很生气", "好开心啊", "主播好可爱", "我爱你"])
+def test_a_chinese_line_read_as_nothing_says_it_is_chinese(pipeline: Pipeline, line: str) -> None:
+    expression = pipeline.analyse(line)
+    assert not expression.words and (expression.register, expression.language) == (
+        "language", "zh")
+
+
+@pytest.mark.parametrize(("line", "read"), [("草", True), ("最高", True), ("大丈夫", False),
+                                            ("我慢できない", True), ("笑死我了哈哈哈", True)])
+def test_japanese_kanji_lines_are_not_called_chinese(
+    pipeline: Pipeline, line: str, read: bool
+) -> None:
+    expression = pipeline.analyse(line)
+    assert expression.language == "" and bool(expression.words) is read
+
+
 def test_kansei_au_says_french_has_no_lexicon(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["au", "j'ai trop peur"]) != 0
     err = capsys.readouterr().err
