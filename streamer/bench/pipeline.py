@@ -18,6 +18,12 @@ Figures (measured, never asserted in tests), per line over a fixed set of chat l
 ``ja_analyse_us``, ``ja_analyse_p99_us``
     :meth:`~streamer.pipeline.Pipeline.analyse` of Japanese chat lines (:data:`JA_LINES`),
     median and 99th percentile of single calls (the issue 23 bound: p99 <= 1 ms).
+``langid_first_ms``
+    Loading the language identifier (py3langid's model; 0 when it was loaded already, as
+    after :meth:`~streamer.pipeline.Pipeline.warm`).
+``other_analyse_us``, ``other_analyse_p99_us``
+    The same for lines of the other languages of the chat (:data:`OTHER_LINES`: Spanish,
+    Portuguese, Indonesian, laughter marks, a French and a Korean line left calm).
 """
 
 from __future__ import annotations
@@ -34,8 +40,9 @@ from typing import Any
 
 from streamer.expression.synthesis import synthesise
 from streamer.pipeline import Pipeline, load_pipeline
+from streamer.text.latin import shared_identifier
 
-__all__ = ["CHAT_LINES", "JA_LINES", "report"]
+__all__ = ["CHAT_LINES", "JA_LINES", "OTHER_LINES", "report"]
 
 CHAT_LINES: tuple[str, ...] = (
     "sooo happyyy 😂",
@@ -60,20 +67,43 @@ JA_LINES: tuple[str, ...] = (
 )
 
 
-def _japanese(pipeline: Pipeline, repeat: int) -> dict[str, float]:
+OTHER_LINES: tuple[str, ...] = (
+    "jajaja que miedo",
+    "no me gusta nada este jefe",
+    "to com muito medo kkkk",
+    "wkwkwk lucu banget",
+    "gak takut sama sekali",
+    "ㅋㅋㅋ 진짜 웃기다",
+    "j'ai trop peur",
+    "LUL que asco 🤢",
+)
+
+
+def _calls(pipeline: Pipeline, lines: tuple[str, ...], repeat: int, prefix: str
+           ) -> dict[str, float]:
     start = time.perf_counter()
-    pipeline.analyse(JA_LINES[0])
+    pipeline.analyse(lines[0])
     first = (time.perf_counter() - start) * 1e3
     calls: list[float] = []
     for _ in range(repeat):
-        for line in JA_LINES:
+        for line in lines:
             begin = time.perf_counter()
             pipeline.analyse(line)
             calls.append((time.perf_counter() - begin) * 1e6)
     calls.sort()
-    return {"ja_first_ms": round(first, 1),
-            "ja_analyse_us": round(statistics.median(calls), 1),
-            "ja_analyse_p99_us": round(calls[int(0.99 * (len(calls) - 1))], 1)}
+    return {f"{prefix}_first_ms": round(first, 1),
+            f"{prefix}_analyse_us": round(statistics.median(calls), 1),
+            f"{prefix}_analyse_p99_us": round(calls[int(0.99 * (len(calls) - 1))], 1)}
+
+
+def _japanese(pipeline: Pipeline, repeat: int) -> dict[str, float]:
+    return _calls(pipeline, JA_LINES, repeat, "ja")
+
+
+def _others(pipeline: Pipeline, repeat: int) -> dict[str, float]:
+    figures = _calls(pipeline, OTHER_LINES, repeat, "other")
+    del figures["other_first_ms"]
+    return figures
 
 
 def _per_call_us(fn: Callable[[], object], repeat: int) -> float:
@@ -95,12 +125,16 @@ def _junk_lines(count: int, seed: int = 2003) -> list[str]:
 
 def measure(pipeline: Pipeline, quick: bool = False) -> dict[str, Any]:
     repeat = 50 if quick else 500
+    start = time.perf_counter()
+    shared_identifier().load()  # before any line of two words loads it
+    langid_ms = (time.perf_counter() - start) * 1e3
     for line in CHAT_LINES:  # warm the lemma cache
         pipeline.analyse(line)
     text = [_per_call_us(partial(pipeline.read, line), repeat) for line in CHAT_LINES]
     full = [_per_call_us(partial(pipeline.analyse, line), repeat) for line in CHAT_LINES]
     correlations = [pipeline.analyse(line).correlations for line in CHAT_LINES]
     synth = [_per_call_us(partial(synthesise, c, pipeline.params), repeat) for c in correlations]
+    others = _others(pipeline, repeat // 5)
     japanese = _japanese(pipeline, repeat // 5)
     junk = _junk_lines(20 if quick else 200)
     start = time.perf_counter()
@@ -119,6 +153,8 @@ def measure(pipeline: Pipeline, quick: bool = False) -> dict[str, Any]:
         "cold_text_us": round(cold, 1),
         "cold_lines": len(junk),
         **japanese,
+        "langid_first_ms": round(langid_ms, 1),
+        **others,
         "load_average": list(os.getloadavg()),
     }
 

@@ -169,11 +169,15 @@ class Identifier:
 
     def identify(self, text: str, english: Callable[[str], bool] | None = None) -> str:
         """The line's language. With ``english`` (is this folded word an English word or
-        chat word?), a line the rules leave English is given to :meth:`rescue`."""
+        chat word?), a line of English words only is English without the model, and a line
+        the rules leave English is given to :meth:`rescue`."""
         words = words_of(text[:_CHARS])
+        known = None if english is None else [english(w) for w in words]
+        if known is not None and all(known):
+            return "en"  # every word an English one: no need to ask the model
         language = self._identify(text, words)
-        if language == "en" and english is not None:
-            return self.rescue(words, english)
+        if language == "en" and known is not None:
+            return self.rescue(words, known)
         return language
 
     def _identify(self, text: str, words: list[str]) -> str:
@@ -193,14 +197,14 @@ class Identifier:
                 best, hits = language, count
         return best
 
-    def rescue(self, words: list[str], english: Callable[[str], bool]) -> str:
+    def rescue(self, words: list[str], known: list[bool]) -> str:
         """A short line the model cannot tell (``que asco``, ``nojento``, ``no manches``) is
         in a reader's language when it holds one of that reader's affect phrases with a word
         English does not know, and no more English words than other ones; the language with
-        the most such phrases wins, the first in ``phrases`` order on a tie."""
+        the most such phrases wins, the first in ``phrases`` order on a tie. ``known`` says
+        which of ``words`` are English."""
         if not words or not self._phrases:
             return "en"
-        known = [english(w) for w in words]
         if 2 * sum(known) > len(words):
             return "en"
         best, hits = "en", 0

@@ -54,7 +54,7 @@ def top(pipeline: Pipeline, line: str) -> str:
 
 
 def test_the_chat_table_is_told_apart_and_english_stays_english(pipeline: Pipeline) -> None:
-    # Measured (docs/research/languages.md): 93.3 % of the 105 lines, every English one kept.
+    # Measured (docs/research/languages.md): 91.4 % of the 105 lines, every English one kept.
     identifier = shared_identifier()
     english = pipeline._english_word
     rows = _rows(TABLE)
@@ -97,13 +97,27 @@ def test_the_rules_need_words_a_low_english_score_and_a_confirming_word() -> Non
 
 def test_rescue_reads_short_lines_by_their_affect_phrases(pipeline: Pipeline) -> None:
     identifier = shared_identifier()
-    english = pipeline._english_word
-    assert identifier.rescue(words_of("que asco"), english) == "es"
-    assert identifier.rescue(words_of("nojento"), english) == "pt"
-    assert identifier.rescue(words_of("kesel banget"), english) == "id"
+
+    def rescue(line: str) -> str:
+        words = words_of(line)
+        return identifier.rescue(words, [pipeline._english_word(w) for w in words])
+
+    assert rescue("que asco") == "es"
+    assert rescue("nojento") == "pt"
+    assert rescue("kesel banget") == "id"
     # most words English: the line is English whatever phrase it holds
-    assert identifier.rescue(words_of("this game is so top"), english) == "en"
-    assert identifier.rescue(words_of("legal"), english) == "en"  # an English word
+    assert rescue("this game is so top") == "en"
+    assert rescue("legal") == "en"  # an English word
+
+
+def test_a_line_of_english_words_never_asks_the_model(pipeline: Pipeline) -> None:
+    def fail(text: str) -> dict[str, float]:
+        raise AssertionError(f"the model was asked about {text!r}")
+
+    identifier = Identifier(classifier=fail)
+    assert identifier.identify("that jump scare got me so good", pipeline._english_word) == "en"
+    with pytest.raises(AssertionError):
+        identifier.identify("que miedo tengo", pipeline._english_word)
 
 
 def test_the_confirm_tables_hold_no_english_function_or_chat_word(pipeline: Pipeline) -> None:
