@@ -16,7 +16,7 @@ docs/research/languages.md):
 A line these rules leave English may still be *rescued* (:meth:`Identifier.rescue`) by the
 readers' affect phrases when most of its words are not English: ``que asco``, ``nojento``.
 
-The model is loaded on the first line that passes rule 1 (about 0.7 s, +40 MB), or by
+The model is loaded on the first line that reaches rule 2 (about 0.7 s, +54 MB), or by
 :meth:`Identifier.load` (the pipeline's ``warm``).
 """
 
@@ -25,6 +25,7 @@ from __future__ import annotations
 import re
 import threading
 import unicodedata
+from array import array
 from collections.abc import Callable, Mapping
 from typing import Any, Final
 
@@ -131,8 +132,8 @@ def _py3langid() -> Classifier:
     full.set_languages(list(LANGUAGES))
     model: Any = LanguageIdentifier(
         np.ascontiguousarray(full.nb_ptc, dtype=np.float32), np.array(full.nb_pc),
-        list(full.nb_classes), full.tk_nextmove, full.tk_output, norm_probs=True,
-        tk_row=full.tk_row)
+        list(full.nb_classes), full.tk_nextmove, array("i", full.tk_output), norm_probs=True,
+        tk_row=full.tk_row)  # the outputs as machine integers, not 100,000 int objects
     del full  # the other 83 languages' columns
 
     def classify(text: str) -> Mapping[str, float]:
