@@ -38,6 +38,7 @@ __all__ = [
     "check_config",
     "check_dictionary",
     "check_extras",
+    "check_fonts",
     "check_listeners",
     "check_packages",
     "check_python",
@@ -401,6 +402,20 @@ def check_speech(_setup: Setup) -> tuple[Finding, ...]:
     return (Finding("speech", "pronouncing dictionary", "ok", f"CMUdict at {path}"),)
 
 
+def check_fonts(_setup: Setup) -> tuple[Finding, ...]:
+    """A font with Japanese, Chinese and Korean glyphs for ``kansei render --caption``."""
+    from streamer.face.caption import find_font
+
+    font = find_font()
+    if font is None:
+        fix = ("install Yu Gothic or Meiryo (Windows), or Hiragino (macOS); on Debian and "
+               "Ubuntu: sudo apt-get install fonts-noto-cjk; or give kansei render --font FILE")
+        return (Finding("fonts", "CJK font", "warn",
+                        "no CJK font found: kansei render --caption draws Japanese, Chinese "
+                        "and Korean as '?'", fix),)
+    return (Finding("fonts", "CJK font", "ok", f"captions in any script with {font}"),)
+
+
 def video_encoders(formats: Mapping[str, tuple[str, str]]) -> Finding:
     """Whether PyAV can encode each format (suffix -> (FFmpeg encoder, label))."""
     try:
@@ -522,6 +537,7 @@ CHECKS: Final[tuple[Check, ...]] = (
     Check("ports", "ports", check_listeners),
     Check("speech", "pronouncing dictionary", check_speech),
     Check("video", "video encoding", check_video),
+    Check("fonts", "CJK font", check_fonts),
     Check("extras", "optional extras", check_extras),
     Check("app.vts", "VTube Studio", check_vts),
     Check("apps.udp", "UDP avatar apps", check_udp_apps),

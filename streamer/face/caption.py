@@ -17,7 +17,6 @@ from functools import lru_cache
 from pathlib import Path
 from typing import Final
 
-import cv2
 import numpy as np
 import numpy.typing as npt
 
@@ -123,6 +122,8 @@ class Caption:
         band = canvas[:band_h, :, :3]
         band[:] = (band.astype(np.float32) * 0.45).astype(np.uint8)
         if self.font is None:
+            import cv2  # only here: `kansei doctor` finds fonts without loading OpenCV
+
             ascii_text = "".join(ch if ch.isascii() else "?" for ch in self.text)
             cv2.putText(band, ascii_text, (8, round(band_h * 0.7)), cv2.FONT_HERSHEY_SIMPLEX,
                         max(0.3, band_h / 40), (235, 235, 235), 1, cv2.LINE_AA)
