@@ -189,10 +189,13 @@ class Pipeline:
         rules: TextRules | None = None,
         max_chars: int = DEFAULT_MAX_CHARS,
         speller: Spelling | None = None,
+        languages: bool = True,
         _lemmatize: Lemmatizer | None = None,
         _affect: Callable[[str], bool] | None = None,
     ) -> None:
         self.model = model
+        #: tell the language of Latin-script lines (False: every one is read as English)
+        self.languages = languages
         self.params = params or SynthesisParams()
         self.table = table
         self.max_chars = max_chars
@@ -229,6 +232,7 @@ class Pipeline:
             rules=self._analyzer.rules,
             max_chars=self.max_chars,
             speller=self.speller,
+            languages=self.languages,
             _lemmatize=self._lemmatize,
             _affect=self._affect,
         )
@@ -237,7 +241,7 @@ class Pipeline:
         """Read a line once, load the language identifier and build a deferred speller
         now, so that the first real line (or the first typo) does not pay for cold caches."""
         self.analyse("hello")
-        if self.model.name != "paper":
+        if self.model.name != "paper" and self.languages:
             shared_identifier().load()
         if isinstance(self.speller, DeferredSpeller):
             self.speller.built()
@@ -285,7 +289,8 @@ class Pipeline:
             return reading
         language = unread_language(rest)
         if language is None:
-            language = shared_identifier().identify(text, self._english_word)
+            language = (shared_identifier().identify(text, self._english_word)
+                        if self.languages else "en")
             if language == "en":
                 return self._analyzer.analyse(rest)
             if language in LEXICON_LANGUAGES:
@@ -391,6 +396,7 @@ def load_pipeline(
     max_chars: int = DEFAULT_MAX_CHARS,
     lexicons: Sequence[Path | str] = (),
     spelling: bool = True,
+    languages: bool = True,
 ) -> Pipeline:
     """Load the meaning model ``mode`` (building its space on first use) into a Pipeline.
 
@@ -398,9 +404,11 @@ def load_pipeline(
     :mod:`streamer.text.entries`), read after the shipped ones; ``spelling`` turns on typo
     tolerance (a :class:`~streamer.text.spelling.Speller` over the model's words, a second
     or more to build: deferred until a word the model does not know needs it, or
-    :meth:`Pipeline.warm`).
+    :meth:`Pipeline.warm`); ``languages`` turns on per-line language identification
+    (:mod:`streamer.text.language`; off, every Latin-script line is read as English).
     """
     model = load_model(mode, source=source, progress=progress)
     rules = rules_with(lexicons)
     speller = DeferredSpeller(lambda: build_speller(model, rules)) if spelling else None
-    return Pipeline(model, params, rules=rules, max_chars=max_chars, speller=speller)
+    return Pipeline(model, params, rules=rules, max_chars=max_chars, speller=speller,
+                    languages=languages)

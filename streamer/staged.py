@@ -145,6 +145,8 @@ class StagedPipeline:
                               (*self._changes, dict(changes)))
 
 
-def light_pipeline(params: Any, rules: TextRules, max_chars: int) -> Pipeline:
+def light_pipeline(params: Any, rules: TextRules, max_chars: int,
+                   languages: bool = True) -> Pipeline:
     """A pipeline over the light reader (:mod:`streamer.meaning.light`)."""
-    return Pipeline(load_light(), params, rules=rules, max_chars=max_chars)
+    return Pipeline(load_light(), params, rules=rules, max_chars=max_chars,
+                    languages=languages)

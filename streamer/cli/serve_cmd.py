@@ -140,13 +140,15 @@ def analysis(settings: ServeSettings, params: Any, *,
         # The model is loaded in the child only; the engine keeps its params and check.
         child = functools.partial(load_pipeline, settings.mode, progress=True,
                                   max_chars=settings.max_text_chars,
-                                  lexicons=settings.lexicons, spelling=settings.spelling)
+                                  lexicons=settings.lexicons, spelling=settings.spelling,
+                                  languages=settings.languages)
         return ParamsOnly(params, settings.max_text_chars), ProcessWorker(child)
     load = functools.partial(load_pipeline, settings.mode, params, progress=True,
                              max_chars=settings.max_text_chars, lexicons=settings.lexicons,
-                             spelling=settings.spelling)
+                             spelling=settings.spelling, languages=settings.languages)
     find_wordnet_dir()  # no dictionary at all: say so now, not from the background
-    light = light_pipeline(params, rules_with(settings.lexicons), settings.max_text_chars)
+    light = light_pipeline(params, rules_with(settings.lexicons), settings.max_text_chars,
+                           languages=settings.languages)
 
     def ready(_pipeline: Any, seconds: float) -> None:
         settle_heap()  # the model's objects out of the collector, its temporaries returned

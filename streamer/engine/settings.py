@@ -133,6 +133,12 @@ TEXT: Final = Section("text", "reading text", (
            flag="--no-spelling", takes="negate", toml="boolean",
            flag_help="do not correct typos of unknown words (hapy -> happy): starts about a "
                      "second sooner and holds 30 MB less"),
+    Option("languages", checks.boolean, "tell the language of each Latin-script chat line: "
+           "read Spanish, Portuguese and Indonesian, leave French, German, ... calm; false "
+           "reads every such line as English and holds 54 MB less", True,
+           flag="--no-languages", takes="negate", toml="boolean",
+           flag_help="read every Latin-script line as English (no per-line language "
+                     "identification): holds 54 MB less"),
 ))
 
 
@@ -201,6 +207,7 @@ class ServeSettings:
     max_text_chars: int = DEFAULT_MAX_TEXT_CHARS
     lexicons: tuple[Path, ...] = ()
     spelling: bool = True
+    languages: bool = True
     analysis: str = "thread"
     synthesis: Mapping[str, Any] = field(default_factory=dict)
     animation: AnimationConfig = field(default_factory=AnimationConfig)

@@ -12,6 +12,7 @@ from pathlib import Path
 import pytest
 
 from streamer.cli import main
+from streamer.errors import ConfigError
 from streamer.meaning.data import __file__ as data_init
 from streamer.pipeline import Pipeline
 from streamer.text.language import CONFIRM, LANGUAGES, MAX_ENGLISH, Identifier, words_of
@@ -292,3 +293,28 @@ def test_the_dev_set_stays_at_its_measured_level(
     assert out["n"] == 42
     assert out["top1"] >= 0.9 and out["balanced_accuracy"] >= 0.9
     assert out["neutral_calm"] >= 0.85 and out["visible"] >= 0.85
+
+
+def test_languages_off_reads_every_latin_line_as_english(pipeline: Pipeline) -> None:
+    english_only = Pipeline(pipeline.model, rules=pipeline._analyzer.rules, languages=False)
+    assert english_only.with_params(k=2.0).languages is False
+    assert english_only.read("j'ai trop peur").register != "language"
+    assert "que miedo (afraid)" not in english_only.read("que miedo tengo").words
+    assert pipeline.read("que miedo tengo").words[0] == "que miedo (afraid)"
+    # the marks and the scripts are not language identification: they still read
+    assert english_only.analyse("jajaja").words and english_only.analyse("정말 무서워").language
+
+
+def test_the_languages_setting_from_file_and_flag(tmp_path: Path) -> None:
+    from streamer.cli import build_parser
+    from streamer.cli.serve_cmd import settings_from_args
+
+    parse = build_parser(["serve"]).parse_args
+    assert settings_from_args(parse(["serve"]))[0].languages is True
+    assert settings_from_args(parse(["serve", "--no-languages"]))[0].languages is False
+    config = tmp_path / "c.toml"
+    config.write_text("[text]\nlanguages = false\n", encoding="utf-8")
+    assert settings_from_args(parse(["serve", "--config", str(config)]))[0].languages is False
+    config.write_text('[text]\nlanguages = "no"\n', encoding="utf-8")
+    with pytest.raises(ConfigError, match="languages"):
+        settings_from_args(parse(["serve", "--config", str(config)]))
