@@ -238,11 +238,11 @@ class Pipeline:
         )
 
     def warm(self) -> None:
-        """Read a line once, load the language identifier and build a deferred speller
-        now, so that the first real line (or the first typo) does not pay for cold caches."""
+        """Read a line once and build a deferred speller now, so that the first real line
+        (or the first typo) does not pay for cold caches. The language identifier is not
+        loaded here: like the Japanese segmenter, it is loaded by the first line that needs
+        it, so an English-only stream never holds it."""
         self.analyse("hello")
-        if self.model.name != "paper" and self.languages:
-            shared_identifier().load()
         if isinstance(self.speller, DeferredSpeller):
             self.speller.built()
 

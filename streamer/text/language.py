@@ -17,7 +17,7 @@ A line these rules leave English may still be *rescued* (:meth:`Identifier.rescu
 readers' affect phrases when most of its words are not English: ``que asco``, ``nojento``.
 
 The model is loaded on the first line that reaches rule 2 (about 0.7 s, +54 MB), or by
-:meth:`Identifier.load` (the pipeline's ``warm``).
+:meth:`Identifier.load`.
 """
 
 from __future__ import annotations
