@@ -173,7 +173,10 @@ class LatinReader:
         lexicon = load_lexicon(language)
         english = self._rules.slang
         read = _Read()
-        matches = list(_WORD.finditer(text))[:WORDS_PER_LINE]
+        matches = list(_WORD.finditer(text))
+        if len(matches) > WORDS_PER_LINE:  # a flood line: the rest is not read at all
+            matches = matches[:WORDS_PER_LINE]
+            text = text[: matches[-1].end()]
         words = [fold(m.group()) for m in matches]
         cut = [False] * len(matches)
         pending, negation_left = 1.0, 0

@@ -280,6 +280,9 @@ def test_a_flood_line_is_bounded(pipeline: Pipeline) -> None:
     line = ("que miedo " * 400)[:4000]
     reading = pipeline.read(line)
     assert 0 < len(reading.terms) <= 2 * WORDS_PER_LINE
+    # words past the bound are read by nobody (not left to the English reader)
+    tail = pipeline.read("que miedo " * WORDS_PER_LINE + "so happy")
+    assert not any("happy" in w for w in tail.words) and tail.words
 
 
 @pytest.mark.parametrize("language", LEXICON_LANGUAGES)
