@@ -37,8 +37,11 @@ from streamer.text.analysis import (
     check_text,
 )
 from streamer.text.japanese import JapaneseReader, is_japanese
+from streamer.text.language import variants
+from streamer.text.latin import LEXICON_LANGUAGES, LatinReader, shared_identifier
+from streamer.text.marks import add_marks, find_marks
 from streamer.text.rules import TextRules, rules_with
-from streamer.text.scripts import unread_language
+from streamer.text.scripts import looks_chinese, unread_language
 from streamer.text.spelling import DeferredSpeller, Speller, Spelling
 from streamer.vocab import AU_NAMES, EMOTIONS
 
@@ -204,12 +207,15 @@ class Pipeline:
         max_chars: int = DEFAULT_MAX_CHARS,
         speller: Spelling | None = None,
         fusion: Fusion | None = None,
+        languages: bool = True,
         _lemmatize: Lemmatizer | None = None,
         _affect: Callable[[str], bool] | None = None,
     ) -> None:
         self.model = model
         #: the sentence reader fused with the lexicon (None: the lexicon alone, as ``paper``)
         self.fusion = fusion
+        #: tell the language of Latin-script lines (False: every one is read as English)
+        self.languages = languages
         self.params = params or SynthesisParams()
         self.table = table
         self.max_chars = max_chars
@@ -223,6 +229,7 @@ class Pipeline:
                                       affect=self._affect)
         # The Japanese reader (and its segmenter) is made on the first Japanese line.
         self._japanese: JapaneseReader | None = None
+        self._latin: LatinReader | None = None
 
     def _is_affect(self, lemma: str) -> bool:
         """An affect word: listed in :func:`affect_vocabulary`, or one the model alone reads
@@ -246,6 +253,7 @@ class Pipeline:
             max_chars=self.max_chars,
             speller=self.speller,
             fusion=self.fusion,
+            languages=self.languages,
             _lemmatize=self._lemmatize,
             _affect=self._affect,
         )
@@ -261,7 +269,9 @@ class Pipeline:
 
     def warm(self) -> None:
         """Read a line once and build a deferred speller now, so that the first real line
-        (or the first typo) does not pay for cold caches."""
+        (or the first typo) does not pay for cold caches. The language identifier is not
+        loaded here: like the Japanese segmenter, it is loaded by the first line that needs
+        it, so an English-only stream never holds it."""
         self.analyse("hello")
         if isinstance(self.speller, DeferredSpeller):
             self.speller.built()
@@ -272,27 +282,63 @@ class Pipeline:
         check_text(text, self.max_chars)
 
     def read(self, text: str) -> TextAnalysis:
-        """Only the text step (tokens -> weighted dictionary words); a line with kana or
-        kanji is read by :class:`~streamer.text.japanese.JapaneseReader` (not with the
-        ``paper`` model, which reads English as the paper did)."""
-        # the paper-faithful model reads as the paper did (English only)
+        """Only the text step (tokens -> weighted dictionary words). Laughter, crying and
+        shock marks of any language (:mod:`streamer.text.marks`) are read first; then a
+        line with kana or kanji is read by :class:`~streamer.text.japanese.JapaneseReader`,
+        a line in a script without a lexicon (:mod:`streamer.text.scripts`) or a
+        Latin-script language without one (:mod:`streamer.text.language`) is calm and says
+        which, Spanish, Portuguese and Indonesian are read by
+        :class:`~streamer.text.latin.LatinReader`, and the rest by the English reader. The
+        ``paper`` model reads every line as English, as the paper did."""
+        return self._read(text)[0]
+
+    def _read(self, text: str) -> tuple[TextAnalysis, bool]:
+        """:meth:`read`, and whether the English reader read the line (the sentence reader
+        is trained on English: only its lines are fused with it)."""
         if self.model.name == "paper":
-            return self._analyzer.analyse(text)
-        if not is_japanese(text):
-            language = unread_language(text)
-            if language is None:
-                return self._analyzer.analyse(text)
-            check_text(text, self.max_chars)
-            return TextAnalysis(register="language", language=language)
+            return self._analyzer.analyse(text), True
         check_text(text, self.max_chars)
-        if self._japanese is None:
-            self._japanese = JapaneseReader(self._lemmatize, self._analyzer,
-                                            self._analyzer.rules)
-        return self._japanese.analyse(text)
+        found, rest = find_marks(text)
+        reading, english = self._route(text, rest if found else text)
+        if not found:
+            return reading, english
+        return add_marks(reading, found, self._lemmatize), english
+
+    def _english_word(self, word: str) -> bool:
+        """A word the English reader knows (the model's dictionary, or the chat tables),
+        elongated or not (``ewww``)."""
+        rules = self._analyzer.rules
+        return any(form in rules.slang or form in rules.stopwords
+                   or self._lemmatize(form) is not None for form, _ in variants(word))
+
+    def _route(self, text: str, rest: str) -> tuple[TextAnalysis, bool]:
+        """The reading of ``rest`` (``text`` without its marks) by the reader of its
+        language, told from the whole ``text``."""
+        if is_japanese(rest):
+            if self._japanese is None:
+                self._japanese = JapaneseReader(self._lemmatize, self._analyzer,
+                                                self._analyzer.rules)
+            reading = self._japanese.analyse(rest)
+            # a Chinese line the Japanese reader found nothing in says why it is calm
+            if reading.empty and looks_chinese(rest):
+                return TextAnalysis(register="language", language="zh"), False
+            return reading, False
+        language = unread_language(rest)
+        if language is None:
+            language = (shared_identifier().identify(text, self._english_word)
+                        if self.languages else "en")
+            if language == "en":
+                return self._analyzer.analyse(rest), True
+            if language in LEXICON_LANGUAGES:
+                if self._latin is None:
+                    self._latin = LatinReader(self._lemmatize, self._analyzer,
+                                              self._analyzer.rules)
+                return self._latin.analyse(rest, language), False
+        return TextAnalysis(register="language", language=language), False
 
     def analyse(self, text: str) -> Expression:
         """The expression for ``text`` (see the module docstring for what raises)."""
-        reading = self.read(text)
+        reading, english = self._read(text)
         if reading.empty:
             return Expression(
                 text=text,
@@ -314,7 +360,7 @@ class Pipeline:
         correlations = self.model.correlations(reading.terms)
         trace: Mapping[str, Any] = _EMPTY
         strength = reading.strength
-        if self.fusion is not None and not is_japanese(text):
+        if self.fusion is not None and english:
             fused = self.fusion.fuse(text, correlations, strength,
                                      calmed=reading.register in LIFTED_REGISTERS)
             correlations, strength = fused.fused, fused.strength
@@ -404,6 +450,7 @@ def load_pipeline(
     max_chars: int = DEFAULT_MAX_CHARS,
     lexicons: Sequence[Path | str] = (),
     spelling: bool = True,
+    languages: bool = True,
 ) -> Pipeline:
     """Load the meaning model ``mode`` (building its space on first use) into a Pipeline.
 
@@ -411,13 +458,14 @@ def load_pipeline(
     :mod:`streamer.text.entries`), read after the shipped ones; ``spelling`` turns on typo
     tolerance (a :class:`~streamer.text.spelling.Speller` over the model's words, a second
     or more to build: deferred until a word the model does not know needs it, or
-    :meth:`Pipeline.warm`).
+    :meth:`Pipeline.warm`); ``languages`` turns on per-line language identification
+    (:mod:`streamer.text.language`; off, every Latin-script line is read as English).
     """
     model = load_model(mode, source=source, progress=progress)
     rules = rules_with(lexicons)
     speller = DeferredSpeller(lambda: build_speller(model, rules)) if spelling else None
     return Pipeline(model, params, rules=rules, max_chars=max_chars, speller=speller,
-                    fusion=fusion_for(mode))
+                    fusion=fusion_for(mode), languages=languages)
 
 
 def fusion_for(mode: str) -> Fusion | None:
