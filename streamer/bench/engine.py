@@ -364,6 +364,12 @@ class _Kept:
     def run(self, analyser: Any, text: str, done: Any) -> None:
         self.inner.run(analyser, text, done)
 
+    def hold(self) -> None:
+        self.inner.hold()
+
+    def release(self, seconds: float) -> None:
+        self.inner.release(seconds)
+
     def close(self) -> None:
         return None
 

@@ -35,9 +35,12 @@ import logging
 import math
 import signal
 import sys
+import threading
+import time
 from collections.abc import Callable, Mapping
 from typing import TYPE_CHECKING, Any, Final, Protocol
 
+from streamer import pieces
 from streamer.animation.target import ExpressionLike
 from streamer.errors import ConfigError
 
@@ -46,6 +49,7 @@ if TYPE_CHECKING:
 
 __all__ = [
     "BUDGET_SHARE",
+    "HOLD_LIMIT",
     "SHORT_TEXT",
     "WORKERS",
     "Analyser",
@@ -75,6 +79,9 @@ _BASE_CHARS: Final = 64
 #: short texts (measured: 4–12 ms estimated for 40-character lines while a viewer
 #: connected) — and a chat line that waits is replaced by its sender's next one.
 SHORT_TEXT: Final = 200
+#: Longest an analysis thread waits at a checkpoint for the loop to release it, seconds
+#: (three frame periods at 60 fps).
+HOLD_LIMIT: Final = 0.05
 #: Weight of the newest measurement in the per-character cost estimate.
 _COST_SMOOTHING: Final = 0.2
 
@@ -113,6 +120,12 @@ class Worker(Protocol):
     def run(self, analyser: Analyser, text: str, done: Callable[[Outcome], None]) -> None:
         """Analyse ``text`` with ``analyser``; call ``done`` with the expression (or the
         exception) in the loop's thread."""
+    def hold(self) -> None:
+        """The loop is about to send a frame: jobs sharing its lock wait at their next
+        :func:`~streamer.pieces.checkpoint` until :meth:`release`."""
+    def release(self, seconds: float) -> None:
+        """The frame is sent: jobs may go on for ``seconds`` (inf: until the next hold),
+        then wait again for the next release."""
     def close(self) -> None: ...
 
 
@@ -146,6 +159,10 @@ class FrameBudget:
         self._deadline = next_deadline
         self._end = next_deadline - (1.0 - self.share) * self.period
         self._started = 0
+
+    def left(self, now: float) -> float:
+        """Seconds of the current window left at ``now`` (0 past its end)."""
+        return max(self._end - now, 0.0)
 
     def cost(self, chars: int) -> float:
         """Estimated seconds to analyse a text of ``chars`` characters."""
@@ -187,6 +204,12 @@ class InlineWorker:
             result = exc
         done(result)
 
+    def hold(self) -> None:
+        return None
+
+    def release(self, seconds: float) -> None:
+        return None
+
     def close(self) -> None:
         return None
 
@@ -215,16 +238,34 @@ class ThreadWorker:
     seconds (5 ms by default) — a third of a frame at 60 fps — so the worker lowers the
     interval to ``switch_interval`` while it is running. With ``frame_share`` the engine
     starts its texts only in that share of each frame period (:class:`FrameBudget`).
+
+    A long text still runs through several frames. While the loop sends one, every system
+    call it makes (a write per viewer) gives the lock to the analysis for up to a switch
+    interval; and on a busy machine the operating system may stop the analysis thread while
+    it holds the lock, so the frame clock, waking, waits for the thread's next time slice
+    (measured: 58 → 35 fps with 50 speakers of 10,000-character texts at load 8, the server
+    using a third of a core). So the analysis runs only in the frame window: the engine
+    :meth:`hold` s the worker while it makes and sends a frame and then :meth:`release` s
+    it until the window's end; outside it the analysis thread waits at its next
+    :func:`~streamer.pieces.checkpoint` (a few tokens away), without the lock. A wait
+    lasts :data:`HOLD_LIMIT` at most; after one that times out (no frames: the engine
+    rests, or stopped) the gate stays open until the next :meth:`hold`.
     """
 
     def __init__(self, threads: int = 1, switch_interval: float | None = 0.0005,
-                 frame_share: float | None = BUDGET_SHARE) -> None:
+                 frame_share: float | None = BUDGET_SHARE,
+                 now: Callable[[], float] = time.perf_counter) -> None:
         self._threads = threads
         self._switch_interval = switch_interval
         self.frame_share = frame_share
         self._previous_interval: float | None = None
         self._pool: concurrent.futures.ThreadPoolExecutor | None = None
         self._loop: asyncio.AbstractEventLoop | None = None
+        self._now = now
+        self._until = math.inf  # on self._now's clock: the analysis may go on until then
+        self._released = threading.Event()
+        #: Checkpoints at which an analysis thread waited for the loop (for tests, benches).
+        self.waits = 0
 
     @property
     def capacity(self) -> int:
@@ -233,7 +274,8 @@ class ThreadWorker:
     def start(self) -> None:
         self._loop = asyncio.get_running_loop()
         self._pool = concurrent.futures.ThreadPoolExecutor(
-            self._threads, thread_name_prefix="kansei-analysis")
+            self._threads, thread_name_prefix="kansei-analysis",
+            initializer=pieces.install, initargs=(self._gate,))
         if self._switch_interval is not None:
             self._previous_interval = sys.getswitchinterval()
             sys.setswitchinterval(self._switch_interval)
@@ -244,7 +286,27 @@ class ThreadWorker:
         self._pool.submit(analyser.analyse, text).add_done_callback(
             _hand_back(self._loop, done))
 
+    def _gate(self) -> None:
+        """A checkpoint in the analysis thread (the fast path reads a clock, no lock)."""
+        if self._now() < self._until:
+            return
+        self.waits += 1
+        self._released.clear()
+        if self._now() < self._until:
+            return  # released between the two reads
+        if not self._released.wait(HOLD_LIMIT):
+            self._until = math.inf  # no frames come: do not wait at every checkpoint
+
+    def hold(self) -> None:
+        self._until = -math.inf
+
+    def release(self, seconds: float) -> None:
+        self._until = self._now() + max(seconds, 0.0)
+        self._released.set()
+
     def close(self) -> None:
+        self._until = math.inf
+        self._released.set()
         if self._pool is not None:
             self._pool.shutdown(wait=False, cancel_futures=True)
             self._pool = None
@@ -348,6 +410,12 @@ class ProcessWorker:
             assert self._pool is not None
             future = self._pool.submit(job)
         future.add_done_callback(_hand_back(self._loop, done))
+
+    def hold(self) -> None:
+        return None  # the child has a lock of its own
+
+    def release(self, seconds: float) -> None:
+        return None
 
     def submit(self, job: Callable[[], Any]) -> concurrent.futures.Future[Any]:
         """Run a picklable callable in the child (benchmarks ask it for its CPU and memory)."""

@@ -617,6 +617,17 @@ class Engine:
     # -- frames ---------------------------------------------------------------------
     def tick(self, tick: Tick) -> Frame:
         """Produce, publish and send the frame for ``tick`` (public for replay/tests)."""
+        # An analysis thread waits meanwhile: each write of the frame gives up the lock,
+        # and taking it back behind a running analysis costs up to a switch interval.
+        self.worker.hold()
+        try:
+            return self._tick(tick)
+        finally:
+            budget = self._budget
+            self.worker.release(math.inf if budget is None or self._start is None
+                                else budget.left(self.clock.now()))
+
+    def _tick(self, tick: Tick) -> Frame:
         self._last_t = tick.t
         self._apply_params(tick.t)
         self._release_pending(tick.t)

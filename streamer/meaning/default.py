@@ -84,6 +84,7 @@ from streamer.meaning.wordnet import (
     parse_exceptions,
     source_fingerprint,
 )
+from streamer.pieces import PIECE_TOKENS, checkpoint
 from streamer.vocab import EMOTIONS
 
 __all__ = [
@@ -535,7 +536,9 @@ class DefaultModel:
         if not terms:
             raise InputError("a context needs at least one known word")
         indices = []
-        for term in terms:
+        for n, term in enumerate(terms):
+            if n % PIECE_TOKENS == 0:
+                checkpoint()
             index = self.space.index_of(term.lemma)
             if index is None or self.space.row_size(index) == 0:
                 raise InputError(f"{term.lemma!r} is not a headword of the space")
@@ -573,16 +576,19 @@ class DefaultModel:
         self, indices: Sequence[int], weights: Sequence[float]
     ) -> tuple[FloatArray, int]:
         matrix = self.space.matrix
-        spans = [matrix.span(i) for i in indices]
+        rows: list[Any] = []
+        parts: list[Any] = []
+        for n, (i, weight) in enumerate(zip(indices, weights, strict=True)):
+            if n % PIECE_TOKENS == 0:
+                checkpoint()  # a long text's context is hundreds of rows
+            a, b = matrix.span(i)
+            rows.append(matrix.indices[a:b])
+            parts.append(weight * matrix.data[a:b].astype(np.float64))
+        checkpoint()
         # The context's summed feature vector over the union of its rows' basic words
         # (rows hold up to 256 entries, so this is done in numpy, not per entry).
-        columns, where = np.unique(
-            np.concatenate([matrix.indices[a:b] for a, b in spans]), return_inverse=True
-        )
-        weighted = np.concatenate([
-            weight * matrix.data[a:b].astype(np.float64)
-            for (a, b), weight in zip(spans, weights, strict=True)
-        ])
+        columns, where = np.unique(np.concatenate(rows), return_inverse=True)
+        weighted = np.concatenate(parts)
         values = np.bincount(where, weights=weighted, minlength=len(columns))
         dots = values @ self._items_in_features[columns]
         squared = float(values @ values)

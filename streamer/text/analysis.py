@@ -65,6 +65,7 @@ from typing import Final, TypeVar
 
 from streamer.errors import InputError
 from streamer.meaning.term import Term
+from streamer.pieces import PIECE_TOKENS, checkpoint
 from streamer.text.derive import DerivationRules, Deriver, load_derivation
 from streamer.text.entries import MAX_PHRASE_WORDS, Slang
 from streamer.text.rules import CalmRules, TextRules, default_rules
@@ -533,6 +534,8 @@ class TextAnalyzer:
 
         index = 0
         while index < len(tokens):
+            if index % PIECE_TOKENS == 0:
+                checkpoint()
             token = tokens[index]
             index += 1
             if token.kind == TokenKind.BREAK:
@@ -657,7 +660,9 @@ class TextAnalyzer:
         if shouting is None:
             return 1.0
         letters = upper = 0
-        for token in tokens:
+        for i, token in enumerate(tokens):
+            if i % PIECE_TOKENS == 0:
+                checkpoint()
             # habitually capitalised chat items and names ("LOL", "KEKW", "GTA") are not
             # shouting
             lower = token.text.lower()
@@ -704,6 +709,8 @@ class TextAnalyzer:
             return False
         clauses: list[list[tuple[str, bool] | None]] = [[]]  # None: a name, neutral phrase
         for i, token in enumerate(tokens):
+            if i % PIECE_TOKENS == 0:
+                checkpoint()
             word = token.text.lower()
             if token.kind != TokenKind.WORD or word in calm.clause_breaks:
                 clauses.append([])

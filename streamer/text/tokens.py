@@ -26,6 +26,7 @@ from functools import lru_cache
 
 import emoji
 
+from streamer.pieces import PIECE_TOKENS, checkpoint
 from streamer.text.rules import TextRules
 
 __all__ = ["Token", "TokenKind", "tokenize"]
@@ -83,7 +84,9 @@ def tokenize(text: str, rules: TextRules) -> list[Token]:
     """Split ``text`` into :class:`Token` s (see the module docstring for the rules)."""
     pattern, faces = _scanner(rules)
     out: list[Token] = []
-    for m in pattern.finditer(_prepare(text)):
+    for n, m in enumerate(pattern.finditer(_prepare(text))):
+        if n % PIECE_TOKENS == 0:
+            checkpoint()
         kind = m.lastgroup
         if kind == "word":
             word = m.group()

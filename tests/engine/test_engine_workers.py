@@ -89,6 +89,12 @@ class _Worker:
     def run(self, analyser: Any, text: str, done: Callable[[Any], None]) -> None:
         self.jobs.append((text, done, analyser))
 
+    def hold(self) -> None:
+        pass
+
+    def release(self, seconds: float) -> None:
+        pass
+
     def close(self) -> None:
         pass
 
