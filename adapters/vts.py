@@ -84,8 +84,8 @@ from streamer.wire.vts import (
     VtsClient,
 )
 
-__all__ = ["DEFAULT_MAP", "DRIVE_PARTS", "SPEC", "TOKEN_SECRET", "VtsOutput", "icon_base64",
-           "layering", "vts_url"]
+__all__ = ["DEFAULT_MAP", "DRIVE_PARTS", "SPEC", "TOKEN_SECRET", "WRITE_LIMIT", "VtsOutput",
+           "icon_base64", "layering", "vts_url"]
 
 log = logging.getLogger(__name__)
 
@@ -98,6 +98,9 @@ _MAX_RATE: Final = 1000.0
 #: Largest message taken from VTS (an InputParameterList of 300 custom parameters is ~60 kB).
 _MAX_MESSAGE: Final = 1024 * 1024
 _OPEN_TIMEOUT: Final = 5.0
+#: Bytes that may wait to be written to VTS, whatever put them there: our requests (the
+#: token request carries the icon, ~350 kB) or the WebSocket library's automatic pongs.
+WRITE_LIMIT: Final = 1024 * 1024
 #: What VTS may make us do per second: our own requests are answered at most once a frame
 #: (240 fps at most) plus a few events; beyond this a peer is flooding, and the excess is
 #: dropped unparsed (then reading pauses), so the frame clock never notices.
@@ -195,6 +198,21 @@ def _custom_parameters(rig: Rig) -> tuple[CustomParameter, ...]:
 
 def _rig_hotkeys(rig: Rig) -> tuple[Hotkey, ...]:
     return tuple(Hotkey(emotion, name) for emotion, name in rig.hotkeys.items())
+
+
+class _BoundedConnection(ClientConnection):
+    """A client connection whose write buffer is bounded for what the library writes on its
+    own as well: it answers each ping with a pong as the ping arrives, not through the
+    awaited sends ``write_limit`` pauses, so a peer that floods pings and reads nothing
+    would grow the buffer without end. Past :data:`WRITE_LIMIT` the connection is aborted."""
+
+    overfull = False
+
+    def data_received(self, data: bytes) -> None:
+        super().data_received(data)
+        if not self.overfull and self.transport.get_write_buffer_size() > WRITE_LIMIT:
+            self.overfull = True
+            self.transport.abort()
 
 
 class VtsOutput:
@@ -398,7 +416,8 @@ class VtsOutput:
         """One connection attempt and, if it opens, its session; whether it injected."""
         try:
             conn = await connect(self.url, open_timeout=_OPEN_TIMEOUT, compression=None,
-                                 max_size=_MAX_MESSAGE, close_timeout=1.0, proxy=None)
+                                 max_size=_MAX_MESSAGE, close_timeout=1.0, proxy=None,
+                                 create_connection=_BoundedConnection)
         except (OSError, TimeoutError, InvalidHandshake) as exc:
             self._unreachable("%s (%s); trying again every few seconds. Is VTube Studio "
                               "running, with 'Start API' on in its settings?", self.url,
@@ -452,6 +471,11 @@ class VtsOutput:
         finally:
             poller.cancel()
             self._conn = None
+            if isinstance(conn, _BoundedConnection) and conn.overfull:
+                self._oversize("%s reads nothing of what is sent to it (over %d kB waiting, "
+                               "the pongs to its pings or our requests); reconnecting",
+                               self.url, WRITE_LIMIT // 1024)
+                reached = False  # a peer that does it every time backs off further
             stopped = self.client.stopped
             self.client.lost()
             if self.expressions is not None:

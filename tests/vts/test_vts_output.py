@@ -364,6 +364,29 @@ async def test_a_huge_message_is_one_line_and_a_backed_off_reconnect(
     assert out.connections == sessions
 
 
+async def test_a_peer_flooding_pings_and_reading_nothing_is_dropped_at_the_write_limit(
+        caplog: pytest.LogCaptureFixture, monkeypatch: pytest.MonkeyPatch) -> None:
+    import adapters.vts
+
+    limit = 256 * 1024  # lower, so the kernel buffers are not most of what the test fills
+    monkeypatch.setattr(adapters.vts, "WRITE_LIMIT", limit)
+    waiting: list[int] = []
+    async with VtsPeer(fault="pings") as peer, running(peer.url, reply_timeout=30) as out, \
+            Pump(out) as pump:
+        def dropped() -> bool:
+            conn = out._conn
+            if conn is not None:
+                waiting.append(conn.transport.get_write_buffer_size())
+            return len(peer.sessions) >= 2
+        await until(dropped, timeout=20)
+        assert pump.slowest < 0.05
+    assert peer.pinged > limit // 131, "the peer's pings outgrew the limit"
+    assert max(waiting) <= limit + 2 ** 16, "the buffer stopped at the limit"
+    lines = [r.getMessage() for r in caplog.records if "reads nothing" in r.getMessage()]
+    assert 1 <= len(lines) <= 2 and peer.url in lines[0] and f"{limit // 1024} kB" in lines[0]
+    assert not [r for r in caplog.records if r.exc_info]
+
+
 async def test_a_silent_peer_is_dropped_after_the_reply_timeout(
         caplog: pytest.LogCaptureFixture) -> None:
     async with VtsPeer(fault="silent") as peer, running(peer.url, reply_timeout=0.3) as out:
