@@ -4,12 +4,14 @@ The WebSocket library reads every request on the viewer's port but takes no requ
 so the server hands a connection whose first bytes are ``POST`` to a :class:`PostReader`
 instead: bytes go in with :meth:`~PostReader.feed` until it returns the whole request, or
 raises :class:`PostError` with the status to answer. Bounded: at most ``max_head`` bytes of
-request line and headers, at most ``max_body`` of body (by ``Content-Length``; chunked
-bodies are refused with 411), and never more buffered than both together.
+request line and headers, at most ``max_body`` of body (``limits``: another for a path, such
+as a model upload's), by ``Content-Length`` before any of the body is read (chunked bodies
+are refused with 411), and never more buffered than both together.
 """
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
 from http import HTTPStatus
 from typing import Final
@@ -36,12 +38,19 @@ class PostError(Exception):
 
 
 class PostReader:
-    def __init__(self, max_head: int = 8 * 1024, max_body: int = 64 * 1024) -> None:
+    def __init__(self, max_head: int = 8 * 1024, max_body: int = 64 * 1024,
+                 limits: Mapping[str, int] | None = None) -> None:
         self.max_head = max_head
         self.max_body = max_body
+        self.limits = dict(limits or {})
         self._data = bytearray()
         self._head: tuple[str, tuple[tuple[str, str], ...], int] | None = None
         self._body_at = 0
+
+    @property
+    def path(self) -> str | None:
+        """The request's path (without the query) once its head is read, else None."""
+        return None if self._head is None else self._head[0].partition("?")[0]
 
     def feed(self, data: bytes) -> Post | None:
         self._data += data
@@ -92,9 +101,10 @@ class PostReader:
         if not (length_text.isascii() and length_text.isdigit()) or len(length_text) > 12:
             raise PostError(HTTPStatus.BAD_REQUEST, "a bad Content-Length")
         length = int(length_text)
-        if length > self.max_body:
+        limit = self.limits.get(target.partition("?")[0], self.max_body)
+        if length > limit:
             raise PostError(HTTPStatus.REQUEST_ENTITY_TOO_LARGE,
-                            f"a body over {self.max_body} bytes")
+                            f"a body over {limit} bytes")
         return target, tuple(headers), length
 
 

@@ -51,7 +51,11 @@ or ``Authorization: Bearer`` — or gets 401.
 ``POST /api/event`` (a bot's line: ``{"text", "user", "source"}``, as the WebSocket's
 ``event`` message) is read on the same port by :class:`adapters._post.PostReader` (the
 WebSocket library takes no request body), under the same Origin and token rules, its body at
-most ``max_message_bytes``, one request per connection.
+most ``max_message_bytes``, one request per connection. ``POST /api/avatar?name=NAME`` (a
+model dropped on the viewer or the control page, ``Content-Type: model/gltf-binary``) is
+read the same way, its body at most ``AVATAR_MAX_BYTES`` (refused by its Content-Length
+before any of it is read), one upload at a time, and kept in the config directory's
+``avatars/`` by :func:`adapters.avatars.keep_avatar`.
 """
 
 from __future__ import annotations
@@ -65,7 +69,7 @@ import itertools
 import logging
 import mimetypes
 import socket
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Awaitable, Callable, Mapping, Sequence
 from dataclasses import dataclass
 from http import HTTPStatus
 from pathlib import Path
@@ -83,8 +87,11 @@ from adapters.avatars import (
     AVATAR_MAX_BYTES,
     AVATAR_PATH,
     CURRENT,
+    UPLOAD_PATH,
+    UploadError,
     avatar_table,
     check_avatar,
+    keep_avatar,
 )
 from adapters.limits import (
     ConnectionGate,
@@ -263,6 +270,7 @@ class _Connection(ServerConnection):
         self._sniff: bytearray | None = bytearray()
         self._post: PostReader | None = None
         self._answered = False
+        self._uploading = False  # holds the server's one upload slot
 
     def data_received(self, data: bytes) -> None:
         if self._answered:
@@ -277,7 +285,8 @@ class _Connection(ServerConnection):
                 return
             self._sniff = None
             if seen.startswith(b"POST "):
-                self._post = PostReader(max_body=self._owner.config.max_message_bytes)
+                self._post = PostReader(max_body=self._owner.config.max_message_bytes,
+                                        limits={UPLOAD_PATH: AVATAR_MAX_BYTES})
                 self._feed_post(seen)
                 return
             data = seen
@@ -287,15 +296,39 @@ class _Connection(ServerConnection):
         assert self._post is not None
         try:
             post = self._post.feed(data)
+            if self._post.path == UPLOAD_PATH and not self._uploading:
+                # A model's body is buffered whole (up to AVATAR_MAX_BYTES): one at a time.
+                if self._owner._upload_slot is not None:
+                    raise PostError(HTTPStatus.SERVICE_UNAVAILABLE,
+                                    "another model is being uploaded; try again")
+                self._owner._upload_slot = self
+                self._uploading = True
         except PostError as exc:
             self._owner._refused("POST from %s: %s", self.remote_address[0], exc)
             self._answer(exc.status, messages.encode_error("bad_message", str(exc)))
             return
-        if post is not None:
-            self._answer(*self._owner._api_post(self, post))
+        if post is None:
+            return
+        answer = self._owner._api_post(self, post)
+        if isinstance(answer, tuple):
+            self._answer(*answer)
+            return
+        self._answered = True  # nothing more is read meanwhile
+        task = asyncio.get_running_loop().create_task(self._answer_later(answer))
+        self._owner._tasks.add(task)
+        task.add_done_callback(self._owner._tasks.discard)
+
+    async def _answer_later(self, answer: Awaitable[tuple[HTTPStatus, str]]) -> None:
+        status, body = await answer
+        self._answered = False
+        self._answer(status, body)
 
     def _answer(self, status: HTTPStatus, body: str) -> None:
         self._answered = True
+        self._post = None  # the body's buffer goes now, not with the connection
+        if self._uploading:
+            self._uploading = False
+            self._owner._upload_slot = None
         transport = self.transport
         if not transport.is_closing():
             transport.write(response(status, body))
@@ -318,6 +351,10 @@ class _Connection(ServerConnection):
 
     def connection_lost(self, exc: Exception | None) -> None:
         self._owner._gate.release(self)
+        self._post = None
+        if self._uploading:
+            self._uploading = False
+            self._owner._upload_slot = None
         super().connection_lost(exc)
 
 
@@ -349,6 +386,9 @@ class WebSocketServer:
         self._info: EngineInfo | None = None
         self.rig: Rig = load_rig(self.config.avatar_rig)
         self._avatars: Mapping[str, Path] = {}
+        #: the connection whose model upload is being read (one at a time), if any
+        self._upload_slot: _Connection | None = None
+        self._tasks: set[asyncio.Task[None]] = set()
         self._messages: Fanout[str] = Fanout()
         self._origins: frozenset[str] = frozenset()
         self._static: dict[str, Path] = {}
@@ -561,16 +601,18 @@ class WebSocketServer:
             offered = header.removeprefix("Bearer ").strip()
         return hmac.compare_digest(offered.encode(), token.encode())
 
-    def _api_post(self, connection: ServerConnection, post: Post) -> tuple[HTTPStatus, str]:
-        """``POST /api/event``: the status and JSON body of the answer."""
+    def _api_post(self, connection: ServerConnection, post: Post
+                  ) -> tuple[HTTPStatus, str] | Awaitable[tuple[HTTPStatus, str]]:
+        """``POST /api/event`` or ``/api/avatar``: the status and JSON body of the answer
+        (an awaitable of them when a model is written)."""
         peer = str(connection.remote_address[0])
         try:
             parts = urlsplit(post.target)
         except ValueError:
             parts = urlsplit("/")
-        if parts.path != API_PATH:
+        if parts.path not in (API_PATH, UPLOAD_PATH):
             return HTTPStatus.NOT_FOUND, messages.encode_error(
-                "bad_message", f"POST goes to {API_PATH}")
+                "bad_message", f"POST goes to {API_PATH} or {UPLOAD_PATH}")
         origins, auth = post.all("origin"), post.all("authorization")
         if len(origins) > 1 or len(auth) > 1:
             return HTTPStatus.BAD_REQUEST, messages.encode_error(
@@ -586,6 +628,8 @@ class WebSocketServer:
             return HTTPStatus.UNAUTHORIZED, messages.encode_error(
                 "bad_message", "remote clients need the token: Authorization: Bearer TOKEN")
         kinds = post.all("content-type")
+        if parts.path == UPLOAD_PATH:
+            return self._upload(post, parts.query, kinds, peer)
         if not kinds or kinds[0].split(";")[0].strip().lower() != "application/json":
             # Also keeps out a web page's form posts (text/plain needs no CORS preflight).
             return HTTPStatus.UNSUPPORTED_MEDIA_TYPE, messages.encode_error(
@@ -598,6 +642,40 @@ class WebSocketServer:
             self._bad("POST %s (%s): %s", peer, code, exc)
             return HTTPStatus.BAD_REQUEST, messages.encode_error(code, str(exc))
         return HTTPStatus.ACCEPTED, messages.to_json({"type": "accepted"})
+
+    def _upload(self, post: Post, query: str, kinds: list[str], peer: str
+                ) -> tuple[HTTPStatus, str] | Awaitable[tuple[HTTPStatus, str]]:
+        folder = self.config.avatars_dir
+        if folder is None:
+            return HTTPStatus.NOT_FOUND, messages.encode_error(
+                "bad_message", "kansei: this server keeps no models (no config directory)")
+        # A type a web page's plain form cannot send, so another site's page needs a CORS
+        # preflight (which this server never grants) to post here.
+        if not kinds or kinds[0].split(";")[0].strip().lower() != "model/gltf-binary":
+            return HTTPStatus.UNSUPPORTED_MEDIA_TYPE, messages.encode_error(
+                "bad_message", "send the model with Content-Type: model/gltf-binary")
+        name = parse_qs(query).get("name", [""])[-1]
+
+        async def store() -> tuple[HTTPStatus, str]:
+            try:
+                # Tens of MB written and synced: in a thread, so frames go on meanwhile.
+                kept = await asyncio.to_thread(keep_avatar, folder, name, post.body)
+            except UploadError as exc:
+                self._bad("avatar upload from %s: %s", peer, exc)
+                return exc.status, messages.encode_error("bad_message", str(exc))
+            except OSError as exc:
+                self._bad("avatar upload from %s: %s", peer, exc)
+                return HTTPStatus.INSUFFICIENT_STORAGE, messages.encode_error(
+                    "bad_message", f"kansei: cannot write to {folder}: "
+                    f"{exc.strerror or exc} — free some space there")
+            self._avatars = avatar_table(self.config.avatar, folder)
+            if self._info is not None:
+                self._hello = self._encode_hello(self._info)
+            log.info("avatar %s kept in %s", kept, folder)
+            return HTTPStatus.CREATED, messages.to_json(
+                {"type": "avatar", "name": kept, "url": f"{AVATAR_PATH}{kept}.vrm"})
+
+        return store()
 
     def _submit_event(self, request: messages.EventRequest, client: str) -> None:
         if self.control is None:

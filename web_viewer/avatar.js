@@ -13,10 +13,6 @@ const TOKEN = query.get("token");
 const FRAMINGS = { face: [0.0, 0.8], bust: [-0.2, 1.4], full: [null, null] };
 const FRAMING = Object.hasOwn(FRAMINGS, query.get("framing") || "") ? query.get("framing") : "bust";
 const AVATAR_FROM_URL = query.get("avatar");
-// The server's limit (adapters/ws_server.py AVATAR_MAX_BYTES); the page checks it before
-// reading a dropped file, so a huge file is refused at once.
-const MAX_BYTES = 64 * 1024 * 1024;
-const DB_NAME = "kansei-avatars";
 const DEG = Math.PI / 180;
 // VRM 0.x preset names (the vrm0 rig) -> three-vrm's names (VRM 1.0 presets).
 const ALIASES = {
@@ -60,74 +56,6 @@ function say(text, isError) {
     alert.textContent = isError ? text : "";
     alert.hidden = !isError;
   }
-}
-
-// ---- checking a file before three.js sees it ---------------------------------------------
-// A .vrm is a glTF binary (GLB) whose JSON names the VRMC_vrm (1.0) or VRM (0.x) extension.
-function vrmKind(buffer) {
-  if (buffer.byteLength < 20) return null;
-  const view = new DataView(buffer);
-  if (view.getUint32(0, true) !== 0x46546c67 || view.getUint32(16, true) !== 0x4e4f534a) return null;
-  const length = view.getUint32(12, true);
-  if (20 + length > buffer.byteLength) return null;
-  let json;
-  try {
-    json = JSON.parse(new TextDecoder().decode(new Uint8Array(buffer, 20, length)));
-  } catch (err) {
-    return null;
-  }
-  const ext = json && typeof json === "object" && json.extensions;
-  if (!ext || typeof ext !== "object") return null;
-  if (ext.VRMC_vrm) return "1.0";
-  if (ext.VRM) return "0.x";
-  return null;
-}
-
-function checkFile(name, buffer) {
-  if (buffer.byteLength > MAX_BYTES) {
-    return `kansei: ${name} is ${(buffer.byteLength / 1048576).toFixed(0)} MB; a VRM model may be at most ${MAX_BYTES / 1048576} MB — reduce its textures (VRoid Studio: export with a smaller texture atlas)`;
-  }
-  if (!vrmKind(buffer)) {
-    return `kansei: ${name} is not a VRM model (no VRMC_vrm or VRM extension) — export it as .vrm from VRoid Studio or UniVRM`;
-  }
-  return null;
-}
-
-// ---- models kept in this browser (IndexedDB) ---------------------------------------------
-function openDb() {
-  return new Promise((resolve, reject) => {
-    const req = indexedDB.open(DB_NAME, 1);
-    req.onupgradeneeded = () => req.result.createObjectStore("models");
-    req.onsuccess = () => resolve(req.result);
-    req.onerror = () => reject(req.error);
-  });
-}
-
-async function keep(name, buffer) {
-  const db = await openDb();
-  await new Promise((resolve, reject) => {
-    const tx = db.transaction("models", "readwrite");
-    tx.objectStore("models").put(buffer, name);
-    tx.oncomplete = resolve;
-    tx.onerror = () => reject(tx.error);
-  });
-  db.close();
-}
-
-async function kept(name) {
-  const db = await openDb();
-  const value = await new Promise((resolve, reject) => {
-    const req = db.transaction("models").objectStore("models").get(name);
-    req.onsuccess = () => resolve(req.result);
-    req.onerror = () => reject(req.error);
-  });
-  db.close();
-  return value;
-}
-
-function keptName(fileName) {
-  const stem = fileName.replace(/\.vrm$/i, "").replace(/[^A-Za-z0-9_-]+/g, "-").slice(0, 40);
-  return stem || "model";
 }
 
 // ---- the scene ------------------------------------------------------------------------------
@@ -212,8 +140,6 @@ function resize() {
 }
 
 async function show(name, buffer) {
-  const problem = checkFile(name, buffer);
-  if (problem) { say(problem, true); return false; }
   say(`loading ${name}…`, false);
   try {
     await loadLib();
@@ -403,7 +329,7 @@ function onMessage(ev) {
       return;
     }
     if (wanted && wanted !== "server" && !(server && wanted === server.name)) {
-      if (/^[A-Za-z0-9_-]{1,40}$/.test(wanted)) fromKept(wanted);
+      say(`kansei: no kept avatar '${wanted}' on this server — drop its .vrm file on the page first (it is kept in your config folder's avatars/)`, true);
       return;
     }
     if (!wanted && (!server || query.get("face"))) return;
@@ -427,37 +353,15 @@ async function fetchServer(server) {
 }
 
 async function fromFile(file) {
-  if (file.size > MAX_BYTES) {
-    say(checkFile(file.name, { byteLength: file.size }), true);
-    return;
-  }
-  const buffer = await file.arrayBuffer();
-  const problem = checkFile(file.name, buffer);
-  if (problem) { say(problem, true); return; }
-  const name = keptName(file.name);
+  say(`sending ${file.name} to Kansei Face…`, false);
+  const kept = await window.kanseiUpload.upload(file);
+  if (kept.error) { say(kept.error, true); return; }
   started = true;
-  if (await show(name, buffer)) {
-    try {
-      await keep(name, buffer);
-      say(`showing ${name}; kept in this browser: open ?avatar=${name} to show it again`, false);
-    } catch (err) {
-      say(`showing ${name}; this browser did not keep it (${err.message})`, false);
-    }
-  }
-}
-
-async function fromKept(name) {
-  if (started) return;
-  started = true;
-  try {
-    const buffer = await kept(name);
-    if (!buffer) {
-      say(`kansei: no kept avatar '${name}' in this browser — drop its .vrm file on the page first`, true);
-      return;
-    }
-    await show(name, buffer);
-  } catch (err) {
-    say(`kansei: cannot read kept avatars (${err.message})`, true);
+  if (await show(kept.name, kept.buffer)) {
+    const url = new URL(window.location.href);
+    url.searchParams.set("avatar", kept.name);
+    window.history.replaceState(null, "", url);
+    say(`showing ${kept.name}; kept in your config folder (avatars/${kept.name}.vrm): ?avatar=${kept.name} shows it again`, false);
   }
 }
 
@@ -470,9 +374,4 @@ window.addEventListener("drop", (ev) => {
 });
 const input = $("avatar-file");
 if (input) input.addEventListener("change", () => { if (input.files[0]) fromFile(input.files[0]); });
-if (AVATAR_FROM_URL && AVATAR_FROM_URL !== "server" && /^[A-Za-z0-9_-]{1,40}$/.test(AVATAR_FROM_URL)) {
-  // A kept model's name (the server's own one, hello.avatar.name, wins if they match): with
-  // the server unreachable, the kept model is shown all the same.
-  window.setTimeout(() => { if (!started) fromKept(AVATAR_FROM_URL); }, 3000);
-}
 window.requestAnimationFrame(loop);

@@ -323,6 +323,36 @@
     }
   });
 
+  // ---- a VRM model kept for the viewer (upload.js) --------------------------------------
+  async function keepModel(file) {
+    const out = $("avatar-message");
+    out.classList.remove("error");
+    out.textContent = `sending ${file.name}…`;
+    const kept = await window.kanseiUpload.upload(file);
+    state.avatar = kept.error ? { error: kept.error } : { name: kept.name };
+    if (kept.error) {
+      out.textContent = kept.error;
+      out.classList.add("error");
+      return;
+    }
+    out.textContent = "";
+    const link = document.createElement("a");
+    link.href = `/?avatar=${encodeURIComponent(kept.name)}`;
+    link.textContent = `/?avatar=${kept.name}`;
+    out.append(`${kept.name} is kept in your config folder (avatars/${kept.name}.vrm); the viewer shows it at `, link);
+  }
+
+  window.addEventListener("dragover", (ev) => { ev.preventDefault(); });
+  window.addEventListener("drop", (ev) => {
+    ev.preventDefault();
+    const file = ev.dataTransfer && ev.dataTransfer.files[0];
+    if (file) keepModel(file);
+  });
+  $("avatar-file").addEventListener("change", (ev) => {
+    const file = ev.target.files[0];
+    if (file) keepModel(file);
+  });
+
   // ---- connection -----------------------------------------------------------------------
   function setLink(kind, words) {
     const badge = $("link");

@@ -43,10 +43,21 @@ def server(model: Path) -> Iterator[Server]:
 
 
 @pytest.fixture(scope="module")
-def plain_server() -> Iterator[Server]:
-    srv = Server()
+def config_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The plain server's config directory: where dropped models are kept."""
+    return tmp_path_factory.mktemp("config")
+
+
+@pytest.fixture(scope="module")
+def plain_server(config_dir: Path) -> Iterator[Server]:
+    srv = Server(env={"KANSEI_CONFIG_DIR": str(config_dir)})
     yield srv
     srv.stop()
+
+
+def kept_files(config_dir: Path) -> list[str]:
+    folder = config_dir / "avatars"
+    return sorted(p.name for p in folder.iterdir()) if folder.exists() else []
 
 
 @pytest.fixture(scope="module")
@@ -230,19 +241,22 @@ def b64(data: bytes) -> str:
 @pytest.mark.parametrize("payload", [b"just some text, not a model",
                                      glb({"asset": {"version": "2.0"}}, b"")])
 def test_a_file_that_is_not_a_vrm_says_so(browser: Any, plain_server: Server,
-                                          payload: bytes) -> None:
+                                          config_dir: Path, payload: bytes) -> None:
     page = Page(browser, plain_server.url)
     try:
         page.page.set_input_files("#avatar-file", files=[
             {"name": "notes.vrm", "mimeType": "application/octet-stream", "buffer": payload}])
-        text = message(page)
+        text = message(page)  # the server's check, its one line
         assert NOT_A_VRM in text and "notes.vrm" in text and "VRoid Studio" in text
         assert not page.page.evaluate("() => window.kanseiAvatar.state.loaded")
     finally:
         page.close()
+    assert "notes.vrm" not in kept_files(config_dir)
+    assert not [f for f in kept_files(config_dir) if f.endswith(".part")]
 
 
-def test_an_oversize_file_says_so(browser: Any, plain_server: Server) -> None:
+def test_an_oversize_file_says_so(browser: Any, plain_server: Server,
+                                  config_dir: Path) -> None:
     page = Page(browser, plain_server.url)
     try:
         drop(page, "huge.vrm", "[new Uint8Array(64 * 1024 * 1024 + 1)]")
@@ -250,33 +264,66 @@ def test_an_oversize_file_says_so(browser: Any, plain_server: Server) -> None:
         assert TOO_LARGE in text and "huge.vrm" in text
     finally:
         page.close()
+    assert "huge.vrm" not in kept_files(config_dir)
 
 
-def test_a_dropped_model_is_kept_for_next_time(browser: Any, plain_server: Server,
-                                               model: Path) -> None:
+def drop_model(page: Any, model: Path, name: str) -> None:
+    page.evaluate(f"""() => {{
+        const bytes = Uint8Array.from(atob({json.dumps(b64(model.read_bytes()))}),
+                                      (c) => c.charCodeAt(0));
+        const dt = new DataTransfer();
+        dt.items.add(new File([bytes], {json.dumps(name)}));
+        window.dispatchEvent(new DragEvent('drop', {{dataTransfer: dt, cancelable: true}}));
+    }}""")
+
+
+def test_a_dropped_model_is_kept_in_the_config_directory_for_next_time(
+        browser: Any, plain_server: Server, config_dir: Path, model: Path) -> None:
     context = browser.new_context()
     try:
         first = context.new_page()
         first.goto(plain_server.url)
-        first.evaluate(f"""() => {{
-            const bytes = Uint8Array.from(atob({json.dumps(b64(model.read_bytes()))}),
-                                          (c) => c.charCodeAt(0));
-            const dt = new DataTransfer();
-            dt.items.add(new File([bytes], 'My Model.vrm'));
-            window.dispatchEvent(new DragEvent('drop', {{dataTransfer: dt, cancelable: true}}));
-        }}""")
+        drop_model(first, model, "My Model.vrm")
         first.wait_for_function(LOADED, timeout=60000)
         first.wait_for_function("() => window.kanseiAvatar.state.message.includes("
                                 "'?avatar=My-Model')", timeout=20000)
-        second = context.new_page()
+        kept = config_dir / "avatars" / "My-Model.vrm"
+        assert kept.read_bytes() == model.read_bytes()
+        assert "avatar=My-Model" in first.url, "a reload shows it again"
         errors: list[str] = []
-        second.on("pageerror", lambda e: errors.append(str(e)))
-        second.goto(f"{plain_server.url}?avatar=My-Model")
-        second.wait_for_function(LOADED, timeout=60000)
-        assert second.evaluate("() => window.kanseiAvatar.state.name") == "My-Model"
+        first.on("pageerror", lambda e: errors.append(str(e)))
+        first.reload()
+        first.wait_for_function(LOADED, timeout=60000)
+        assert first.evaluate("() => window.kanseiAvatar.state.name") == "My-Model"
         assert errors == []
     finally:
         context.close()
+    # Kept by the server, not the browser: another browser profile (OBS's) finds it too.
+    page = open_avatar(browser, f"{plain_server.url}?avatar=My-Model")
+    try:
+        assert page.page.evaluate("() => window.kanseiAvatar.state.name") == "My-Model"
+    finally:
+        page.close()
+
+
+def test_the_control_page_keeps_a_dropped_model_and_refuses_what_is_not_one(
+        browser: Any, plain_server: Server, config_dir: Path, model: Path) -> None:
+    page = Page(browser, f"{plain_server.url}control", wait_frames=0)
+    try:
+        drop_model(page.page, model, "stage_two.vrm")
+        out = page.page.locator("#avatar-message")
+        out.get_by_role("link", name="/?avatar=stage_two").wait_for(timeout=20000)
+        assert "kept in your config folder" in out.inner_text()
+        assert (config_dir / "avatars" / "stage_two.vrm").read_bytes() == model.read_bytes()
+        page.page.set_input_files("#avatar-file", files=[
+            {"name": "photo.vrm", "mimeType": "image/png", "buffer": b"\x89PNG not a model"}])
+        page.page.wait_for_function("() => document.querySelector('#avatar-message')"
+                                    ".classList.contains('error')", timeout=20000)
+        assert NOT_A_VRM in out.inner_text() and "photo.vrm" in out.inner_text()
+        assert page.page.evaluate("() => window.kanseiControl.state.avatar.error")
+    finally:
+        page.close()
+    assert "photo.vrm" not in kept_files(config_dir)
 
 
 def test_a_model_kept_in_the_config_directory_is_picked_by_name(
