@@ -1081,6 +1081,9 @@ SPEC: Final = AdapterSpec(
         Option("handshake_seconds", _seconds(0.0, 3600.0),
                "seconds a connection has to finish its HTTP request / WebSocket handshake",
                DEFAULT_HANDSHAKE_SECONDS, toml="number"),
+    ), primary="listen", moved=(("avatar", "[viewer] avatar"),
+                                ("avatar_rig", "[viewer] avatar_rig"))),
+    also=(Section("viewer", "The viewer's VRM model (docs/streaming/vrm.md)", (
         Option("avatar", _avatar_option,
                "your VRM model (.vrm, 0.x or 1.0, at most 64 MB) for the viewer's 3-D face "
                "style: served as /avatar/current.vrm and shown instead of the drawn face",
@@ -1089,7 +1092,8 @@ SPEC: Final = AdapterSpec(
                "how frames drive the viewer's VRM model: vrm1, vrm0, arkit (perfect sync) or "
                "your rig file (.toml), as for the VMC output", "vrm1", flag="--avatar-rig",
                metavar="RIG", relative_path=True),
-    ), primary="listen"),
+    ), description="Models dropped on the viewer or the control page are kept in the config "
+                   "folder's avatars/ and picked with ?avatar=NAME."),),
     build=_build,
     describe=_describe,
     commands=("serve", "replay"),

@@ -74,6 +74,8 @@ class Section:
     primary: str | None = None
     table: Callable[[Mapping[str, Any]], Any] | None = None
     description: str = ""
+    #: keys that moved to another table: (old key, where it is now: ``"[viewer] avatar"``)
+    moved: tuple[tuple[str, str], ...] = ()
 
     def option(self, key: str) -> Option:
         for option in self.options:
@@ -133,6 +135,9 @@ class Section:
         out: dict[str, Any] = {}
         for key, raw in value.items():
             option = known.get(key)
+            moved = dict(self.moved).get(key)
+            if option is None and moved is not None:
+                raise ConfigError(f"config: {self.where(key)} is now {moved}: move it there")
             if option is None:
                 raise _unknown(self.where(key), known, tables)
             checked = option.check(raw, self.where(key))

@@ -108,7 +108,7 @@ class KanseiConfig(Directive):
 
         out: list[nodes.Node] = []
         adapters = {spec.section.name: spec for spec in specs()}
-        sections = [*CORE_SECTIONS, *(spec.section for spec in specs())]
+        sections = [*CORE_SECTIONS, *(s for spec in specs() for s in spec.sections)]
         for section in sections:
             title = f"[{section.name}]" if section.name else "top level"
             sect = nodes.section(ids=[nodes.make_id(f"config-{section.name or 'top'}")])

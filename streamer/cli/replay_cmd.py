@@ -50,7 +50,8 @@ def register(subparsers: Any) -> None:
     # The engine keys a replay and its outputs use.
     TOP.add_flags(p, only=("face", "allow_remote", "loop"))
     for spec in _specs():
-        spec.section.add_flags(p)
+        for section in spec.sections:
+            section.add_flags(p)
     p.set_defaults(func=run)
 
 

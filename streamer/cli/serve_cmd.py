@@ -91,7 +91,8 @@ def register(subparsers: Any) -> None:
     p.add_argument("--token", nargs="?", const="", help=argparse.SUPPRESS)
     add_synthesis_flags(p)
     for spec in _specs():
-        spec.section.add_flags(p)
+        for section in spec.sections:
+            section.add_flags(p)
     p.set_defaults(func=run)
 
 

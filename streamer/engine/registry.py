@@ -68,6 +68,13 @@ class AdapterSpec:
     #: raises :class:`~streamer.errors.ConfigError` for settings it cannot build from (reads
     #: the files they name); run by :func:`streamer.engine.settings.load_settings`
     check: Callable[[Mapping[str, Any]], None] | None = None
+    #: further tables whose keys are this adapter's settings too (the WebSocket server's
+    #: ``[viewer]``): their flags, file keys and reference entries as for ``section``
+    also: tuple[Section, ...] = ()
+
+    @property
+    def sections(self) -> tuple[Section, ...]:
+        return (self.section, *self.also)
 
     def enabled(self, values: Mapping[str, Any], command: str) -> bool:
         if command in self.always:
@@ -77,6 +84,6 @@ class AdapterSpec:
 
     def settings(self, values: Mapping[str, Any]) -> dict[str, Any]:
         """``values`` with every unset option at its default."""
-        out = {o.key: o.default for o in self.section.options}
+        out = {o.key: o.default for s in self.sections for o in s.options}
         out.update(values)
         return out

@@ -229,7 +229,7 @@ def load_settings(config: Path | None, args: argparse.Namespace | None,
                   specs: Sequence[AdapterSpec], command: str = "serve",
                   overrides: Mapping[str, Any] | None = None) -> ServeSettings:
     """Settings from the file, then the flags, then ``overrides`` (engine keys)."""
-    sections = [*CORE_SECTIONS, *(spec.section for spec in specs)]
+    sections = [*CORE_SECTIONS, *(s for spec in specs for s in spec.sections)]
     from_file: dict[str, dict[str, Any]] = {}
     if config is not None:
         data = read_toml(config, "config")  # its own errors name the file
@@ -256,8 +256,9 @@ def load_settings(config: Path | None, args: argparse.Namespace | None,
     if core.get("triggers"):
         core["triggers"] = parse_triggers(core["triggers"])  # names unique over file + flags
     core.update(overrides or {})
-    adapters = {spec.name: spec.settings(merged[spec.section.name]) for spec in specs
-                if spec.enabled(merged[spec.section.name], command)}
+    adapters = {spec.name: spec.settings({k: v for s in spec.sections
+                                          for k, v in merged[s.name].items()})
+                for spec in specs if spec.enabled(merged[spec.section.name], command)}
     settings = ServeSettings(**core, adapters=adapters)
     _check_listeners(settings, specs)
     for spec in specs:  # the files adapters name (rig mappings), before any model loads
