@@ -1560,6 +1560,8 @@ ATTACKS: Final[tuple[Attack, ...]] = (
     Attack("19.12b spoken_speakers", spoken_speakers),
     # issue 19, the VTS and server rows
     Attack("19.4 vts_tokens_refused", vts_tokens_refused, "vts-reject"),
+    # the baseline of 19.5: a server with the VTS plugin beside a VTube Studio that behaves
+    Attack("19.5a vts_answering", idle, "vts-answer"),
     Attack("19.5 vts_event_flood", vts_event_flood, "vts-flood"),
     Attack("19.7 remote_token_secrecy", remote_token_secrecy, "remote"),
     Attack("19.8 origin_every_address", origin_every_address, "wildcard"),
