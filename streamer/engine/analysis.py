@@ -50,6 +50,7 @@ if TYPE_CHECKING:
 __all__ = [
     "BUDGET_SHARE",
     "HOLD_LIMIT",
+    "MIN_WINDOW",
     "SHORT_TEXT",
     "WORKERS",
     "Analyser",
@@ -82,6 +83,9 @@ SHORT_TEXT: Final = 200
 #: Longest an analysis thread waits at a checkpoint for the loop to release it, seconds
 #: (three frame periods at 60 fps).
 HOLD_LIMIT: Final = 0.05
+#: Least a release lets the analysis run, seconds: a loop whose ticks all end past their
+#: window (an overloaded machine, a huge rig) still gets its texts read, a little a frame.
+MIN_WINDOW: Final = 0.001
 #: Weight of the newest measurement in the per-character cost estimate.
 _COST_SMOOTHING: Final = 0.2
 
@@ -301,7 +305,7 @@ class ThreadWorker:
         self._until = -math.inf
 
     def release(self, seconds: float) -> None:
-        self._until = self._now() + max(seconds, 0.0)
+        self._until = self._now() + max(seconds, MIN_WINDOW)
         self._released.set()
 
     def close(self) -> None:

@@ -153,7 +153,7 @@ def encode_hello(info: EngineInfo, face: str = "default",
 
 
 def encode_frame(frame: Frame, avatar: Mapping[str, float] | None = None) -> str:
-    """``avatar``: the viewer's avatar rig evaluated for this frame (``[ws] avatar_rig``),
+    """``avatar``: the viewer's avatar rig evaluated for this frame (``[viewer] avatar_rig``),
     the values the VRM face style applies to the model's expressions by name."""
     body = {"type": "frame", "seq": frame.seq, "t": round(frame.t, 6),
             "event": frame.event, "au": _rounded(frame.au),

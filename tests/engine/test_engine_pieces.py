@@ -21,7 +21,7 @@ from fixtures.doubles import KeywordAnalyser, ListOutput
 from streamer import pieces
 from streamer.animation import AnimationConfig
 from streamer.engine import Engine, FakeClock
-from streamer.engine.analysis import BUDGET_SHARE, HOLD_LIMIT, ThreadWorker
+from streamer.engine.analysis import BUDGET_SHARE, HOLD_LIMIT, MIN_WINDOW, ThreadWorker
 from streamer.pipeline import Pipeline
 
 #: Calls between two checkpoints, at most: a piece of ~8 tokens is 500–1,000 calls.
@@ -135,6 +135,23 @@ async def test_past_the_window_the_analysis_waits_for_the_next_frame() -> None:
         worker.hold()  # the next frame
         worker.release(0.005)
         assert await _finished(done) == 3
+    finally:
+        worker.close()
+
+
+async def test_a_release_after_the_window_still_lets_the_analysis_go_a_little() -> None:
+    clock = _Clock()
+    worker = ThreadWorker(now=clock)
+    worker.start()
+    try:
+        analyser = _Stepper(3)
+        done: asyncio.Future[Any] = asyncio.get_running_loop().create_future()
+        worker.hold()
+        worker.run(analyser, "x", done.set_result)
+        await asyncio.to_thread(_until, lambda: worker.waits == 1)
+        worker.release(0.0)  # the tick ended past its window: no time left in this period
+        assert await _finished(done) == 3
+        assert worker.waits == 1, f"the rest ran in the MIN_WINDOW ({MIN_WINDOW} s) given"
     finally:
         worker.close()
 
