@@ -52,7 +52,7 @@ def test_a_bad_avatar_is_one_line_with_the_fix(tmp_path: Path) -> None:
     with pytest.raises(ConfigError, match=r"give the path of a \.vrm file"):
         check_avatar(tmp_path / "missing.vrm")
     with pytest.raises(ConfigError, match="must be a VRM model file"):
-        SPEC.section.option("avatar").check("face.png", "--avatar")
+        SPEC.also[0].option("avatar").check("face.png", "--avatar")  # [viewer]
 
 
 def test_kept_models_are_listed_by_safe_names_only(tmp_path: Path, model: Path) -> None:
