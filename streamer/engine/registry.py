@@ -70,6 +70,13 @@ class AdapterSpec:
     check: Callable[[Mapping[str, Any]], None] | None = None
     #: more options that turn it on like ``primary`` does (chat's ``--events``)
     enabled_by: tuple[str, ...] = ()
+    #: further tables whose keys are this adapter's settings too (the WebSocket server's
+    #: ``[viewer]``): their flags, file keys and reference entries as for ``section``
+    also: tuple[Section, ...] = ()
+
+    @property
+    def sections(self) -> tuple[Section, ...]:
+        return (self.section, *self.also)
 
     def enabled(self, values: Mapping[str, Any], command: str) -> bool:
         if command in self.always:
@@ -80,6 +87,6 @@ class AdapterSpec:
 
     def settings(self, values: Mapping[str, Any]) -> dict[str, Any]:
         """``values`` with every unset option at its default."""
-        out = {o.key: o.default for o in self.section.options}
+        out = {o.key: o.default for s in self.sections for o in s.options}
         out.update(values)
         return out
