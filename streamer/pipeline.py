@@ -29,6 +29,7 @@ from streamer.meaning.fusion import Adjust, Fusion, shipped_fusion
 from streamer.meaning.lexicon import data_lexicon
 from streamer.meaning.model import EmotionModel, load_model
 from streamer.meaning.term import Term
+from streamer.pieces import PIECE_TOKENS, checkpoint
 from streamer.text.analysis import (
     DEFAULT_MAX_CHARS,
     Lemmatizer,
@@ -393,8 +394,18 @@ def _rules_applied(reading: TextAnalysis) -> list[str]:
     rules = [f"register: {reading.register}"]
     if reading.strength != 1.0:
         rules.append(f"strength: {reading.strength:.2f}")
-    rules += [w for w in reading.words if w.startswith("not ") or "(" in w]
+    for k, word in enumerate(reading.words):
+        if k % PIECE_TOKENS == PIECE_TOKENS - 1:
+            checkpoint()  # a long text's words in pieces (streamer.pieces)
+        if word.startswith("not ") or "(" in word:
+            rules.append(word)
+            if len(rules) >= _MAX_RULES:
+                break
     return rules
+
+
+#: Rules listed in a reading's trace at most (a 10,000-character text has hundreds).
+_MAX_RULES: Final = 24
 
 
 @lru_cache(maxsize=1)

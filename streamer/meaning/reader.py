@@ -29,6 +29,7 @@ import numpy as np
 import numpy.typing as npt
 
 from streamer.errors import ConfigError
+from streamer.pieces import PIECE_TOKENS, checkpoint
 from streamer.vocab import EMOTIONS
 
 __all__ = [
@@ -75,21 +76,22 @@ def line_features(text: str) -> dict[int, int]:
     tokens = _tokens(text)
     if not tokens:
         return {}
-    features: list[str] = []
-    add = features.append
+    mask = BUCKETS - 1
+    crc32 = zlib.crc32
+    counts: Counter[int] = Counter()
     previous = "<s>"
-    for token in tokens:
-        add("w" + token)
-        add("b" + previous + " " + token)
+    for k, token in enumerate(tokens):
+        if k % PIECE_TOKENS == PIECE_TOKENS - 1:
+            checkpoint()  # a long text is hashed in pieces (streamer.pieces)
+        features = ["w" + token, "b" + previous + " " + token]
         previous = token
         if token[0].isalpha():
             padded = f" {token} "
             for n in CHAR_NGRAMS:
                 features.extend(["c" + padded[i : i + n] for i in range(len(padded) - n + 1)])
-    add("b" + previous + " </s>")
-    mask = BUCKETS - 1
-    crc32 = zlib.crc32
-    return dict(Counter([crc32(f.encode("utf-8")) & mask for f in features]))
+        counts.update([crc32(f.encode("utf-8")) & mask for f in features])
+    counts.update([crc32(("b" + previous + " </s>").encode("utf-8")) & mask])
+    return dict(counts)
 
 
 def tfidf(counts: Mapping[int, int], idf: npt.NDArray[np.floating]) -> tuple[

@@ -18,6 +18,7 @@ from typing import Final
 
 from streamer.errors import ConfigError
 from streamer.meaning.term import Term
+from streamer.pieces import PIECE_TOKENS, checkpoint
 from streamer.text.analysis import ELONGATION, Lemmatizer, TextAnalysis
 
 __all__ = ["LONG", "MARKS_PER_LINE", "WORDS_CHECKED", "WORD_CHARS", "Mark", "add_marks",
@@ -108,6 +109,8 @@ def find_marks(text: str) -> tuple[list[tuple[str, Mark]], str]:
     def word(match: re.Match[str]) -> str:
         nonlocal checked
         checked += 1
+        if checked % PIECE_TOKENS == 0:
+            checkpoint()  # a long line is searched in pieces (streamer.pieces)
         if checked > WORDS_CHECKED:
             return match.group()
         token = match.group()[:WORD_CHARS]
