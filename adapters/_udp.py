@@ -12,7 +12,7 @@ import asyncio
 import logging
 import socket
 
-from streamer.engine.ports import LinkState, LinkStatus
+from streamer.contract.ports import LinkState, LinkStatus
 from streamer.errors import ConfigError
 from streamer.logs import RateLimitedLog
 

@@ -67,10 +67,10 @@ from streamer.chat.policy import (
 from streamer.chat.targets import TWITCH_SERVER, ChatTarget, parse_target
 from streamer.chat.twitch import ChatLine, chat_line
 from streamer.chat.youtube import Config as YouTubeConfig
+from streamer.contract.frame import TRIGGER_KEY, TextEvent
+from streamer.contract.ports import Control, EventSink, LinkState, LinkStatus
+from streamer.contract.registry import AdapterSpec, BuildContext
 from streamer.endpoint import Endpoint
-from streamer.engine.frame import TRIGGER_KEY, TextEvent
-from streamer.engine.ports import Control, EventSink, LinkState, LinkStatus
-from streamer.engine.registry import AdapterSpec, BuildContext
 from streamer.errors import ConfigError, KanseiError
 from streamer.logs import LogBudget, RateLimitedLog, status
 from streamer.options import Option, Section
@@ -636,7 +636,7 @@ _EVENT_HANDLERS: Final[Mapping[type, Callable[[ChatConnection, Any], None]]] = {
 
 
 class ChatInput:
-    """Every ``--chat`` channel: an :class:`~streamer.engine.ports.Input`."""
+    """Every ``--chat`` channel: an :class:`~streamer.contract.ports.Input`."""
 
     def __init__(self, targets: tuple[ChatTarget, ...], settings: ChatSettings | None = None,
                  control: Control | None = None,
@@ -669,7 +669,7 @@ class ChatInput:
             self._tasks.append(asyncio.create_task(conn.run(), name=f"chat {target}"))
 
     def status(self, now: float) -> tuple[LinkStatus, ...]:
-        """One link per channel (:class:`~streamer.engine.ports.Reporting`)."""
+        """One link per channel (:class:`~streamer.contract.ports.Reporting`)."""
         return tuple(conn.link(now) for conn in self.connections)
 
     def _youtube(self, target: ChatTarget, conn: ChatConnection,

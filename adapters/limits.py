@@ -37,7 +37,7 @@ from collections.abc import Hashable
 from dataclasses import dataclass, field
 from typing import Any, Final, Generic, TypeVar
 
-from streamer.engine.ratelimit import RateConfig, TokenBucket
+from streamer.contract.ratelimit import RateConfig, TokenBucket
 from streamer.logs import RateLimitedLog
 
 __all__ = [

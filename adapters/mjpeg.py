@@ -36,11 +36,11 @@ from websockets.streams import StreamReader
 
 from adapters.limits import ConnectionGate, WaitBudget, cut, fd_cap, quiet_accept_errors
 from streamer import checks
+from streamer.contract.fanout import Fanout, FanoutClosed, Subscription
+from streamer.contract.frame import AcceptedEvent, Frame, ParamsEvent
+from streamer.contract.ports import EngineInfo
+from streamer.contract.registry import AdapterSpec, BuildContext
 from streamer.endpoint import Endpoint, listen_failed
-from streamer.engine.fanout import Fanout, FanoutClosed, Subscription
-from streamer.engine.frame import AcceptedEvent, Frame, ParamsEvent
-from streamer.engine.ports import EngineInfo
-from streamer.engine.registry import AdapterSpec, BuildContext
 from streamer.errors import ConfigError, KanseiError, RecordingError
 from streamer.face.model import FaceModel, Motion, load_face
 from streamer.logs import RateLimitedLog

@@ -29,11 +29,11 @@ from collections.abc import Mapping
 from typing import Any, Final
 
 from streamer import checks
+from streamer.contract.frame import TextEvent
+from streamer.contract.ports import Control, EventSink
+from streamer.contract.ratelimit import RateConfig, TokenBucket
+from streamer.contract.registry import AdapterSpec, BuildContext
 from streamer.endpoint import Endpoint, is_loopback_host, listen_failed
-from streamer.engine.frame import TextEvent
-from streamer.engine.ports import Control, EventSink
-from streamer.engine.ratelimit import RateConfig, TokenBucket
-from streamer.engine.registry import AdapterSpec, BuildContext
 from streamer.errors import ConfigError, KanseiError
 from streamer.logs import RateLimitedLog
 from streamer.options import Option, Section

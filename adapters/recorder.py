@@ -22,15 +22,9 @@ from pathlib import Path
 from typing import Any, Final, TextIO
 
 from streamer import checks
-from streamer.engine.frame import (
-    AcceptedEvent,
-    ControlsEvent,
-    Frame,
-    ParamsEvent,
-    TriggerEvent,
-)
-from streamer.engine.ports import EngineInfo
-from streamer.engine.registry import AdapterSpec, BuildContext
+from streamer.contract.frame import AcceptedEvent, ControlsEvent, Frame, ParamsEvent, TriggerEvent
+from streamer.contract.ports import EngineInfo
+from streamer.contract.registry import AdapterSpec, BuildContext
 from streamer.errors import RecordingError
 from streamer.options import Option, Section
 from streamer.wire import recording

@@ -1,6 +1,6 @@
 """Every adapter, found by looking: each module of this package that defines ``SPEC``.
 
-Adding an adapter is writing one module with its :class:`~streamer.engine.registry.AdapterSpec`;
+Adding an adapter is writing one module with its :class:`~streamer.contract.registry.AdapterSpec`;
 ``kansei serve`` and ``kansei replay`` take their flags, config-file sections and start-up
 lines from here.
 """
@@ -12,7 +12,7 @@ import importlib
 import pkgutil
 
 import adapters
-from streamer.engine.registry import ROLES, AdapterSpec
+from streamer.contract.registry import ROLES, AdapterSpec
 
 __all__ = ["for_command", "specs"]
 

@@ -21,9 +21,9 @@ from collections.abc import Iterator, Mapping
 from typing import Any, Final, TextIO
 
 from streamer import checks
-from streamer.engine.frame import TextEvent
-from streamer.engine.ports import EventSink
-from streamer.engine.registry import AdapterSpec, BuildContext
+from streamer.contract.frame import TextEvent
+from streamer.contract.ports import EventSink
+from streamer.contract.registry import AdapterSpec, BuildContext
 from streamer.engine.settings import DEFAULT_MAX_TEXT_CHARS
 from streamer.errors import KanseiError
 from streamer.logs import RateLimitedLog

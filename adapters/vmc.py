@@ -25,10 +25,10 @@ from typing import Any, Final
 
 from adapters._udp import UdpSender, udp_status
 from streamer import checks
+from streamer.contract.frame import AcceptedEvent, ActionEvent, Frame, ParamsEvent
+from streamer.contract.ports import EngineInfo, LinkStatus
+from streamer.contract.registry import AdapterSpec, BuildContext
 from streamer.endpoint import Endpoint
-from streamer.engine.frame import AcceptedEvent, ActionEvent, Frame, ParamsEvent
-from streamer.engine.ports import EngineInfo, LinkStatus
-from streamer.engine.registry import AdapterSpec, BuildContext
 from streamer.errors import ConfigError
 from streamer.logs import RateLimitedLog
 from streamer.options import Option, Section

@@ -49,9 +49,9 @@ from websockets.uri import parse_uri
 from adapters.limits import InboundBudget
 from streamer import checks
 from streamer.chat.backoff import Backoff
-from streamer.engine.frame import AcceptedEvent, ActionEvent, Frame, ParamsEvent
-from streamer.engine.ports import EngineInfo, LinkState, LinkStatus
-from streamer.engine.registry import AdapterSpec, BuildContext
+from streamer.contract.frame import AcceptedEvent, ActionEvent, Frame, ParamsEvent
+from streamer.contract.ports import EngineInfo, LinkState, LinkStatus
+from streamer.contract.registry import AdapterSpec, BuildContext
 from streamer.errors import ConfigError
 from streamer.logs import RateLimitedLog, status
 from streamer.options import Option, Section
@@ -198,7 +198,7 @@ def _rig_hotkeys(rig: Rig) -> tuple[Hotkey, ...]:
 
 
 class VtsOutput:
-    """An :class:`~streamer.engine.ports.Output` driving VTube Studio as a plugin."""
+    """An :class:`~streamer.contract.ports.Output` driving VTube Studio as a plugin."""
 
     def __init__(self, url: str, rig: Rig, *, rate: float | None = None,
                  plugin: PluginInfo | None = None, face_found: bool | None = None,
@@ -343,7 +343,7 @@ class VtsOutput:
                 f"{more}, {rate}; {token})")
 
     def status(self, now: float) -> tuple[LinkStatus, ...]:
-        """The plugin link, for the control page (:class:`~streamer.engine.ports.Reporting`)."""
+        """The plugin link, for the control page (:class:`~streamer.contract.ports.Reporting`)."""
         return (self._link(now),)
 
     def _link(self, now: float) -> LinkStatus:

@@ -17,7 +17,7 @@ Frames: each frame is encoded once and written to every client. Two strategies, 
 ``broadcast`` (default)
     one write per client from inside the tick — no task switch per client;
 ``tasks``
-    one task per client awaiting a latest-wins :class:`~streamer.engine.fanout.Subscription`
+    one task per client awaiting a latest-wins :class:`~streamer.contract.fanout.Subscription`
     and ``await send()`` — strict backpressure, more CPU with many clients.
 
 Limits (``docs/security``; each a ``[ws]`` key, most a flag too):
@@ -96,9 +96,8 @@ from adapters.limits import (
     quiet_accept_errors,
 )
 from streamer import checks
-from streamer.endpoint import Endpoint, is_loopback_host, listen_failed
-from streamer.engine.fanout import Fanout, FanoutClosed
-from streamer.engine.frame import (
+from streamer.contract.fanout import Fanout, FanoutClosed
+from streamer.contract.frame import (
     AcceptedEvent,
     ControlsEvent,
     Frame,
@@ -106,15 +105,10 @@ from streamer.engine.frame import (
     TextEvent,
     TriggerEvent,
 )
-from streamer.engine.ports import (
-    Control,
-    EngineInfo,
-    LinkState,
-    LinkStatus,
-    Reporting,
-)
-from streamer.engine.ratelimit import RateConfig, TokenBucket
-from streamer.engine.registry import AdapterSpec, BuildContext
+from streamer.contract.ports import Control, EngineInfo, LinkState, LinkStatus, Reporting
+from streamer.contract.ratelimit import RateConfig, TokenBucket
+from streamer.contract.registry import AdapterSpec, BuildContext
+from streamer.endpoint import Endpoint, is_loopback_host, listen_failed
 from streamer.errors import ConfigError, KanseiError
 from streamer.logs import RateLimitedLog, RateLimitedLogger
 from streamer.options import Option, Section
@@ -334,7 +328,7 @@ class _Peer:
 
 
 class WebSocketServer:
-    """An :class:`~streamer.engine.ports.Output` and the WebSocket input, on one port."""
+    """An :class:`~streamer.contract.ports.Output` and the WebSocket input, on one port."""
 
     def __init__(self, config: WsConfig | None = None, control: Control | None = None,
                  face: str = "default") -> None:

@@ -18,7 +18,7 @@ code a wire client is answered with when one reaches it (``{"type": "error", "er
 (A WebSocket message over the size limit is no error of this tree: the websockets library
 closes that connection with 1009 before our code sees the message.)
 
-Outside the tree on purpose: :class:`~streamer.engine.fanout.FanoutClosed` is not an error
+Outside the tree on purpose: :class:`~streamer.contract.fanout.FanoutClosed` is not an error
 but the end of a subscriber's stream, raised by ``Subscription.get`` the way
 ``StopAsyncIteration`` ends an iterator. It reaches no user and carries no wire code, and
 deriving it from :class:`KanseiError` would let an ``except KanseiError`` meant for bad input

@@ -5,7 +5,7 @@ A :class:`Section` is one TOML table (``outputs.vmc``; ``""`` is the file's top 
 :class:`Option` s. The same table builds the ``argparse`` flags (:meth:`Section.add_flags`),
 reads the flags back (:meth:`Section.from_args`) and reads the file (:func:`read_sections`),
 so a key, its flag, its check and its help cannot drift apart. Adapters declare their own
-section (:mod:`streamer.engine.registry`); the engine's are in
+section (:mod:`streamer.contract.registry`); the engine's are in
 :mod:`streamer.engine.settings`.
 """
 

@@ -112,7 +112,7 @@ def test_the_graph_is_read_from_the_source() -> None:
     graph = _graph()
     # Known edges of each kind: plain, from-package-import-module, relative and deferred.
     assert "streamer.engine.clock" in graph["streamer.engine.engine"]
-    assert "streamer.engine.registry" in graph["adapters.ws_server"]
+    assert "streamer.contract.registry" in graph["adapters.ws_server"]
     assert "adapters.registry" in graph["streamer.cli.serve_cmd"]  # inside a function
     assert layer("streamer.cli.serve_cmd") == 2 and layer("adapters.osc_in") == 1
     assert layer("streamer.engine.engine") == 0 and layer("streamer.bench.engine") == 2

@@ -2,7 +2,7 @@
 
 A busy chat flickering line by line would throw the face from one expression to the next
 several times a second. Lines that share a *mood group* (the ``mood`` key of their
-:attr:`~streamer.engine.frame.TextEvent.meta`, e.g. one Twitch channel) go through a
+:attr:`~streamer.contract.frame.TextEvent.meta`, e.g. one Twitch channel) go through a
 :class:`MoodMixer` instead:
 
 * **quiet** — the group's previous line came ``quiet_gap`` seconds ago or more: the line

@@ -158,9 +158,9 @@ async def _running(analyser: Any, *, strategy: str = "broadcast", worker: Any = 
                    osc: bool = False) -> Any:
     from adapters.osc_in import OscInput
     from adapters.ws_server import WebSocketServer, WsConfig
+    from streamer.contract.ratelimit import RateConfig
     from streamer.engine.analysis import InlineWorker
     from streamer.engine.engine import Engine
-    from streamer.engine.ratelimit import RateConfig
 
     engine = Engine(analyser, fps=FPS, rate=RateConfig(rate=1000, burst=1000),
                     worker=worker or InlineWorker())

@@ -23,7 +23,7 @@ from collections.abc import Callable
 from typing import Any, Final
 
 from streamer.bench import vts
-from streamer.engine.frame import Frame
+from streamer.contract.frame import Frame
 
 __all__ = ["report"]
 
@@ -102,7 +102,7 @@ async def _start(name: str, output: Any, info: Any) -> None:
 
 
 async def _per_frame(frames: list[Frame]) -> dict[str, float]:
-    from streamer.engine.ports import EngineInfo
+    from streamer.contract.ports import EngineInfo
 
     names = (*_UDP, "vts")
     sinks = {name: _Sink() for name in _UDP}
@@ -138,9 +138,9 @@ async def _engine_run(analyser: Any, extra: list[str], seconds: float,
     from websockets.asyncio.client import connect
 
     from adapters.ws_server import WebSocketServer, WsConfig
+    from streamer.contract.frame import TextEvent
+    from streamer.contract.ratelimit import RateConfig
     from streamer.engine.engine import Engine
-    from streamer.engine.frame import TextEvent
-    from streamer.engine.ratelimit import RateConfig
 
     sinks = {name: _Sink() for name in _UDP}
     engine = Engine(analyser, fps=60, rate=RateConfig(rate=1000, burst=1000))

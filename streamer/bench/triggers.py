@@ -29,7 +29,7 @@ from streamer.chat.bridge import text_event
 from streamer.chat.events import Message, UserNotice
 from streamer.chat.policy import Verdict
 from streamer.chat.twitch import chat_line
-from streamer.engine.frame import TextEvent
+from streamer.contract.frame import TextEvent
 from streamer.triggers import Matcher, Trigger, line_of, parse_triggers
 
 __all__ = ["LINES", "TARGET_US", "TRIGGERS", "measure", "report"]

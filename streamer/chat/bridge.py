@@ -1,5 +1,5 @@
 """From chat to the engine: a taken :class:`~streamer.chat.twitch.ChatLine` becomes a
-:class:`~streamer.engine.frame.TextEvent`, and a moderator's clear becomes a matcher for the
+:class:`~streamer.contract.frame.TextEvent`, and a moderator's clear becomes a matcher for the
 texts it takes back.
 
 The event says who sent it (``user``: the display name) and carries in ``meta`` what a
@@ -18,7 +18,7 @@ from streamer.animation.mood import MOOD_KEY, WEIGHT_KEY
 from streamer.chat.events import ClearChat, ClearMessage
 from streamer.chat.policy import Verdict
 from streamer.chat.twitch import ChatLine
-from streamer.engine.frame import TextEvent
+from streamer.contract.frame import TextEvent
 
 __all__ = ["CHAT_KEY", "clear_matcher", "text_event"]
 

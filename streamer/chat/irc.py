@@ -62,7 +62,7 @@ from streamer.chat.events import (
     UserNotice,
 )
 from streamer.chat.framing import MAX_LINE_BYTES, BadInput, LineReader, parse_line
-from streamer.engine.ratelimit import RateConfig, TokenBucket
+from streamer.contract.ratelimit import RateConfig, TokenBucket
 
 __all__ = [
     "JOIN_ERRORS",

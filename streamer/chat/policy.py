@@ -39,7 +39,7 @@ from typing import Any, Final
 
 from streamer import checks
 from streamer.chat.twitch import ChatLine
-from streamer.engine.ratelimit import RateConfig, TokenBucket
+from streamer.contract.ratelimit import RateConfig, TokenBucket
 from streamer.errors import ConfigError
 
 __all__ = ["KNOWN_BOTS", "REASONS", "SHOWN_AS", "ChatPolicy", "PolicyConfig", "Rates", "Verdict",
@@ -51,7 +51,7 @@ KNOWN_BOTS: Final[tuple[str, ...]] = ("nightbot", "streamelements", "streamlabs"
 #: Every reason a verdict can carry, "taken" first.
 REASONS: Final[tuple[str, ...]] = ("taken", "deny", "allow", "bot", "command", "empty",
                                    "user rate", "channel rate", "total rate")
-#: Each policy reason as the reason the engine tells (:data:`streamer.engine.controls.REASONS`).
+#: Each policy reason as the reason the engine tells (:data:`streamer.contract.controls.REASONS`).
 SHOWN_AS: Final[Mapping[str, str]] = {
     "deny": "denied", "allow": "denied", "bot": "bot", "command": "command", "empty": "calm",
     "user rate": "rate", "channel rate": "rate", "total rate": "rate",

@@ -22,11 +22,11 @@ from pathlib import Path
 from typing import Any, Final, TextIO
 
 from streamer.cli.commands import HelpFormatter, summary
+from streamer.contract.registry import AdapterSpec
 from streamer.doctor import Finding, Listener, Setup, Status, UdpApp, report, run_checks
 from streamer.doctor.checks import UDP_APPS
 from streamer.doctor.probes import VTS_URL, Transport
 from streamer.endpoint import Endpoint
-from streamer.engine.registry import AdapterSpec
 from streamer.errors import ConfigError
 
 __all__ = ["MARKS", "build_setup", "register", "render_table", "run"]

@@ -23,8 +23,8 @@ from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any, Final
 
-from streamer.engine.ports import Control
-from streamer.engine.registry import AdapterSpec
+from streamer.contract.ports import Control
+from streamer.contract.registry import AdapterSpec
 from streamer.engine.settings import ServeSettings, load_settings
 from streamer.errors import KanseiError
 
@@ -121,7 +121,7 @@ class ConfigWatcher:
 
 
     def _controls(self, new: ServeSettings) -> bool:
-        from streamer.engine.controls import Controls
+        from streamer.contract.controls import Controls
 
         animation = new.animation
         default = Controls(hold=animation.hold_base, fade=animation.release).to_dict()

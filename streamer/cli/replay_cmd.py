@@ -12,9 +12,9 @@ from pathlib import Path
 from typing import Any, cast
 
 from streamer.cli.commands import HelpFormatter, summary
+from streamer.contract.ports import Output
+from streamer.contract.registry import AdapterSpec, BuildContext
 from streamer.engine.clock import MonotonicClock
-from streamer.engine.ports import Output
-from streamer.engine.registry import AdapterSpec, BuildContext
 from streamer.engine.replay import Player
 from streamer.engine.settings import TOP, ServeSettings, load_settings
 from streamer.errors import ConfigError

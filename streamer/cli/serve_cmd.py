@@ -23,11 +23,11 @@ from typing import Any, Final, TextIO, cast
 
 from streamer.animation.pronunciation import default_lexicon
 from streamer.cli.commands import HelpFormatter, summary
+from streamer.contract.ports import Input, LinkBoard, Output, Reporting
+from streamer.contract.ratelimit import RateConfig
+from streamer.contract.registry import AdapterSpec, BuildContext
 from streamer.engine.analysis import ProcessWorker, ThreadWorker, Worker
 from streamer.engine.engine import Analyser, Engine, settle_heap
-from streamer.engine.ports import Input, LinkBoard, Output, Reporting
-from streamer.engine.ratelimit import RateConfig
-from streamer.engine.registry import AdapterSpec, BuildContext
 from streamer.engine.settings import INPUTS, TEXT, TOP, ServeSettings, load_settings
 
 __all__ = [

@@ -2,7 +2,7 @@
 
 Per tick: apply a pending params change, release rate-limited texts whose token came back,
 sample the animator at the frame's time, publish the :class:`Frame` to :attr:`Engine.frames`
-(latest-wins fan-out) and hand it to every :class:`~streamer.engine.ports.Output`.
+(latest-wins fan-out) and hand it to every :class:`~streamer.contract.ports.Output`.
 
 Text takes three steps, none of them inside a tick's critical path:
 
@@ -52,6 +52,20 @@ from streamer.animation.mood import MOOD_KEY, WEIGHT_KEY, MoodConfig, MoodMixer
 from streamer.animation.pronunciation import default_lexicon
 from streamer.animation.speech import Utterance, check_duration
 from streamer.animation.steps import Steps
+from streamer.contract.controls import VISIBLE, Controls, LineLog, top_emotion
+from streamer.contract.fanout import Fanout
+from streamer.contract.frame import (
+    TRIGGER_KEY,
+    AcceptedEvent,
+    ActionEvent,
+    ControlsEvent,
+    Frame,
+    ParamsEvent,
+    TextEvent,
+    TriggerEvent,
+)
+from streamer.contract.ports import ActionTaker, Audience, ControlsListener, EngineInfo, Output
+from streamer.contract.ratelimit import FloodRule, RateConfig, TokenBucket
 from streamer.engine.analysis import (
     Analyser,
     Expression,
@@ -62,20 +76,6 @@ from streamer.engine.analysis import (
     params_dict,
 )
 from streamer.engine.clock import Clock, FrameClock, MonotonicClock, Tick
-from streamer.engine.controls import VISIBLE, Controls, LineLog, top_emotion
-from streamer.engine.fanout import Fanout
-from streamer.engine.frame import (
-    TRIGGER_KEY,
-    AcceptedEvent,
-    ActionEvent,
-    ControlsEvent,
-    Frame,
-    ParamsEvent,
-    TextEvent,
-    TriggerEvent,
-)
-from streamer.engine.ports import ActionTaker, Audience, ControlsListener, EngineInfo, Output
-from streamer.engine.ratelimit import FloodRule, RateConfig, TokenBucket
 from streamer.errors import ConfigError, KanseiError
 from streamer.logs import RateLimitedLog
 from streamer.triggers import Decision, Matcher, Trigger, line_of

@@ -13,9 +13,9 @@ import dataclasses
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from typing import Any, Final, Protocol
 
+from streamer.contract.frame import AcceptedEvent, ControlsEvent, Frame, ParamsEvent, TriggerEvent
+from streamer.contract.ports import ControlsListener, Output
 from streamer.engine.clock import Clock
-from streamer.engine.frame import AcceptedEvent, ControlsEvent, Frame, ParamsEvent, TriggerEvent
-from streamer.engine.ports import ControlsListener, Output
 from streamer.errors import ConfigError
 
 __all__ = ["Player", "Source"]

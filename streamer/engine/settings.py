@@ -1,7 +1,7 @@
 """``kansei serve`` / ``replay`` settings: a TOML file (``--config``) overridden by flags.
 
 The engine's own options are the sections below; every adapter adds its own section
-(:mod:`streamer.engine.registry`), so the file's layout is::
+(:mod:`streamer.contract.registry`), so the file's layout is::
 
     mode = "default"          # meaning model: default | paper
     fps = 60
@@ -25,7 +25,7 @@ The engine's own options are the sections below; every adapter adds its own sect
     [animation]               # see streamer.animation.config.AnimationConfig
     attack = 0.25
 
-    [controls]                # the live controls at start (see streamer.engine.controls)
+    [controls]                # the live controls at start (see streamer.contract.controls)
     caps = { anger = 0.4 }
 
     [[triggers]]              # see streamer.triggers.spec
@@ -45,11 +45,11 @@ from typing import Any, Final
 
 from streamer import checks
 from streamer.animation import AnimationConfig
+from streamer.contract.registry import AdapterSpec
 from streamer.endpoint import Endpoint
 from streamer.engine.analysis import WORKERS
 from streamer.engine.loops import DEFAULT as DEFAULT_LOOP
 from streamer.engine.loops import LOOPS
-from streamer.engine.registry import AdapterSpec
 from streamer.errors import ConfigError
 from streamer.expression.paramspec import PARAM_SPECS
 from streamer.options import Option, Section, read_sections
@@ -159,7 +159,7 @@ ANIMATION: Final = Section(
 
 def _control(key: str) -> Any:
     def check(value: Any, what: str) -> Any:
-        from streamer.engine.controls import Controls
+        from streamer.contract.controls import Controls
 
         checked = Controls().changed({key: value}, what.rsplit(".", 1)[0])
         return checked.to_dict()[key] if key != "caps" else dict(value)

@@ -155,7 +155,7 @@ _HOTKEY_THRESHOLD_KEY: Final = "dominant_threshold"
 
 
 class FrameLike(Protocol):
-    """What a rig reads: :class:`~streamer.engine.frame.Frame` or an animation state."""
+    """What a rig reads: :class:`~streamer.contract.frame.Frame` or an animation state."""
 
     @property
     def au(self) -> Mapping[str, float]: ...

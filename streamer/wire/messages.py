@@ -26,7 +26,7 @@ Server → client::
     {"type": "error", "error": "bad_json", "message": "..."}
 
 Every ``analysis`` says ``moved`` (whether the line moved the face), ``reason`` (why not:
-one of :data:`streamer.engine.controls.REASONS`, else null) and ``trigger`` (the trigger it
+one of :data:`streamer.contract.controls.REASONS`, else null) and ``trigger`` (the trigger it
 fired, else null); a line dropped before analysis (chat policy, flood rule) is an
 ``analysis`` with ``"id": 0`` and only ``text``, ``user``, ``source`` and those three.
 
@@ -63,9 +63,9 @@ from typing import Any, Final
 from streamer import checks
 from streamer.animation.speech import MAX_SPEAK_SECONDS
 from streamer.checks import is_number
-from streamer.engine.controls import CONTROL_KEYS
-from streamer.engine.frame import AcceptedEvent, ControlsEvent, Frame, TriggerEvent
-from streamer.engine.ports import EngineInfo, LinkStatus
+from streamer.contract.controls import CONTROL_KEYS
+from streamer.contract.frame import AcceptedEvent, ControlsEvent, Frame, TriggerEvent
+from streamer.contract.ports import EngineInfo, LinkStatus
 from streamer.errors import ConfigError, ProtocolError
 from streamer.expression.paramspec import PARAM_KEYS, param_spec_json
 

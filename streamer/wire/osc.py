@@ -40,7 +40,7 @@ from pythonosc.parsing import osc_types
 
 from streamer.animation.speech import MAX_SPEAK_SECONDS
 from streamer.checks import is_number
-from streamer.engine.frame import Frame
+from streamer.contract.frame import Frame
 from streamer.errors import ProtocolError
 
 __all__ = [

@@ -45,8 +45,8 @@ from typing import Any, BinaryIO, Final
 
 from streamer import checks
 from streamer.animation.state import REST_GAZE, REST_HEAD, REST_VISEMES
-from streamer.engine.controls import REASONS
-from streamer.engine.frame import (
+from streamer.contract.controls import REASONS
+from streamer.contract.frame import (
     AcceptedEvent,
     ControlsEvent,
     Frame,
@@ -54,7 +54,7 @@ from streamer.engine.frame import (
     TextEvent,
     TriggerEvent,
 )
-from streamer.engine.ports import EngineInfo
+from streamer.contract.ports import EngineInfo
 from streamer.errors import ConfigError, RecordingError
 from streamer.wire.messages import to_json
 

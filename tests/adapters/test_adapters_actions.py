@@ -17,8 +17,8 @@ from vts.test_vts_output import FAST, Pump, until
 from adapters.vmc import VmcOutput
 from adapters.vrchat import VrchatOutput
 from adapters.vts import VtsOutput
-from streamer.engine import EngineInfo
-from streamer.engine.frame import ActionEvent
+from streamer.contract.frame import ActionEvent
+from streamer.contract.ports import EngineInfo
 from streamer.rigs import load_rig
 from streamer.triggers.held import MAX_HELD, Held
 from streamer.wire.vts import ExpressionSwitch, PluginInfo, VtsClient

@@ -19,7 +19,8 @@ from websockets.asyncio.client import connect
 
 from adapters._post import Post
 from adapters.ws_server import API_PATH, WebSocketServer, WsConfig
-from streamer.engine import Engine, TextEvent
+from streamer.contract.frame import TextEvent
+from streamer.engine import Engine
 from streamer.errors import InputError
 
 

@@ -21,7 +21,8 @@ from websockets.asyncio.client import connect
 
 from adapters.registry import for_command
 from streamer.cli import main
-from streamer.engine import EngineInfo, Frame
+from streamer.contract.frame import Frame
+from streamer.contract.ports import EngineInfo
 from streamer.engine.settings import load_settings
 from streamer.pipeline import Pipeline
 from streamer.rigs import load_rig

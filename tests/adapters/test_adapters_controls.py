@@ -23,7 +23,8 @@ from adapters.recorder import Recorder
 from adapters.ws_server import WebSocketServer, WsConfig
 from streamer.animation import AnimationConfig
 from streamer.cli.reload import ConfigWatcher
-from streamer.engine import Engine, FakeClock, TextEvent
+from streamer.contract.frame import TextEvent
+from streamer.engine import Engine, FakeClock
 from streamer.engine.analysis import InlineWorker
 from streamer.engine.replay import Player
 from streamer.engine.settings import load_settings

@@ -15,7 +15,8 @@ from pythonosc.osc_message_builder import OscMessageBuilder
 from adapters.osc_in import OscInput
 from adapters.osc_out import OscOutput
 from streamer.animation import AnimationConfig, Animator, Target
-from streamer.engine import AcceptedEvent, EngineInfo, Frame, TextEvent
+from streamer.contract.frame import AcceptedEvent, Frame, TextEvent
+from streamer.contract.ports import EngineInfo
 from streamer.errors import ConfigError
 from streamer.vocab import AU_NAMES, EMOTIONS
 

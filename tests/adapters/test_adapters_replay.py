@@ -12,7 +12,8 @@ from pythonosc.osc_bundle import OscBundle
 from adapters.osc_out import OscOutput
 from adapters.recorder import Recorder
 from streamer.animation import AnimationConfig
-from streamer.engine import Engine, FakeClock, TextEvent
+from streamer.contract.frame import TextEvent
+from streamer.engine import Engine, FakeClock
 from streamer.engine.replay import Player
 from streamer.pipeline import Pipeline
 from streamer.wire.recording import read_recording

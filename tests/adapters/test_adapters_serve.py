@@ -146,7 +146,8 @@ async def test_replay_rerecorded_is_identical_and_reaches_websocket(tmp_path: Pa
 async def test_replay_stops_on_sigterm_while_waiting_for_a_distant_frame(
     tmp_path: Path,
 ) -> None:
-    from streamer.engine import EngineInfo, Frame
+    from streamer.contract.frame import Frame
+    from streamer.contract.ports import EngineInfo
     from streamer.vocab import AU_NAMES, EMOTIONS
     from streamer.wire import recording
 
@@ -323,7 +324,8 @@ async def test_editing_the_config_of_a_running_serve_changes_the_params(tmp_path
 
 
 async def test_replay_without_outputs_plays_to_the_viewer_and_says_so(tmp_path: Path) -> None:
-    from streamer.engine import EngineInfo, Frame
+    from streamer.contract.frame import Frame
+    from streamer.contract.ports import EngineInfo
     from streamer.wire import recording
 
     info = EngineInfo(fps=60)

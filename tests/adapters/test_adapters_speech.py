@@ -15,7 +15,8 @@ from websockets.asyncio.client import connect
 from adapters.osc_in import OscInput
 from adapters.ws_server import WebSocketServer, WsConfig
 from streamer.animation import AnimationConfig
-from streamer.engine import AcceptedEvent, Engine, TextEvent
+from streamer.contract.frame import AcceptedEvent, TextEvent
+from streamer.engine import Engine
 from streamer.pipeline import Pipeline
 
 

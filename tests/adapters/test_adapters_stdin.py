@@ -14,7 +14,7 @@ from collections.abc import Callable
 import pytest
 
 from adapters.stdin_in import CHUNK, StdinInput, bounded_lines
-from streamer.engine import AcceptedEvent, TextEvent
+from streamer.contract.frame import AcceptedEvent, TextEvent
 from streamer.errors import InputError
 
 Sink = Callable[[TextEvent], AcceptedEvent | None]

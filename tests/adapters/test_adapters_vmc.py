@@ -31,8 +31,9 @@ from adapters.vmc import (
     load_shapes,
     shapes_spec,
 )
+from streamer.contract.frame import Frame
+from streamer.contract.ports import EngineInfo
 from streamer.endpoint import Endpoint
-from streamer.engine import EngineInfo, Frame
 from streamer.errors import ConfigError
 from streamer.rigs import load_rig
 from streamer.rigs.mapping import parse_rig

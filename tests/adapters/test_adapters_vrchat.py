@@ -15,8 +15,9 @@ import pytest
 from pythonosc.osc_message import OscMessage
 
 from adapters.vrchat import SPEC, VrchatOutput
+from streamer.contract.frame import Frame
+from streamer.contract.ports import EngineInfo
 from streamer.endpoint import Endpoint
-from streamer.engine import EngineInfo, Frame
 from streamer.errors import ConfigError
 from streamer.rigs import load_rig
 from streamer.vocab import AU_NAMES, EMOTIONS, GAZE_AXES, HEAD_AXES, VISEMES

@@ -18,7 +18,7 @@ from websockets.asyncio.client import connect
 
 from adapters.avatars import AVATAR_MAX_BYTES, avatar_table, check_avatar, vrm_version
 from adapters.ws_server import SPEC
-from streamer.engine.frame import TextEvent
+from streamer.contract.frame import TextEvent
 from streamer.errors import ConfigError
 from streamer.pipeline import Pipeline
 

@@ -11,8 +11,8 @@ from websockets.asyncio.client import connect
 
 from adapters.ws_server import WebSocketServer, WsConfig
 from streamer.animation import AnimationConfig
+from streamer.contract.ports import Audience
 from streamer.engine import Engine
-from streamer.engine.ports import Audience
 
 
 async def test_no_client_rests_the_engine_and_the_first_client_wakes_it() -> None:

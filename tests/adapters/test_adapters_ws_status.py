@@ -18,10 +18,10 @@ from websockets.asyncio.client import ClientConnection, connect
 
 from adapters.osc_out import OscOutput
 from adapters.ws_server import WebSocketServer, WsConfig
+from streamer.contract.controls import REASONS
+from streamer.contract.frame import Frame
+from streamer.contract.ports import LinkBoard, LinkState, LinkStatus, Reporting
 from streamer.engine import Engine
-from streamer.engine.controls import REASONS
-from streamer.engine.frame import Frame
-from streamer.engine.ports import LinkBoard, LinkState, LinkStatus, Reporting
 from streamer.vocab import AU_NAMES, EMOTIONS
 from streamer.wire import messages
 

@@ -16,9 +16,10 @@ from fixtures.doubles import Expr, ListOutput
 
 from streamer.animation import AnimationConfig, Target
 from streamer.animation.mood import MOOD_KEY, WEIGHT_KEY, MoodConfig, MoodMixer
-from streamer.engine import Engine, FakeClock, TextEvent
+from streamer.contract.frame import TextEvent
+from streamer.contract.ratelimit import RateConfig
+from streamer.engine import Engine, FakeClock
 from streamer.engine.clock import Tick
-from streamer.engine.ratelimit import RateConfig
 from streamer.errors import ConfigError
 from streamer.vocab import AU_NAMES, EMOTIONS
 

@@ -25,9 +25,9 @@ from websockets.exceptions import InvalidStatus
 from adapters.osc_in import OscInput
 from adapters.ws_server import WebSocketServer, WsConfig
 from streamer.bench import attack
+from streamer.contract.frame import TextEvent
 from streamer.endpoint import is_loopback_host
 from streamer.engine.engine import Engine
-from streamer.engine.frame import TextEvent
 from streamer.pipeline import Pipeline
 
 TOKEN = "s3cret-token-of-16-bytes"

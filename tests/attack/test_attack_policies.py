@@ -10,7 +10,7 @@ import pytest
 from adapters.limits import ConnectionGate, MessageBudget, SendQueue, SendVerdict
 from streamer import checks
 from streamer.bench import attack
-from streamer.engine.ratelimit import RateConfig, TokenBucket
+from streamer.contract.ratelimit import RateConfig, TokenBucket
 from streamer.errors import ConfigError, ProtocolError
 from streamer.wire import osc
 

@@ -118,9 +118,9 @@ async def test_11_a_failing_writer_is_reported_once(
         tmp_path: Path, caplog: pytest.LogCaptureFixture) -> None:
     """The same path without root: the recorder's file fails with ENOSPC after 20 KB."""
     from adapters.recorder import Recorder
+    from streamer.contract.frame import TextEvent
     from streamer.engine.clock import FakeClock
     from streamer.engine.engine import Engine
-    from streamer.engine.frame import TextEvent
     clock = FakeClock()
     engine = Engine(KeywordAnalyser(), clock=clock, fps=60)
     recorder = Recorder(tmp_path / "r.jsonl")

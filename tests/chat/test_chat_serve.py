@@ -25,7 +25,7 @@ from websockets.asyncio.client import connect
 from adapters.chat import SPEC, TOKEN_ENV, ChatInput
 from adapters.registry import for_command
 from streamer.bench.chat_server import ReplayServer
-from streamer.engine.registry import BuildContext
+from streamer.contract.registry import BuildContext
 from streamer.engine.settings import load_settings
 from streamer.errors import ConfigError
 from streamer.pipeline import Pipeline

@@ -25,7 +25,8 @@ from streamer.animation import AnimationConfig
 from streamer.bench.chat_server import PAUSE, HostileServer, ReplayServer
 from streamer.chat.policy import PolicyConfig, Rates
 from streamer.chat.targets import ChatTarget, parse_target
-from streamer.engine import Engine, TextEvent
+from streamer.contract.frame import TextEvent
+from streamer.engine import Engine
 from streamer.engine.analysis import InlineWorker
 
 __all__ = ["ngircd"]
@@ -479,7 +480,7 @@ async def test_a_flood_writes_a_few_log_lines_whatever_its_rate(
 async def test_status_says_where_each_channel_stands(ngircd: Ngircd) -> None:
     """The control page's words: retrying in N s while the server refuses, authorising while
     it has not let us in yet, connected once in the channel — one link per channel."""
-    from streamer.engine.ports import LinkState, Reporting
+    from streamer.contract.ports import LinkState, Reporting
 
     loop = asyncio.get_running_loop()
     writers: list[asyncio.StreamWriter] = []

@@ -25,7 +25,8 @@ from streamer.bench.chat_server import (
     usernotice,
 )
 from streamer.chat.policy import PolicyConfig, Rates
-from streamer.engine import Engine, Frame
+from streamer.contract.frame import Frame
+from streamer.engine import Engine
 from streamer.triggers import parse_triggers
 
 TRIGGERS = parse_triggers([

@@ -27,7 +27,8 @@ from streamer.chat.events import ClearChat, ClearMessage
 from streamer.chat.policy import PolicyConfig, Rates
 from streamer.chat.targets import parse_target
 from streamer.chat.twitch import ChatLine
-from streamer.engine import Engine, TextEvent
+from streamer.contract.frame import TextEvent
+from streamer.engine import Engine
 from streamer.engine.analysis import InlineWorker
 from streamer.errors import ConfigError
 
@@ -240,7 +241,7 @@ async def test_the_key_comes_from_the_secret_file_or_the_environment(
         tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     from adapters._youtube import KEY_ENV
     from adapters.chat import SPEC
-    from streamer.engine.registry import BuildContext
+    from streamer.contract.registry import BuildContext
 
     monkeypatch.setenv("KANSEI_CONFIG_DIR", str(tmp_path))
     monkeypatch.delenv(KEY_ENV, raising=False)

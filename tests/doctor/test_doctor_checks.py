@@ -314,7 +314,7 @@ async def test_a_port_held_by_a_running_kansei_is_named_as_such() -> None:
     import asyncio
 
     from adapters.ws_server import WebSocketServer, WsConfig
-    from streamer.engine.ports import EngineInfo
+    from streamer.contract.ports import EngineInfo
 
     server = WebSocketServer(WsConfig(host="127.0.0.1", port=0))
     await server.start(EngineInfo(fps=60.0))

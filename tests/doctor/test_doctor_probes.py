@@ -11,9 +11,9 @@ import pytest
 from doctor_peers import fake_vts, http_server, silent_tcp, vts_state_response
 
 from adapters.ws_server import WebSocketServer, WsConfig
+from streamer.contract.ports import EngineInfo
 from streamer.doctor.probes import VTS_API_NAME, ask_vts, port_state, viewer_at
 from streamer.endpoint import Endpoint
-from streamer.engine.ports import EngineInfo
 
 
 def _free_port(kind: int = socket.SOCK_STREAM) -> int:

@@ -10,10 +10,11 @@ from fixtures.doubles import KeywordAnalyser, ListOutput
 from streamer.animation import AnimationConfig
 from streamer.animation.limits import PAUSE_EASE, Caps, PauseRamp
 from streamer.animation.mood import MoodConfig
-from streamer.engine import Engine, FakeClock, TextEvent
+from streamer.contract.controls import REASONS, Controls
+from streamer.contract.frame import TextEvent
+from streamer.engine import Engine, FakeClock
 from streamer.engine.analysis import InlineWorker
 from streamer.engine.clock import Tick
-from streamer.engine.controls import REASONS, Controls
 from streamer.errors import ConfigError
 from streamer.triggers import parse_table
 
@@ -90,7 +91,7 @@ def test_reasons_are_counted_and_the_recent_lines_kept() -> None:
 def test_the_first_drop_of_each_reason_is_one_log_line(caplog: pytest.LogCaptureFixture
                                                        ) -> None:
     engine, _ = _engine()
-    with caplog.at_level("INFO", logger="streamer.engine.controls"):
+    with caplog.at_level("INFO", logger="streamer.contract.controls"):
         for _ in range(50):
             engine.reject(TextEvent("spam"), "rate")
             engine.reject(TextEvent("!x"), "command")

@@ -10,10 +10,11 @@ import pytest
 from fixtures.doubles import KeywordAnalyser, ListOutput
 
 from streamer.animation import AnimationConfig
-from streamer.engine import Engine, FakeClock, Fanout, Frame, TextEvent
+from streamer.contract.fanout import Fanout, FanoutClosed
+from streamer.contract.frame import Frame, TextEvent
+from streamer.contract.ratelimit import Coalescer, RateConfig
+from streamer.engine import Engine, FakeClock
 from streamer.engine.clock import FrameSchedule
-from streamer.engine.fanout import FanoutClosed
-from streamer.engine.ratelimit import Coalescer, RateConfig
 from streamer.errors import ConfigError, InputError
 
 

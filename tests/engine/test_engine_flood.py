@@ -12,10 +12,11 @@ import pytest
 from fixtures.doubles import KeywordAnalyser, ListOutput
 
 from streamer.animation import AnimationConfig
-from streamer.engine import Engine, FakeClock, TextEvent
+from streamer.contract.frame import TextEvent
+from streamer.contract.ratelimit import FloodRule, RateConfig
+from streamer.engine import Engine, FakeClock
 from streamer.engine.clock import Tick
 from streamer.engine.engine import _FORGET_EVERY
-from streamer.engine.ratelimit import FloodRule, RateConfig
 
 
 def _engine(**kw: Any) -> tuple[Engine, FakeClock, ListOutput]:

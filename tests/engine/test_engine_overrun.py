@@ -17,7 +17,8 @@ from websockets.asyncio.client import connect
 
 from adapters.ws_server import WebSocketServer, WsConfig
 from streamer.animation import AnimationConfig
-from streamer.engine import Engine, Frame
+from streamer.contract.frame import Frame
+from streamer.engine import Engine
 from streamer.engine.clock import FrameClock, MonotonicClock, Tick
 
 #: A safety net: the tick stops the clock itself after this many, so a loop that never

@@ -15,7 +15,9 @@ from fixtures.doubles import Expr, KeywordAnalyser, ListOutput
 
 from streamer.animation import AnimationConfig
 from streamer.cli.stopping import install_stop_handlers
-from streamer.engine import Engine, EngineInfo, FakeClock, Frame, ParamsEvent, TextEvent
+from streamer.contract.frame import Frame, ParamsEvent, TextEvent
+from streamer.contract.ports import EngineInfo
+from streamer.engine import Engine, FakeClock
 from streamer.engine.analysis import ThreadWorker
 from streamer.engine.replay import Player
 from streamer.wire import recording

@@ -15,7 +15,8 @@ from pythonosc.osc_message_builder import OscMessageBuilder
 
 from adapters.recorder import Recorder
 from streamer.animation import AnimationConfig
-from streamer.engine import Engine, FakeClock, Frame, TextEvent
+from streamer.contract.frame import Frame, TextEvent
+from streamer.engine import Engine, FakeClock
 from streamer.engine.replay import Player
 from streamer.errors import InputError, ProtocolError
 from streamer.pipeline import Pipeline

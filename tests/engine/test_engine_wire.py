@@ -10,7 +10,8 @@ from types import MappingProxyType
 import jsonschema
 import pytest
 
-from streamer.engine import AcceptedEvent, EngineInfo, Frame, TextEvent
+from streamer.contract.frame import AcceptedEvent, Frame, TextEvent
+from streamer.contract.ports import EngineInfo
 from streamer.errors import ProtocolError, RecordingError
 from streamer.vocab import AU_NAMES, EMOTIONS
 from streamer.wire import messages, osc, recording

@@ -14,10 +14,11 @@ import pytest
 from fixtures.doubles import KeywordAnalyser, ListOutput, WhereAnalyser
 
 from streamer.animation import AnimationConfig
-from streamer.engine import Engine, FakeClock, TextEvent
+from streamer.contract.frame import TextEvent
+from streamer.contract.ports import Audience
+from streamer.engine import Engine, FakeClock
 from streamer.engine.analysis import SHORT_TEXT, FrameBudget, ProcessWorker
 from streamer.engine.clock import FrameClock, FrameSchedule, Tick
-from streamer.engine.ports import Audience
 from streamer.errors import ConfigError
 from streamer.pipeline import Pipeline
 

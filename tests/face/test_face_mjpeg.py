@@ -15,8 +15,8 @@ import numpy as np
 import pytest
 
 from adapters.mjpeg import BOUNDARY, PREVIEW_PATH, STILL_PATH, PreviewServer
-from streamer.engine.fanout import Fanout
-from streamer.engine.frame import Frame
+from streamer.contract.fanout import Fanout
+from streamer.contract.frame import Frame
 from streamer.errors import ConfigError, FaceModelError
 from streamer.face.model import Motion, shipped_face
 from streamer.face.render import render_face

@@ -23,7 +23,7 @@ from hypothesis import strategies as st
 
 from adapters.registry import specs
 from streamer.animation import AnimationConfig
-from streamer.engine.frame import Frame
+from streamer.contract.frame import Frame
 from streamer.engine.settings import CORE_SECTIONS, load_settings
 from streamer.errors import ConfigError, LexiconError
 from streamer.meaning.lexicon import parse_lexicon

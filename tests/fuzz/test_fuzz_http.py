@@ -25,7 +25,7 @@ from websockets.server import ServerProtocol
 
 from adapters.mjpeg import PreviewServer
 from adapters.ws_server import WebSocketServer, WsConfig, _static_table, default_static_dir
-from streamer.engine.fanout import Fanout
+from streamer.contract.fanout import Fanout
 
 pytestmark = pytest.mark.fuzz
 
@@ -145,7 +145,7 @@ def live_server() -> Iterator[int]:
 
 
 def _info() -> Any:
-    from streamer.engine.ports import EngineInfo
+    from streamer.contract.ports import EngineInfo
     from streamer.vocab import AU_NAMES, EMOTIONS
 
     return EngineInfo(fps=60.0, params={}, animation={}, au_names=AU_NAMES, emotions=EMOTIONS)

@@ -17,7 +17,7 @@ from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from adapters.osc_in import OscInput
-from streamer.engine.frame import TextEvent
+from streamer.contract.frame import TextEvent
 from streamer.errors import ProtocolError
 from streamer.wire import osc
 

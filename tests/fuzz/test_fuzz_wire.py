@@ -18,7 +18,7 @@ from fuzzkit import bounded_memory, examples, one_in
 from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
-from streamer.engine.frame import AcceptedEvent, Frame, ParamsEvent
+from streamer.contract.frame import AcceptedEvent, Frame, ParamsEvent
 from streamer.errors import RecordingError
 from streamer.wire import messages, recording
 

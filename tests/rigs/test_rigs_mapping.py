@@ -8,7 +8,7 @@ from types import MappingProxyType
 
 import pytest
 
-from streamer.engine import Frame
+from streamer.contract.frame import Frame
 from streamer.errors import ConfigError
 from streamer.rigs import BUILTIN_RIGS, Rig, known_sources, load_rig
 from streamer.rigs.mapping import MAX_PARAMETERS

@@ -21,8 +21,8 @@ import test_viewer_browser as shared
 from conftest import ROOT
 from test_viewer_browser import Page, Server
 
-from streamer.engine.frame import Frame
-from streamer.engine.ports import EngineInfo
+from streamer.contract.frame import Frame
+from streamer.contract.ports import EngineInfo
 from streamer.face.model import FACES, Motion, shipped_face
 from streamer.face.render import render_face
 from streamer.vocab import AU_NAMES, EMOTIONS, GAZE_AXES, HEAD_AXES, VISEMES

@@ -17,7 +17,8 @@ from fixtures.vts_peer import VtsPeer
 from test_vts_protocol import listing, ready_client, reply, sent
 
 from adapters.vts import VtsOutput
-from streamer.engine import EngineInfo, Frame
+from streamer.contract.frame import Frame
+from streamer.contract.ports import EngineInfo
 from streamer.errors import ConfigError
 from streamer.rigs import ExpressionMap, load_rig, parse_rig
 from streamer.vocab import AU_NAMES, EMOTIONS

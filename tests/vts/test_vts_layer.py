@@ -20,7 +20,8 @@ from fixtures.vts_peer import VtsPeer
 from test_vts_protocol import injects, ready_client, reply, sent
 
 from adapters.vts import DRIVE_PARTS, SPEC, VtsOutput, layering
-from streamer.engine import EngineInfo, Frame
+from streamer.contract.frame import Frame
+from streamer.contract.ports import EngineInfo
 from streamer.errors import ConfigError
 from streamer.rigs import load_rig, parse_rig
 from streamer.vocab import AU_NAMES, EMOTIONS

@@ -22,7 +22,8 @@ import pytest
 from fixtures.vts_peer import VtsPeer
 
 from adapters.vts import TOKEN_SECRET, VtsOutput, face_icon, icon_base64, vts_url
-from streamer.engine import EngineInfo, Frame
+from streamer.contract.frame import Frame
+from streamer.contract.ports import EngineInfo
 from streamer.errors import ConfigError
 from streamer.rigs import load_rig, parse_rig
 from streamer.vocab import AU_NAMES, EMOTIONS
@@ -531,7 +532,7 @@ async def test_a_loaded_machine_does_not_make_replies_look_like_a_flood(
 async def test_status_says_where_the_plugin_stands() -> None:
     """authorising while the pop-up is open, connected once allowed, retrying in N s while VTS
     is away, stopped after a denial — the words the control page shows."""
-    from streamer.engine.ports import LinkState, Reporting
+    from streamer.contract.ports import LinkState, Reporting
 
     loop = asyncio.get_running_loop()
 

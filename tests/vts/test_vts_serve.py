@@ -22,7 +22,8 @@ from fixtures.vts_peer import VtsPeer
 from websockets.asyncio.client import connect
 
 from adapters.registry import for_command
-from streamer.engine import EngineInfo, Frame
+from streamer.contract.frame import Frame
+from streamer.contract.ports import EngineInfo
 from streamer.engine.settings import load_settings
 from streamer.errors import ConfigError
 from streamer.pipeline import Pipeline

@@ -66,7 +66,7 @@ class AcceptedEvent:
     """A text event the engine analysed and triggered at engine time ``t``.
 
     ``moved`` says whether it moved the face; if not, ``reason`` says why (one of
-    :data:`streamer.engine.controls.REASONS`). ``trigger`` names the trigger the line fired.
+    :data:`streamer.contract.controls.REASONS`). ``trigger`` names the trigger the line fired.
     A line dropped before analysis (the chat policy, the flood rule) has ``id`` 0 and an
     empty ``analysis``.
     """
@@ -83,7 +83,7 @@ class AcceptedEvent:
 @dataclass(frozen=True, slots=True)
 class ControlsEvent:
     """The live controls changed at engine time ``t`` (all of them, as they now apply:
-    :meth:`streamer.engine.controls.Controls.to_dict`), by ``source`` (``user``: who)."""
+    :meth:`streamer.contract.controls.Controls.to_dict`), by ``source`` (``user``: who)."""
 
     t: float
     controls: Mapping[str, Any]

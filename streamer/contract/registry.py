@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Final, Literal, TextIO
 
-from streamer.engine.ports import Control, Input, Output
+from streamer.contract.ports import Control, Input, Output
 from streamer.options import Section
 
 __all__ = ["ROLES", "AdapterSpec", "BuildContext", "Role"]

@@ -2,8 +2,8 @@
 
 Adding an avatar protocol (VMC, VRChat OSC, VTube Studio) means writing one more
 :class:`Output`; adding a chat source (Twitch/IRC) means one more :class:`Input` that calls
-the sink with :class:`~streamer.engine.frame.TextEvent` s. The engine knows neither; each
-adapter declares itself in :mod:`streamer.engine.registry`.
+the sink with :class:`~streamer.contract.frame.TextEvent` s. The engine knows neither; each
+adapter declares itself in :mod:`streamer.contract.registry`.
 """
 
 from __future__ import annotations
@@ -15,7 +15,7 @@ from enum import Enum
 from typing import Any, Protocol, runtime_checkable
 
 from streamer.animation.mood import MoodConfig
-from streamer.engine.frame import (
+from streamer.contract.frame import (
     AcceptedEvent,
     ActionEvent,
     ControlsEvent,
@@ -45,7 +45,7 @@ class EngineInfo:
     visemes: tuple[str, ...] = VISEMES
     #: False for a replay: nothing sent to it changes the face.
     live: bool = True
-    #: the live controls at start (:meth:`streamer.engine.controls.Controls.to_dict`)
+    #: the live controls at start (:meth:`streamer.contract.controls.Controls.to_dict`)
     controls: Mapping[str, Any] = field(default_factory=dict)
 
 
