@@ -3,7 +3,7 @@ against the plugin's: answers every request with its response type (the session 
 authenticated, the parameter list is empty so every mapped parameter is sent). Speed only —
 the protocol itself is tested against a full peer in tests/fixtures/vts_peer.py.
 
-For ``kansei bench attack`` it can also misbehave (``--mode``): ``reject`` grants every
+For ``python3 -m tests.attack.battery`` it can also misbehave (``--mode``): ``reject`` grants every
 token and refuses every one; ``flood`` sends ~100-byte events as fast as the connection
 takes them; ``huge`` answers the first request with one 50 MB message. It prints one line
 per thing it counts (``connection``, ``token``, ``auth``, ``flood N``) for the attack to

@@ -24,7 +24,6 @@ REPORTS: dict[str, str] = {
     "face": "streamer.bench.face",
     "outputs": "streamer.bench.outputs",
     "doctor": "streamer.bench.doctor",
-    "attack": "streamer.bench.attack",
     "chat": "streamer.bench.chat",
     "control": "streamer.bench.control",
     "triggers": "streamer.bench.triggers",

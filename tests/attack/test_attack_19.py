@@ -1,6 +1,6 @@
 """Issue 19, rows 4, 5, 7, 8, 10 and 12 (VTube Studio, credentials, origins, slow viewers,
-header faults, connection exhaustion) against real ``kansei serve`` processes, as ``kansei
-bench attack`` runs them (:mod:`streamer.bench.attack`, rows ``19.*``), shorter. Each row:
+header faults, connection exhaustion) against real ``kansei serve`` processes, as ``python3 -m
+tests.attack.battery`` runs them (:mod:`attack.battery.attacks`, rows ``19.*``), shorter. Each row:
 the server alive, the viewer's frame rate kept, its memory and log small, no traceback."""
 
 from __future__ import annotations
@@ -10,9 +10,9 @@ from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
+from attack.battery import attacks as attack
 from test_attack_live import kept_up, run
 
-from streamer.bench import attack
 from streamer.pipeline import Pipeline
 
 SECONDS = 3.0

@@ -17,6 +17,7 @@ from contextlib import asynccontextmanager
 from pathlib import Path
 
 import pytest
+from attack.battery import attacks as attack
 from fixtures.doubles import KeywordAnalyser
 from fixtures.network import lan_address
 from websockets.asyncio.client import connect
@@ -24,7 +25,6 @@ from websockets.exceptions import InvalidStatus
 
 from adapters.osc_in import OscInput
 from adapters.ws_server import WebSocketServer, WsConfig
-from streamer.bench import attack
 from streamer.contract.frame import TextEvent
 from streamer.endpoint import is_loopback_host
 from streamer.engine.engine import Engine

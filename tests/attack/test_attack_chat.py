@@ -2,10 +2,11 @@
 loopback that turns hostile — it floods ``PING`` and never reads our ``PONG`` s, floods
 chat lines, lines of 1,200 tags or ``USERNOTICE``/``CLEARCHAT``/``NOTICE`` spam, or says
 ``RECONNECT`` on every connection — while a well-behaved viewer in another process counts
-its frames. The rows of ``kansei bench attack`` (:func:`streamer.bench.attack.irc_hostile`),
-run shorter, with the issue's figures: the server alive, the viewer at 0.95 of the frame rate
-of a no-attack baseline in the same period, at most 40 MB more memory, at most 50 log lines
-(a minute's worth) and no traceback, Ctrl-C within 2 s.
+its frames. The rows of ``python3 -m tests.attack.battery``
+(:func:`attack.battery.attacks.irc_hostile`), run shorter, with the issue's figures: the
+server alive, the viewer at 0.95 of the frame rate of a no-attack baseline in the same period,
+at most 40 MB more memory, at most 50 log lines (a minute's worth) and no traceback, Ctrl-C
+within 2 s.
 
 The baseline is a second ``kansei serve`` with its own viewer, running beside the attacked
 one for the whole module: on a machine shared with other work, the frame rate of either
@@ -21,8 +22,8 @@ from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
+from attack.battery import attacks as attack
 
-from streamer.bench import attack
 from streamer.pipeline import Pipeline
 
 #: Seconds of each attack: over 4 s the two viewers' rates differed by up to 7 % at load 6-9

@@ -12,9 +12,9 @@ from pathlib import Path
 from typing import Any
 
 import pytest
+from attack.battery import attacks as attack
 from test_attack_live import kept_up, run
 
-from streamer.bench import attack
 from streamer.pipeline import Pipeline
 
 #: The issue's figure: what a row may add to the server's memory, MB.

@@ -16,8 +16,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from attack.battery import attacks as attack
 
-from streamer.bench import attack
 from streamer.errors import RecordingError
 from streamer.meaning import cache
 from streamer.meaning.space import build_space

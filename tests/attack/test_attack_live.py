@@ -3,9 +3,9 @@ a recording on): each attack runs while a well-behaved viewer in another process
 frames; the viewer keeps its frame rate, the server its memory and its log small, and at the
 end the server stops cleanly on Ctrl-C.
 
-The attacks are the ones ``kansei bench attack`` measures (:mod:`streamer.bench.attack`), run
-shorter; the limits are lowered through the ordinary flags and config keys so that stalled
-clients are found out within the test's seconds.
+The attacks are the ones ``python3 -m tests.attack.battery`` measures
+(:mod:`attack.battery.attacks`), run shorter; the limits are lowered through the ordinary
+flags and config keys so that stalled clients are found out within the test's seconds.
 """
 
 from __future__ import annotations
@@ -18,8 +18,8 @@ from pathlib import Path
 from typing import Any
 
 import pytest
+from attack.battery import attacks as attack
 
-from streamer.bench import attack
 from streamer.pipeline import Pipeline
 from streamer.wire.recording import read_recording
 

@@ -6,10 +6,10 @@ from __future__ import annotations
 import struct
 
 import pytest
+from attack.battery import attacks as attack
 
 from adapters.limits import ConnectionGate, MessageBudget, SendQueue, SendVerdict
 from streamer import checks
-from streamer.bench import attack
 from streamer.contract.ratelimit import RateConfig, TokenBucket
 from streamer.errors import ConfigError, ProtocolError
 from streamer.wire import osc

@@ -14,9 +14,9 @@ from pathlib import Path
 from typing import Any
 
 import pytest
+from attack.battery import attacks as attack
 from fixtures.doubles import KeywordAnalyser
 
-from streamer.bench import attack
 from streamer.pipeline import Pipeline
 from streamer.wire.recording import read_recording
 

@@ -15,9 +15,9 @@ import sys
 import time
 from pathlib import Path
 
+from attack.battery import attacks as attack
 from websockets.asyncio.client import connect
 
-from streamer.bench import attack
 from streamer.cli import main
 from streamer.logs import RedactSecrets, redact
 

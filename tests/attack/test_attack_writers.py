@@ -11,7 +11,8 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
-from streamer.bench import attack
+from attack.battery import attacks as attack
+
 from streamer.pipeline import Pipeline
 
 #: A masked client ping with 125 bytes of payload (each answered with a 127-byte pong).

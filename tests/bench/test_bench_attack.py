@@ -14,9 +14,9 @@ from pathlib import Path
 from typing import Any
 
 import pytest
+from attack.battery import attacks as attack
+from attack.battery.attacks import ATTACKS, report
 
-from streamer.bench import attack
-from streamer.bench.attack import ATTACKS, report
 from streamer.pipeline import Pipeline
 
 

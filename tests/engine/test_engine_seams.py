@@ -217,8 +217,9 @@ def test_replay_stops_on_ctrl_c_on_a_loop_without_signal_handlers(
     import json
     import time
 
+    from attack.battery.attacks import frame_line, header_line
+
     from adapters.registry import for_command
-    from streamer.bench.attack import frame_line, header_line
     from streamer.cli import replay_cmd, serve_cmd
     from streamer.endpoint import Endpoint
     from streamer.engine.settings import load_settings

@@ -1,4 +1,4 @@
-"""``kansei bench attack``: a short, bounded battery of attacks on a real ``kansei serve``.
+"""``python3 -m tests.attack.battery``: a short, bounded battery of attacks on ``kansei serve``.
 
 Each attack runs against a ``kansei serve`` subprocess on loopback (WebSocket, OSC in, MJPEG
 preview and a recording on) while a well-behaved viewer in another process counts the frames
@@ -26,9 +26,9 @@ Linux, macOS and Windows: the server is stopped as Ctrl-C stops it (SIGINT; on W
 Ctrl-Break, the server started in a process group of its own); the open-file-limit and
 full-disk rows need Unix and a Linux tmpfs, and report why they were skipped elsewhere.
 
-    kansei bench attack            the whole battery
-    kansei bench attack --quick    shorter attacks (smoke run)
-    python3 -m streamer.bench.attack watch PORT    the watcher process (internal)
+    python3 -m tests.attack.battery            the whole battery
+    python3 -m tests.attack.battery --quick    shorter attacks (smoke run)
+    python3 tests/attack/battery/attacks.py watch PORT    the watcher process (internal)
 """
 
 from __future__ import annotations
@@ -434,7 +434,7 @@ class Server:
         self._sampler.start()
         if watch:
             self.watcher = subprocess.Popen(
-                [sys.executable, "-m", "streamer.bench.attack", "watch", str(self.port)],
+                [sys.executable, str(Path(__file__).resolve()), "watch", str(self.port)],
                 stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
             threading.Thread(target=self._read_watcher, daemon=True).start()
             self.wait_for_frames(10.0)
@@ -1792,7 +1792,7 @@ def main(argv: list[str]) -> int:
         with contextlib.suppress(KeyboardInterrupt, BrokenPipeError):
             asyncio.run(_watch(int(argv[1])))
         return 0
-    parser = argparse.ArgumentParser(prog="python3 -m streamer.bench.attack")
+    parser = argparse.ArgumentParser(prog="python3 -m tests.attack.battery")
     parser.add_argument("attacks", nargs="*", help="run only these (number or name prefix)")
     parser.add_argument("--quick", action="store_true")
     args = parser.parse_args(argv)
