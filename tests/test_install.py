@@ -10,6 +10,7 @@ import signal
 import subprocess
 import sys
 import time
+import zipfile
 from pathlib import Path
 
 from conftest import ROOT
@@ -31,6 +32,12 @@ def test_the_wheel_installs_into_a_fresh_venv_and_serves_a_face(tmp_path: Path) 
     wheels, sdists = sorted(dist.glob("*.whl")), sorted(dist.glob("*.tar.gz"))
     assert len(wheels) == 1 and len(sdists) == 1, sorted(dist.iterdir())
     _run(sys.executable, "-m", "twine", "check", "--strict", wheels[0], sdists[0])
+    with zipfile.ZipFile(wheels[0]) as wheel:
+        shipped = set(wheel.namelist())
+    # The contract ships; developers' tools that attack a server (tests/attack/battery) don't.
+    assert "streamer/contract/frame.py" in shipped and "streamer/engine/engine.py" in shipped
+    assert not [name for name in shipped if "attack" in name or name.startswith("tests/")], \
+        sorted(name for name in shipped if "attack" in name or name.startswith("tests/"))
 
     # Nothing of the checkout: not on the path (pip would take its egg-info for an installed
     # kansei-face), not the working folder. The spaces this session built are reused (the
