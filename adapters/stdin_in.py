@@ -24,10 +24,10 @@ from streamer import checks
 from streamer.contract.frame import TextEvent
 from streamer.contract.ports import EventSink
 from streamer.contract.registry import AdapterSpec, BuildContext
-from streamer.engine.settings import DEFAULT_MAX_TEXT_CHARS
 from streamer.errors import KanseiError
 from streamer.logs import RateLimitedLog
 from streamer.options import Option, Section
+from streamer.text.analysis import DEFAULT_MAX_CHARS
 
 __all__ = ["CHUNK", "SPEC", "StdinInput", "bounded_lines"]
 
@@ -58,7 +58,7 @@ def bounded_lines(stream: TextIO, max_chars: int) -> Iterator[str | None]:
 
 class StdinInput:
     def __init__(self, stream: TextIO | None = None, *,
-                 max_chars: int = DEFAULT_MAX_TEXT_CHARS) -> None:
+                 max_chars: int = DEFAULT_MAX_CHARS) -> None:
         self._stream = stream
         self.max_chars = max_chars
         self._sink: EventSink | None = None
@@ -112,7 +112,7 @@ class StdinInput:
 
 def _build(values: Mapping[str, Any], ctx: BuildContext) -> StdinInput:
     return StdinInput(ctx.stdin, max_chars=ctx.core.get("max_text_chars",
-                                                        DEFAULT_MAX_TEXT_CHARS))
+                                                        DEFAULT_MAX_CHARS))
 
 
 SPEC: Final = AdapterSpec(

@@ -22,11 +22,12 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import IO, Any, Final
 
 from streamer.cli.commands import HelpFormatter, summary
+from streamer.cli.lines import bounded_lines
 from streamer.cli.textflags import add_text_flags
 from streamer.errors import InputError
 from streamer.expression.params import add_synthesis_flags, params_from_args
@@ -168,20 +169,6 @@ def _stdin_text(max_chars: int) -> str:
     return text
 
 
-def _lines(stream: IO[bytes], max_bytes: int) -> Iterator[bytes | None]:
-    """Lines without their newline; None for a line longer than ``max_bytes``."""
-    while True:
-        chunk = stream.readline(max_bytes + 1)
-        if not chunk:
-            return
-        if len(chunk) > max_bytes and not chunk.endswith(b"\n"):
-            while chunk and not chunk.endswith(b"\n"):  # skip the rest of the long line
-                chunk = stream.readline(max_bytes)
-            yield None
-            continue
-        yield chunk.rstrip(b"\r\n") if chunk.endswith(b"\n") else chunk
-
-
 def run_batch(pipeline: Pipeline, stream: IO[bytes], out: IO[str], what: str) -> tuple[int, int]:
     """Process ``stream`` line by line; returns (lines, failed)."""
     peek = getattr(stream, "peek", None)
@@ -192,7 +179,7 @@ def run_batch(pipeline: Pipeline, stream: IO[bytes], out: IO[str], what: str) ->
     # A character is at most 4 UTF-8 bytes; the character limit is checked after decoding.
     max_bytes = 4 * pipeline.max_chars
     total = failed = 0
-    for number, raw in enumerate(_lines(stream, max_bytes), start=1):
+    for number, raw in enumerate(bounded_lines(stream, max_bytes), start=1):
         total += 1
         record: dict[str, Any] = {"line": number}
         try:

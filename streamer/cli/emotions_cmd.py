@@ -30,13 +30,14 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import IO, Any, Final
 
 from streamer import checks
 from streamer.cli.commands import HelpFormatter, summary
+from streamer.cli.lines import bounded_lines
 from streamer.cli.textflags import add_text_flags, text_setup
 from streamer.errors import ConfigError, InputError
 from streamer.expression.params import add_synthesis_flags, params_from_args
@@ -182,20 +183,6 @@ class BatchSummary:
     failed: int
 
 
-def _lines(stream: IO[bytes]) -> Iterator[bytes | None]:
-    """Input lines without their newline; None for a line over the byte limit (skipped)."""
-    while True:
-        chunk = stream.readline(_MAX_LINE_BYTES + 1)
-        if not chunk:
-            return
-        if len(chunk) > _MAX_LINE_BYTES and not chunk.endswith(b"\n"):
-            while chunk and not chunk.endswith(b"\n"):  # drop the rest of the long line
-                chunk = stream.readline(_MAX_LINE_BYTES)
-            yield None
-            continue
-        yield chunk.rstrip(b"\r\n")
-
-
 def _dump(record: Mapping[str, Any]) -> str:
     return json.dumps(record, ensure_ascii=False)
 
@@ -203,7 +190,7 @@ def _dump(record: Mapping[str, Any]) -> str:
 def run_batch(scorer: ContextScorer, stream: IO[bytes], out: IO[str]) -> BatchSummary:
     """One JSON line per input line, in order; failures become ``"error"`` records."""
     ok = failed = 0
-    for number, raw in enumerate(_lines(stream), start=1):
+    for number, raw in enumerate(bounded_lines(stream, _MAX_LINE_BYTES), start=1):
         if raw is None:
             result = ContextResult(
                 context="", error=f"line longer than {MAX_CONTEXT_CHARS} characters", line=number

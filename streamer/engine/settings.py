@@ -53,21 +53,18 @@ from streamer.engine.loops import LOOPS
 from streamer.errors import ConfigError
 from streamer.expression.paramspec import PARAM_SPECS
 from streamer.options import Option, Section, read_sections
+from streamer.text.analysis import DEFAULT_MAX_CHARS
 from streamer.tomlfile import read_toml
 from streamer.triggers.spec import Trigger, parse_triggers
 
 __all__ = [
     "CORE_SECTIONS",
-    "DEFAULT_MAX_TEXT_CHARS",
     "Endpoint",
     "ServeSettings",
     "load_settings",
 ]
 
-#: Longest live text event, in characters: the pipeline's own limit. Analysis runs beside
-#: the frame loop (streamer.engine.analysis), so a long text costs its sender time, not
-#: everyone's frames.
-DEFAULT_MAX_TEXT_CHARS: Final = 10_000
+
 def _face(value: Any, what: str) -> str:
     from streamer.face.model import FACES  # the shipped styles are the face package's fact
 
@@ -111,8 +108,8 @@ INPUTS: Final = Section("inputs", "flood rule (every input)", (
     Option("burst", lambda v, w: checks.integer(v, w, low=1, high=10_000),
            "texts a sender may send at once before the rate applies", 10, flag="--burst",
            metavar="N", toml="integer"),
-    Option("max_text_chars", lambda v, w: checks.integer(v, w, low=1, high=DEFAULT_MAX_TEXT_CHARS),
-           "longest text accepted, in characters", DEFAULT_MAX_TEXT_CHARS,
+    Option("max_text_chars", lambda v, w: checks.integer(v, w, low=1, high=DEFAULT_MAX_CHARS),
+           "longest text accepted, in characters", DEFAULT_MAX_CHARS,
            flag="--max-text-chars", metavar="N", toml="integer"),
     Option("analysis", lambda v, w: checks.choice(v, w, WORKERS),
            "where texts are analysed: thread (beside the frame loop) or process (a child "
@@ -198,7 +195,7 @@ class ServeSettings:
     triggers: tuple[Trigger, ...] = ()
     rate: float = 5.0
     burst: int = 10
-    max_text_chars: int = DEFAULT_MAX_TEXT_CHARS
+    max_text_chars: int = DEFAULT_MAX_CHARS
     lexicons: tuple[Path, ...] = ()
     spelling: bool = True
     analysis: str = "thread"

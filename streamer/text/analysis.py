@@ -88,6 +88,10 @@ __all__ = [
 
 Lemmatizer = Callable[[str], str | None]
 
+#: Longest text read, in characters: the text step's limit, and so the default and ceiling
+#: of the engine's ``max_text_chars`` and of every input. Analysis runs beside the frame loop
+#: (:mod:`streamer.engine.analysis`), so a long text costs its sender time, not everyone's
+#: frames.
 DEFAULT_MAX_CHARS: Final = 10_000
 SHOUT: Final = 1.5
 ELONGATION: Final = 1.2
