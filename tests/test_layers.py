@@ -1,4 +1,5 @@
-"""The import graph, read from the source: no cycles, no upward imports.
+"""The import graph, read from the source: no cycles, no upward imports, and every rule the
+architecture page (``docs/architecture.md``) states — its tables are read here, a row each.
 
 Layers, lowest first: the core (``streamer.*`` and ``web_viewer``), then ``adapters``, then
 the front ends (``streamer.cli``, ``streamer.bench``). A module may import its own layer or
@@ -11,6 +12,7 @@ Importing ``a.b.c`` is an edge to ``a.b.c`` only: that Python also runs the pack
 from __future__ import annotations
 
 import ast
+import re
 from collections.abc import Iterator, Mapping
 from pathlib import Path
 
@@ -18,6 +20,7 @@ import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
 PACKAGES = ("streamer", "adapters", "web_viewer")
+ARCHITECTURE = ROOT / "docs" / "architecture.md"
 #: Front ends: nothing below may import them.
 TOP = ("streamer.cli", "streamer.bench", "streamer.__main__")
 
@@ -134,3 +137,104 @@ def test_no_upward_imports(low: int) -> None:
               for module, edges in sorted(_graph().items()) if layer(module) == low
               for target, line in edges.items() if layer(target) > low]
     assert upward == []
+
+
+# -- the architecture page's rules --------------------------------------------------------
+
+def _under(module: str, prefix: str) -> bool:
+    return module == prefix or module.startswith(prefix + ".")
+
+
+def _names(cell: str) -> tuple[str, ...]:
+    return tuple(re.findall(r"`([^`]+)`", cell))
+
+
+def table(text: str, header: str) -> list[tuple[tuple[str, ...], ...]]:
+    """The rows of the Markdown table whose header row is ``header`` (each cell's
+    backquoted names)."""
+    lines = text.splitlines()
+    start = next((i for i, line in enumerate(lines) if line.strip() == header), None)
+    assert start is not None, f"docs/architecture.md has no table {header!r}"
+    rows = []
+    for line in lines[start + 2:]:
+        if not line.startswith("|"):
+            break
+        rows.append(tuple(_names(cell) for cell in line.strip().strip("|").split("|")))
+    return rows
+
+
+def _page() -> str:
+    return ARCHITECTURE.read_text(encoding="utf-8")
+
+
+RULES = "| Modules | never import | why |"
+IO_RULES = "| Modules | never import (I/O) | why |"
+PAIRS = "| Sans-I/O core | asyncio glue |"
+
+
+def _all_imports(path: Path) -> Iterator[tuple[str, int]]:
+    """Every absolute module name ``path`` imports (the standard library's too), with its
+    line."""
+    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"), str(path))):
+        if isinstance(node, ast.Import):
+            for alias in node.names:
+                yield alias.name, node.lineno
+        elif isinstance(node, ast.ImportFrom) and not node.level and node.module:
+            yield node.module, node.lineno
+
+
+def broken(rules: list[tuple[tuple[str, ...], ...]],
+           imports: Mapping[str, Mapping[str, int]]) -> list[str]:
+    """Each import that breaks a ``(modules, never import, ...)`` row."""
+    out = []
+    for row in rules:
+        sources, banned = row[0], row[1]
+        for module, edges in sorted(imports.items()):
+            if not any(_under(module, s) for s in sources):
+                continue
+            for target, line in sorted(edges.items()):
+                if any(_under(target, b) for b in banned):
+                    out.append(f"{module} -> {target} (line {line})")
+    return out
+
+
+def test_the_rules_table_is_read_and_a_broken_rule_is_found() -> None:
+    page = "| Modules | never import | why |\n| --- | --- | --- |\n" \
+           "| `a.x`, `a.y` | `b` | it says why |\n\nafter"
+    rules = table(page, RULES)
+    assert rules == [(("a.x", "a.y"), ("b",), ())]
+    imports = {"a.x.m": {"b.z": 3, "c": 4}, "a.y": {"c": 1}, "ab": {"b": 1}, "b": {"a.x": 1}}
+    assert broken(rules, imports) == ["a.x.m -> b.z (line 3)"]
+
+
+def test_every_rule_names_modules_that_exist() -> None:
+    """A rule about a module that moved or was renamed would be true of nothing."""
+    known = set(_modules()) | {"asyncio", "socket", "selectors", "threading", "subprocess",
+                               "websockets"}
+    page = _page()
+    rows = table(page, RULES) + table(page, IO_RULES) + table(page, PAIRS)
+    assert len(table(page, RULES)) >= 10 and len(table(page, PAIRS)) >= 8
+    missing = [name for row in rows for cell in row[:2] for name in cell
+               if not any(_under(module, name) for module in known)]
+    assert missing == []
+
+
+def test_the_architecture_pages_import_rules_hold() -> None:
+    assert broken(table(_page(), RULES), _graph()) == []
+
+
+def test_the_sans_io_cores_do_no_io() -> None:
+    imports: dict[str, dict[str, int]] = {}
+    for module, path in _modules().items():
+        edges = imports.setdefault(module, {})
+        for target, line in _all_imports(path):
+            edges.setdefault(target, line)
+    assert broken(table(_page(), IO_RULES), imports) == []
+
+
+def test_each_stateful_protocols_glue_imports_its_sans_io_core() -> None:
+    graph = _graph()
+    unpaired = [f"{glue} does not import {core}"
+                for (core,), glues, *_ in table(_page(), PAIRS) for glue in glues
+                if core not in graph.get(glue, {})]
+    assert unpaired == []
