@@ -7,12 +7,14 @@ sample the animator at the frame's time, publish the :class:`Frame` to :attr:`En
 Text takes three steps, none of them inside a tick's critical path:
 
 1. :meth:`Engine.submit` checks the text (too long, undecodable: :class:`InputError` at once,
-   so the sender gets a reply) and applies the per-sender flood rule (token bucket; the excess
-   coalesces into the sender's latest text).
-2. The analysis queue holds at most one text per sender (latest wins) and at most
-   ``max_waiting`` senders (the oldest is dropped beyond that, counted and logged), and a
-   text that waited longer than ``max_wait`` seconds is dropped as stale: the global
-   budget. However many senders, sockets or datagrams, the work waiting is bounded.
+   so the sender gets a reply) and applies the per-sender flood rule
+   (:mod:`streamer.engine.flood`: a token bucket; the excess coalesces into the sender's
+   latest text).
+2. The analysis queue (:mod:`streamer.engine.analysis_queue`) holds at most one text per
+   sender (latest wins) and at most ``max_waiting`` senders (the oldest is dropped beyond
+   that, counted and logged), and a text that waited longer than ``max_wait`` seconds is
+   dropped as stale: the global budget. However many senders, sockets or datagrams, the
+   work waiting is bounded.
 3. The :class:`~streamer.engine.analysis.Worker` analyses it beside the loop (a worker with
    a ``frame_share`` only in the window its :class:`~streamer.engine.analysis.FrameBudget`
    leaves after each frame); the result is triggered at the engine time it comes back and
@@ -65,7 +67,7 @@ from streamer.contract.frame import (
     TriggerEvent,
 )
 from streamer.contract.ports import ActionTaker, Audience, ControlsListener, EngineInfo, Output
-from streamer.contract.ratelimit import FloodRule, RateConfig, TokenBucket
+from streamer.contract.ratelimit import RateConfig, TokenBucket
 from streamer.engine.analysis import (
     Analyser,
     Expression,
@@ -75,7 +77,14 @@ from streamer.engine.analysis import (
     Worker,
     params_dict,
 )
+from streamer.engine.analysis_queue import (
+    DEFAULT_MAX_WAIT,
+    DEFAULT_MAX_WAITING,
+    AnalysisQueue,
+    Sender,
+)
 from streamer.engine.clock import Clock, FrameClock, MonotonicClock, Tick
+from streamer.engine.flood import FloodRule
 from streamer.errors import ConfigError, KanseiError
 from streamer.logs import RateLimitedLog
 from streamer.triggers import Decision, Matcher, Trigger, line_of
@@ -87,11 +96,6 @@ log = logging.getLogger(__name__)
 
 #: Frames between sweeps of idle flood-rule senders (about 4 s at 60 fps).
 _FORGET_EVERY: Final = 256
-#: Senders whose text may wait for analysis at once (the global budget).
-DEFAULT_MAX_WAITING: Final = 256
-#: Seconds a text may wait for analysis before it is stale and dropped: after a flood, the
-#: face must not spend seconds catching up with what nobody is saying any more.
-DEFAULT_MAX_WAIT: Final = 5.0
 #: Longest text the mouth says (characters; about two minutes of speech).
 MAX_SPOKEN_CHARS: Final = 2000
 #: Pieces of speech layout (each :data:`~streamer.animation.steps.STEP` words or items) a
@@ -105,9 +109,6 @@ DEFAULT_PARAMS_INTERVAL: Final = 0.1
 #: twice that): a flood of chat over its rates must not become a flood of messages to every
 #: viewer. Beyond it they are still counted and listed (:meth:`Engine.control_status`).
 TOLD_RATE: Final = 20.0
-
-Sender = tuple[str, str]
-
 
 def settle_heap() -> None:
     """Collect once, then freeze every object alive (the loaded model) out of the collector.
@@ -164,8 +165,6 @@ class Engine:
         self.worker: Worker = worker or InlineWorker()
         share = self.worker.frame_share
         self._budget = None if share is None else FrameBudget(share, 1.0 / fps)
-        self.max_waiting = max_waiting
-        self.max_wait = max_wait
         self.params_interval = params_interval
         #: Rest while nobody receives frames (every output an unwatched Audience, no one
         #: subscribed to :attr:`frames`).
@@ -178,8 +177,7 @@ class Engine:
         self._last_t = 0.0
         self._flood: FloodRule[Sender, TextEvent] = FloodRule(self.rate)
         # Texts waiting for the worker: one per sender, oldest first.
-        self._jobs: dict[Sender, TextEvent] = {}
-        self._queued_at: dict[Sender, float] = {}  # clock time of each sender's newest text
+        self._waiting = AnalysisQueue(self.reject, max_waiting=max_waiting, max_wait=max_wait)
         self._running = 0
         self._dispatching = False
         self._finished: tuple[TextEvent, AcceptedEvent | None] | None = None
@@ -189,16 +187,9 @@ class Engine:
         self._next_id = 1
         self._last_event = 0
         self.frame_count = 0
-        self.dropped = 0  # texts dropped by the global analysis budget
-        self.stale = 0  # texts dropped after waiting longer than max_wait
-        self.coalesced = 0  # texts replaced in the analysis queue by a newer one
         self.lateness: deque[float] = deque(maxlen=100_000)
         self._failures: dict[int, RateLimitedLog] = {}
-        self._drop_log = RateLimitedLog(log, "analysis queue full; dropped the oldest text",
-                                        first=3)
         self._analysis_log = RateLimitedLog(log, "analysis failed; text dropped", first=3)
-        self._stale_log = RateLimitedLog(log, "analysis queue behind; stale text dropped",
-                                         first=3)
         self._moods: dict[str, MoodMixer] = {}
         self._running_events: list[TextEvent] = []  # being analysed (capacity: a few)
         self._withdrawn: set[int] = set()  # ids of those taken back
@@ -239,7 +230,22 @@ class Engine:
     @property
     def backlog(self) -> int:
         """Texts waiting for analysis or running (the global budget's fill)."""
-        return len(self._jobs) + self._running
+        return len(self._waiting) + self._running
+
+    @property
+    def dropped(self) -> int:
+        """Texts dropped by the global analysis budget (``max_waiting`` senders)."""
+        return self._waiting.dropped
+
+    @property
+    def stale(self) -> int:
+        """Texts dropped after waiting longer than ``max_wait``."""
+        return self._waiting.stale
+
+    @property
+    def coalesced(self) -> int:
+        """Texts replaced in the analysis queue by a newer one of their sender."""
+        return self._waiting.coalesced
 
     def now(self) -> float:
         """Engine time: seconds since :meth:`run` started (0 before)."""
@@ -301,33 +307,8 @@ class Engine:
         return max(self._last_t, min(t, next_t - 1e-4))
 
     def _queue(self, key: Sender, event: TextEvent) -> None:
-        self._queued_at[key] = self.clock.now()
-        if key in self._jobs:
-            self.coalesced += 1
-            self.reject(self._jobs[key], "rate")
-            self._jobs[key] = event
-            return
-        if len(self._jobs) >= self.max_waiting:
-            oldest = next(iter(self._jobs))
-            self.reject(self._unqueue(oldest), "busy")
-            self.dropped += 1
-            self._drop_log("%d senders waiting; dropped %s", self.max_waiting, oldest)
-        self._jobs[key] = event
-        self._dispatch()
-
-    def _unqueue(self, key: Sender) -> TextEvent:
-        self._queued_at.pop(key, None)
-        return self._jobs.pop(key)
-
-    def _drop_stale(self, now: float) -> None:
-        """Drop the texts that waited longer than ``max_wait`` (oldest first)."""
-        while self._jobs:
-            key = next(iter(self._jobs))
-            if now - self._queued_at.get(key, now) <= self.max_wait:
-                return  # a sender whose newest text is fresh keeps its place
-            self.reject(self._unqueue(key), "busy")
-            self.stale += 1
-            self._stale_log("waited over %g s; dropped %s", self.max_wait, key)
+        if self._waiting.put(key, event, self.clock.now()):
+            self._dispatch()
 
     def _dispatch(self) -> None:
         if self._dispatching:
@@ -335,16 +316,15 @@ class Engine:
         self._dispatching = True
         try:
             self._apply_params(self._last_t)
-            self._drop_stale(self.clock.now())
-            while self._jobs and self._running < self.worker.capacity:
-                key = next(iter(self._jobs))
-                event = self._jobs[key]
+            self._waiting.drop_stale(self.clock.now())
+            while (event := self._waiting.first()) is not None \
+                    and self._running < self.worker.capacity:
                 started = self.clock.now()
                 if self._budget is not None:
                     if not self._budget.allows(len(event.text), started, self._running):
                         break  # waits for the window after the next frame
                     self._budget.started()
-                self._unqueue(key)
+                self._waiting.pop_first()
                 self._running += 1
                 self._running_events.append(event)
                 self.worker.run(self.analyser, event.text,
@@ -587,10 +567,7 @@ class Engine:
         removed = self._flood.withdraw(take)
         for event in taken:
             self.reject(event, "removed")
-        for key, event in list(self._jobs.items()):
-            if match(event):
-                self.reject(self._unqueue(key), "removed")
-                removed += 1
+        removed += self._waiting.withdraw(match)
         for event in self._running_events:
             if match(event):
                 self._withdrawn.add(id(event))

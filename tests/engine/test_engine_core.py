@@ -12,9 +12,10 @@ from fixtures.doubles import KeywordAnalyser, ListOutput
 from streamer.animation import AnimationConfig
 from streamer.contract.fanout import Fanout, FanoutClosed
 from streamer.contract.frame import Frame, TextEvent
-from streamer.contract.ratelimit import Coalescer, RateConfig
+from streamer.contract.ratelimit import RateConfig
 from streamer.engine import Engine, FakeClock
 from streamer.engine.clock import FrameSchedule
+from streamer.engine.flood import Coalescer
 from streamer.errors import ConfigError, InputError
 
 

@@ -13,10 +13,11 @@ from fixtures.doubles import KeywordAnalyser, ListOutput
 
 from streamer.animation import AnimationConfig
 from streamer.contract.frame import TextEvent
-from streamer.contract.ratelimit import FloodRule, RateConfig
+from streamer.contract.ratelimit import RateConfig
 from streamer.engine import Engine, FakeClock
 from streamer.engine.clock import Tick
 from streamer.engine.engine import _FORGET_EVERY
+from streamer.engine.flood import FloodRule
 
 
 def _engine(**kw: Any) -> tuple[Engine, FakeClock, ListOutput]:
