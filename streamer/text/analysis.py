@@ -269,6 +269,41 @@ class _Line:
     read: dict[int, tuple[str, ...]] = field(default_factory=dict)
 
 
+@dataclass(slots=True)
+class _Scan:
+    """The cursor over a line's tokens and the state carried from one token to the next."""
+
+    tokens: list[Token]
+    line: _Line
+    phrases: _Tables[Slang]
+    posts: _Tables[float]
+    #: the token being read
+    at: int = -1
+    #: modifier product waiting for the next content item
+    pending: float = 1.0
+    #: content items still inside the current negation scope
+    negation_left: int = 0
+
+    def next(self) -> Token | None:
+        """The next token to read (None at the end)."""
+        self.at += 1
+        return self.tokens[self.at] if self.at < len(self.tokens) else None
+
+    def skip(self, count: int) -> None:
+        """The ``count`` tokens after this one were read with it (a phrase)."""
+        self.at += count
+
+    def read_next(self, parts: Sequence[str], whole: str) -> None:
+        """Read ``parts`` (the words ``whole`` runs together) as the next tokens."""
+        start = self.at + 1
+        self.tokens[start:start] = [Token(TokenKind.WORD, part) for part in parts]
+        self.line.split_from.update(dict.fromkeys(range(start, start + len(parts)), whole))
+
+    def end_clause(self) -> None:
+        """Modifiers and negation do not reach past here."""
+        self.pending, self.negation_left = 1.0, 0
+
+
 class TextAnalyzer:
     """Turns lines into :class:`TextAnalysis` using ``lemmatize`` (the model's dictionary).
 
@@ -527,126 +562,180 @@ class TextAnalyzer:
         if _COMMAND.match(text):
             return TextAnalysis(register="command")
         rules = self.rules
-        tokens = tokenize(text, rules)
-        line = _Line()
-        phrases = _phrase_index(rules)
-        posts = _post_index(rules)
-        pending = 1.0  # modifier product waiting for the next content item
-        negation_left = 0  # content items still inside the current negation scope
-        shouted_items = 0
+        scan = _Scan(tokenize(text, rules), _Line(), _phrase_index(rules), _post_index(rules))
+        # Each token goes through these in order until one reads it (the last reads any).
+        steps = (
+            self._read_break,
+            self._read_symbol,
+            self._read_chat_phrase,
+            self._read_post_modifier,
+            self._read_modifier_phrase,
+            self._read_shouted_cue,
+            self._read_contraction,
+            self._read_word,
+        )
+        while (token := scan.next()) is not None:
+            for step in steps:
+                if step(scan, token):
+                    break
+        return self._summary(scan)
 
-        index = 0
-        while index < len(tokens):
-            token = tokens[index]
-            index += 1
-            if token.kind == TokenKind.BREAK:
-                self._break(line, token)
-                pending, negation_left = 1.0, 0
-                continue
-            if token.kind in (TokenKind.EMOJI, TokenKind.EMOTICON):
-                if token.kind == TokenKind.EMOJI:
-                    lemmas = self._lemmas(self._emoji_words(token.text), line.unknown)
-                    emphasis = pending
-                else:
-                    lemmas = self._lemmas(rules.emoticons[token.text], line.unknown)
-                    emphasis = pending * (rules.emoticon_repeat if token.count else 1.0)
-                self._add(line, lemmas, emphasis, 1.0, negated=False)
-                line.markers += bool(lemmas)
-                pending, negation_left = 1.0, 0
-                continue
+    # -- the steps: each reads the token at scan.at (or not: False) -------------------------
 
-            raw = token.text
-            size, entry = self._match(tokens, index - 1, phrases)
-            if entry is not None:
-                lemmas = self._lemmas(entry.words, line.unknown)
-                self._add(line, lemmas, pending, entry.weight, negated=False,
-                          shown=line.split_from.get(index - 1))
-                line.markers += bool(lemmas)
-                if not entry.words:
-                    line.neutral.update(range(index - 1, index - 1 + size))
-                index += size - 1
-                pending, negation_left = 1.0, 0
-                continue
-            size, factor = self._match(tokens, index - 1, posts)
-            if factor is not None:
-                self._boost_last(line, factor)
-                index += size - 1
-                continue
-            lower = raw.lower()
-            nxt = _next_word(tokens, index - 1)
-            if nxt is not None:
-                phrase = rules.phrases.get((lower, nxt.lower()))
-                if phrase is not None:
-                    pending *= phrase
-                    line.markers += 1
-                    index += 1
-                    continue
-            letters = sum(ch.isalpha() for ch in raw)
-            if (rules.surprise is not None and lower in rules.surprise.shouted
-                    and raw.isupper() and letters >= 3):
-                self._cue(line, raw, rules.surprise.shouted_weight * pending)
-                pending, negation_left = 1.0, 0
-                continue
-            if lower.endswith("n't"):
-                negation_left = rules.negation_window
-                continue
-            lower = _CLITIC.sub("", lower)
-            found, elongated = self._resolve(lower, line.unknown, line, raw.isupper())
-            # a word with inner capitals is a channel's emote ("ourHype"), never split
-            plain_case = raw.islower() or raw.isupper() or raw.istitle()
-            if found is None and line.fallbacks <= FALLBACKS_PER_LINE and plain_case:
-                # a typo of an affect word is likelier than rarer words run together
-                # ("discusting" is disgusting, not "discus ting")
-                found = self._corrected(lower, affect_only=True)
-                parts = self._segmented(lower) if found is None else None
-                if parts:  # words run together ("bestdayever"): read them as words
-                    tokens[index:index] = [Token(TokenKind.WORD, part) for part in parts]
-                    line.split_from.update(dict.fromkeys(range(index, index + len(parts)),
-                                                         lower))
-                    continue
-                found = found or self._corrected(lower)
-            if found is None:
-                line.unknown.append(lower)
-                pending = 1.0
-                negation_left = max(negation_left - 1, 0)
-                continue
-            stretch = ELONGATION if elongated else 1.0
-            if found.kind == _Kind.NAME:
-                line.neutral.add(index - 1)
-            if found.kind == _Kind.NEGATOR:
-                negation_left = rules.negation_window
-            elif found.kind == _Kind.CONTRAST:
-                pending, negation_left = 1.0, 0
-            elif found.kind == _Kind.MODIFIER:
-                pending *= found.multiplier * stretch
-                line.markers += 1
-            elif found.kind == _Kind.STOP:
-                pending = 1.0
-            else:
-                line.read[index - 1] = found.lemmas
-                shout = found.kind == _Kind.LEMMA and raw.isupper() and letters >= 3
-                shouted_items += shout
-                emphasis = pending * stretch * (SHOUT if shout else 1.0)
-                share = found.multiplier if found.kind == _Kind.SLANG else 1.0
-                negated = (negation_left > 0) ^ found.negated
-                opposite = self._antonym(found) if negated else None
-                line.markers += elongated or shout or (found.kind == _Kind.SLANG
-                                                      and bool(found.lemmas))
-                if opposite is not None:
-                    line.last_item = len(line.terms)
-                    line.terms.append(Term(opposite, emphasis))
-                    line.words.append(f"not {found.lemmas[0]} ({opposite})")
-                    line.emphases.append(emphasis)
-                else:
-                    self._add(line, found.lemmas, emphasis, share, negated,
-                              found.shown or line.split_from.get(index - 1), found.via)
-                negation_left = max(negation_left - 1, 0)
-                pending = 1.0
+    def _read_break(self, scan: _Scan, token: Token) -> bool:
+        """Punctuation that ends a clause: counts its marks, ends modifiers and negation."""
+        if token.kind != TokenKind.BREAK:
+            return False
+        self._break(scan.line, token)
+        scan.end_clause()
+        return True
 
+    def _read_symbol(self, scan: _Scan, token: Token) -> bool:
+        """An emoji (its name's words) or an emoticon (its lexicon words)."""
+        if token.kind not in (TokenKind.EMOJI, TokenKind.EMOTICON):
+            return False
+        line, rules = scan.line, self.rules
+        if token.kind == TokenKind.EMOJI:
+            lemmas = self._lemmas(self._emoji_words(token.text), line.unknown)
+            emphasis = scan.pending
+        else:
+            lemmas = self._lemmas(rules.emoticons[token.text], line.unknown)
+            emphasis = scan.pending * (rules.emoticon_repeat if token.count else 1.0)
+        self._add(line, lemmas, emphasis, 1.0, negated=False)
+        line.markers += bool(lemmas)
+        scan.end_clause()
+        return True
+
+    def _read_chat_phrase(self, scan: _Scan, token: Token) -> bool:
+        """A chat lexicon phrase starting here ("elden ring", "no way"): its words."""
+        size, entry = self._match(scan.tokens, scan.at, scan.phrases)
+        if entry is None:
+            return False
+        line = scan.line
+        lemmas = self._lemmas(entry.words, line.unknown)
+        self._add(line, lemmas, scan.pending, entry.weight, negated=False,
+                  shown=line.split_from.get(scan.at))
+        line.markers += bool(lemmas)
+        if not entry.words:
+            line.neutral.update(range(scan.at, scan.at + size))
+        scan.skip(size - 1)
+        scan.end_clause()
+        return True
+
+    def _read_post_modifier(self, scan: _Scan, token: Token) -> bool:
+        """An intensifier that follows what it intensifies ("af"): boosts the last item."""
+        size, factor = self._match(scan.tokens, scan.at, scan.posts)
+        if factor is None:
+            return False
+        self._boost_last(scan.line, factor)
+        scan.skip(size - 1)
+        return True
+
+    def _read_modifier_phrase(self, scan: _Scan, token: Token) -> bool:
+        """A two-word intensifier ("so much"): multiplies the next content item."""
+        nxt = _next_word(scan.tokens, scan.at)
+        if nxt is None:
+            return False
+        phrase = self.rules.phrases.get((token.text.lower(), nxt.lower()))
+        if phrase is None:
+            return False
+        scan.pending *= phrase
+        scan.line.markers += 1
+        scan.skip(1)
+        return True
+
+    def _read_shouted_cue(self, scan: _Scan, token: Token) -> bool:
+        """A shouted surprise cue ("WHAT"): the surprise words."""
+        raw, surprise = token.text, self.rules.surprise
+        if (surprise is None or raw.lower() not in surprise.shouted or not raw.isupper()
+                or _letters(raw) < 3):
+            return False
+        self._cue(scan.line, raw, surprise.shouted_weight * scan.pending)
+        scan.end_clause()
+        return True
+
+    def _read_contraction(self, scan: _Scan, token: Token) -> bool:
+        """A negative contraction ("don't"): opens a negation scope."""
+        if not token.text.lower().endswith("n't"):
+            return False
+        scan.negation_left = self.rules.negation_window
+        return True
+
+    def _read_word(self, scan: _Scan, token: Token) -> bool:
+        """Any other word: looked up (elongation, derivation, a typo, words run together);
+        read as what it turned out to be, or counted unknown."""
+        raw = token.text
+        lower = _CLITIC.sub("", raw.lower())
+        line = scan.line
+        found, elongated = self._resolve(lower, line.unknown, line, raw.isupper())
+        # a word with inner capitals is a channel's emote ("ourHype"), never split
+        plain_case = raw.islower() or raw.isupper() or raw.istitle()
+        if found is None and line.fallbacks <= FALLBACKS_PER_LINE and plain_case:
+            # a typo of an affect word is likelier than rarer words run together
+            # ("discusting" is disgusting, not "discus ting")
+            found = self._corrected(lower, affect_only=True)
+            parts = self._segmented(lower) if found is None else None
+            if parts:  # words run together ("bestdayever"): read them as words, next
+                scan.read_next(parts, lower)
+                return True
+            found = found or self._corrected(lower)
+        if found is None:
+            line.unknown.append(lower)
+            scan.pending = 1.0
+            scan.negation_left = max(scan.negation_left - 1, 0)
+            return True
+        self._read_found(scan, raw, found, elongated)
+        return True
+
+    def _read_found(self, scan: _Scan, raw: str, found: _Lookup, elongated: bool) -> None:
+        """A word that was found: a function word changes the scan's state, a content item
+        (a dictionary word, a chat item, a name) adds its terms."""
+        stretch = ELONGATION if elongated else 1.0
+        if found.kind == _Kind.NAME:
+            scan.line.neutral.add(scan.at)
+        if found.kind == _Kind.NEGATOR:
+            scan.negation_left = self.rules.negation_window
+        elif found.kind == _Kind.CONTRAST:
+            scan.end_clause()
+        elif found.kind == _Kind.MODIFIER:
+            scan.pending *= found.multiplier * stretch
+            scan.line.markers += 1
+        elif found.kind == _Kind.STOP:
+            scan.pending = 1.0
+        else:
+            self._read_content(scan, raw, found, elongated, stretch)
+
+    def _read_content(self, scan: _Scan, raw: str, found: _Lookup, elongated: bool,
+                      stretch: float) -> None:
+        """A content item's terms: emphasised (modifiers, elongation, a shouted word),
+        negated inside a negation scope (an antonym where there is one)."""
+        line = scan.line
+        line.read[scan.at] = found.lemmas
+        shout = found.kind == _Kind.LEMMA and raw.isupper() and _letters(raw) >= 3
+        emphasis = scan.pending * stretch * (SHOUT if shout else 1.0)
+        share = found.multiplier if found.kind == _Kind.SLANG else 1.0
+        negated = (scan.negation_left > 0) ^ found.negated
+        opposite = self._antonym(found) if negated else None
+        line.markers += elongated or shout or (found.kind == _Kind.SLANG and bool(found.lemmas))
+        if opposite is not None:
+            line.last_item = len(line.terms)
+            line.terms.append(Term(opposite, emphasis))
+            line.words.append(f"not {found.lemmas[0]} ({opposite})")
+            line.emphases.append(emphasis)
+        else:
+            self._add(line, found.lemmas, emphasis, share, negated,
+                      found.shown or line.split_from.get(scan.at), found.via)
+        scan.negation_left = max(scan.negation_left - 1, 0)
+        scan.pending = 1.0
+
+    def _summary(self, scan: _Scan) -> TextAnalysis:
+        """The line's terms, and its strength: mean emphasis, exclamation marks, the calm
+        rules and shouting."""
+        line = scan.line
         base = sum(line.emphases) / len(line.emphases) if line.emphases else 1.0
         boost = 1.0 + EXCLAMATION_STEP * min(line.bangs, EXCLAMATION_CAP)
-        register, calm = self._register(tokens, line)
-        strength = base * boost * calm * self._line_shout(tokens)
+        register, calm = self._register(scan.tokens, line)
+        strength = base * boost * calm * self._line_shout(scan.tokens)
         return TextAnalysis(
             terms=tuple(line.terms),
             words=tuple(line.words),
@@ -761,6 +850,10 @@ class TextAnalyzer:
             if not any(w in calm.linking for w in words[i + 1 :]):
                 return True
         return False
+
+
+def _letters(text: str) -> int:
+    return sum(ch.isalpha() for ch in text)
 
 
 def _next_word(tokens: Sequence[Token], index: int) -> str | None:
