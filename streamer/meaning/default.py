@@ -121,22 +121,12 @@ EPSILON: Final = 0.0
 #: Softplus temperature of the non-negative mapping (item 4 of the module docstring).
 TEMPERATURE: Final = 0.05
 #: Salience (how much emotion a context carries): ``sqrt(clip((max c − floor) / span, 0, 1))``.
-#: The floor sits at what unrelated words score (softplus of ≈ 0 is T·ln 2 ≈ 0.035; measured
-#: on 2,499 random alphabetic WordNet lemmas: median 0.039, 90th percentile 0.056; space
-#: version 1 measured 0.039 / 0.053 on 2,258); the span puts the median word of the WordNet
-#: dev split (0.26) at full size. The square root keeps weakly emotional words visible (dev
-#: 25th percentile 0.087 → 0.48) while unrelated ones stay calm (random 90th percentile →
-#: 0.28, median → 0). Re-measured for space versions 2, 3 and 4 (v3: random median 0.039,
-#: 90th percentile 0.056; dev median 0.297, 25th percentile 0.097; v4: 0.040, 0.060, 0.290,
-#: 0.096): unrelated words score about the same, emotion words a little higher than v1, so
-#: the constants stayed. Space version 5 (round 6, steering) measured random median 0.044
-#: (the floor stays) but emotion words much higher (dev median 0.79, 25th percentile 0.44)
-#: and the random 90th percentile at 0.30 (a tenth of all headwords are now steered or
-#: propagated). The span follows the rule above again: 0.75 puts the dev median at full
-#: size. On the chat dev set it is the span at which no figure falls below round 5's
-#: (calm 96.9 %, visible 91.6 %; span 0.2: 90.6 / 94.0 %, 0.4: 93.8 / 94.0 %, 0.6: 94.8 / 92.1 %).
-#: Round 6 first shipped 0.4; the change came after the chat test look showed neutral lines
-#: less calm (research log, round 6).
+#: The floor sits at what unrelated words score (softplus of ≈ 0 is T·ln 2 ≈ 0.035; the
+#: median of random WordNet lemmas), so they stay calm; the span puts the median word of the
+#: WordNet dev split at full size; the square root keeps weakly emotional words visible. The
+#: measurements behind both, for each space version, and why the span is 0.75: "The salience
+#: constants" in docs/research/meaning-experiments.md. Re-measure them there when the space
+#: changes (tests/test_pipeline_salience.py holds the rule).
 SALIENCE_FLOOR: Final = 0.04
 SALIENCE_SPAN: Final = 0.75
 #: What the emotion items learn from (files in streamer/meaning/data; licences in their
