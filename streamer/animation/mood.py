@@ -18,6 +18,9 @@ when the group turns busy, holds while busy lines keep coming, and fades out ove
 ``gain · presence(t) · mood(t)``; the engine adds it to the animator's own by the
 probabilistic sum (:mod:`streamer.animation.blend`).
 
+:class:`MoodGroups` holds every configured group's mixer: which texts fold into a mood, and
+the layers the moods add to a frame.
+
 Pure: the time is a parameter; :meth:`MoodMixer.sample` may be called at any time not before
 the latest :meth:`~MoodMixer.add`.
 """
@@ -36,12 +39,14 @@ import numpy as np
 import numpy.typing as npt
 
 from streamer import checks
+from streamer.animation.blend import psum2
 from streamer.animation.easing import get_easing
+from streamer.animation.limits import Caps
 from streamer.animation.target import Target
 from streamer.errors import ConfigError
 from streamer.vocab import AU_NAMES, EMOTIONS
 
-__all__ = ["MOOD_KEY", "WEIGHT_KEY", "MoodConfig", "MoodLayer", "MoodMixer"]
+__all__ = ["MOOD_KEY", "WEIGHT_KEY", "MoodConfig", "MoodGroups", "MoodLayer", "MoodMixer"]
 
 #: :attr:`TextEvent.meta` key naming the line's mood group (absent: no mood, shown as itself).
 MOOD_KEY: Final = "mood"
@@ -233,3 +238,45 @@ class MoodMixer:
     def active(self) -> bool:
         """Whether a streak is running or fading (the engine samples only active mixers)."""
         return self._streak_start is not None
+
+
+class MoodGroups:
+    """Every configured mood group's :class:`MoodMixer`; texts of other groups, or of none,
+    show as themselves."""
+
+    def __init__(self) -> None:
+        self._mixers: dict[str, MoodMixer] = {}
+
+    def __bool__(self) -> bool:
+        return bool(self._mixers)
+
+    def configure(self, group: str, config: MoodConfig) -> None:
+        self._mixers[group] = MoodMixer(config)
+
+    def mixer(self, group: str) -> MoodMixer | None:
+        """``group``'s mixer, if it is configured."""
+        return self._mixers.get(group)
+
+    def fold(self, target: Target, meta: Mapping[str, Any] | None, t: float) -> bool:
+        """Whether a text with ``meta`` and ``target`` joins its group's mood at ``t``
+        instead of showing as itself (a busy group; see :meth:`MoodMixer.add`)."""
+        group = meta.get(MOOD_KEY) if meta else None
+        mixer = self._mixers.get(group) if isinstance(group, str) else None
+        if mixer is None or meta is None:
+            return False
+        weight = meta.get(WEIGHT_KEY, 1.0)
+        return not mixer.add(target, float(weight) if checks.is_number(weight) else 1.0, t)
+
+    def layered(self, au: Mapping[str, float], emotions: Mapping[str, float], weight: float,
+                caps: Caps, t: float) -> tuple[Mapping[str, float], Mapping[str, float]]:
+        """``au``/``emotions`` with every active mood layer added at ``weight`` (the
+        probabilistic sum), within ``caps``."""
+        for mixer in self._mixers.values():
+            layer = mixer.sample(t) if mixer.active else None
+            if layer is None or weight <= 0.0:
+                continue
+            scale = weight * caps.scale(layer.emotions)
+            au = {k: psum2(v, scale * layer.au.get(k, 0.0)) for k, v in au.items()}
+            emotions = {k: psum2(v, weight * caps.clip(k, layer.emotions.get(k, 0.0)))
+                        for k, v in emotions.items()}
+        return au, emotions

@@ -144,7 +144,7 @@ async def _phase(analyser: Any, port: int, policy: Any, seconds: float) -> dict[
         await asyncio.sleep(1.0)
     probe.recording = False
     conn = chat.connections[0]
-    mixer = engine._moods.get(conn.target.group)
+    mixer = engine._moods.mixer(conn.target.group)
     out = {
         "lateness_silent": _pcts(probe.lateness["silent"]),
         "lateness_flood": _pcts(probe.lateness["flood"]),

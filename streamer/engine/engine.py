@@ -47,10 +47,8 @@ from collections.abc import Callable, Mapping, Sequence
 from types import MappingProxyType
 from typing import Any, Final
 
-from streamer import checks
 from streamer.animation import AnimationConfig, Animator, Target
-from streamer.animation.blend import psum2
-from streamer.animation.mood import MOOD_KEY, WEIGHT_KEY, MoodConfig, MoodMixer
+from streamer.animation.mood import MoodConfig, MoodGroups
 from streamer.animation.pronunciation import default_lexicon
 from streamer.animation.speech import Utterance, check_duration
 from streamer.animation.steps import Steps
@@ -190,7 +188,7 @@ class Engine:
         self.lateness: deque[float] = deque(maxlen=100_000)
         self._failures: dict[int, RateLimitedLog] = {}
         self._analysis_log = RateLimitedLog(log, "analysis failed; text dropped", first=3)
-        self._moods: dict[str, MoodMixer] = {}
+        self._moods = MoodGroups()
         self._running_events: list[TextEvent] = []  # being analysed (capacity: a few)
         self._withdrawn: set[int] = set()  # ids of those taken back
         self.withdrawn = 0
@@ -526,32 +524,13 @@ class Engine:
     def configure_mood(self, group: str, config: MoodConfig) -> None:
         """Texts whose ``meta["mood"]`` is ``group`` blend into one mood (see
         :mod:`streamer.animation.mood`); other texts, and unknown groups, show as themselves."""
-        self._moods[group] = MoodMixer(config)
+        self._moods.configure(group, config)
 
     def _show(self, event: TextEvent, target: Target, t: float) -> None:
-        group = event.meta.get(MOOD_KEY) if event.meta else None
-        mixer = self._moods.get(group) if isinstance(group, str) else None
-        if mixer is not None:
-            weight = event.meta.get(WEIGHT_KEY, 1.0)
-            if not mixer.add(target, float(weight) if checks.is_number(weight) else 1.0, t):
-                return  # folded into the group's mood
+        if self._moods.fold(target, event.meta, t):
+            return  # folded into the group's mood
         if not target.is_neutral:
             self.animator.trigger(target, t)
-
-    def _mood_layers(self, au: Mapping[str, float], emotions: Mapping[str, float],
-                     t: float) -> tuple[Mapping[str, float], Mapping[str, float]]:
-        """``au``/``emotions`` with every active mood layer added (probabilistic sum)."""
-        weight = self.controls.mood_weight * self.animator.pause.gain(t)
-        caps = self.animator.caps
-        for mixer in self._moods.values():
-            layer = mixer.sample(t) if mixer.active else None
-            if layer is None or weight <= 0.0:
-                continue
-            scale = weight * caps.scale(layer.emotions)
-            au = {k: psum2(v, scale * layer.au.get(k, 0.0)) for k, v in au.items()}
-            emotions = {k: psum2(v, weight * caps.clip(k, layer.emotions.get(k, 0.0)))
-                        for k, v in emotions.items()}
-        return au, emotions
 
     def withdraw(self, match: Callable[[TextEvent], bool]) -> int:
         """Take back every text ``match`` accepts that has not moved the face yet: pending
@@ -603,7 +582,8 @@ class Engine:
         state = self.animator.sample(tick.t)
         au, emotions = state.au, state.emotions
         if self._moods:
-            au, emotions = self._mood_layers(au, emotions, tick.t)
+            weight = self.controls.mood_weight * self.animator.pause.gain(tick.t)
+            au, emotions = self._moods.layered(au, emotions, weight, self.animator.caps, tick.t)
         frame = Frame(tick.index, tick.t, au, emotions, self._last_event,
                       state.head, state.gaze, state.visemes)
         self.frame_count += 1

@@ -15,7 +15,8 @@ import pytest
 from fixtures.doubles import Expr, ListOutput
 
 from streamer.animation import AnimationConfig, Target
-from streamer.animation.mood import MOOD_KEY, WEIGHT_KEY, MoodConfig, MoodMixer
+from streamer.animation.limits import NO_CAPS
+from streamer.animation.mood import MOOD_KEY, WEIGHT_KEY, MoodConfig, MoodGroups, MoodMixer
 from streamer.contract.frame import TextEvent
 from streamer.contract.ratelimit import RateConfig
 from streamer.engine import Engine, FakeClock
@@ -35,6 +36,21 @@ def test_quiet_lines_show_as_themselves_busy_ones_fold() -> None:
     assert mood.add(HAPPY, 1.0, 3.5) is False, "0.5 s after: busy"
     assert mood.folded == 1 and mood.active
     assert MoodMixer(MoodConfig(enabled=False)).add(HAPPY, 1.0, 0.0) is True
+
+
+def test_mood_groups_fold_only_their_own_busy_lines_and_layer_their_moods() -> None:
+    groups = MoodGroups()
+    assert not groups and not groups.fold(HAPPY, {MOOD_KEY: "chan"}, 0.0)
+    groups.configure("chan", MoodConfig(quiet_gap=2.0))
+    assert groups and groups.mixer("chan") is not None and groups.mixer("other") is None
+    meta = {MOOD_KEY: "chan", WEIGHT_KEY: 2.0}
+    assert not groups.fold(HAPPY, meta, 0.0), "a quiet line shows as itself"
+    assert groups.fold(HAPPY, meta, 0.5), "a busy one joins the mood"
+    assert not groups.fold(HAPPY, {MOOD_KEY: "other"}, 0.6) and not groups.fold(HAPPY, None, 0.6)
+    au, emotions = {"AU12": 0.0}, {"happiness": 0.0}
+    layered_au, layered_emotions = groups.layered(au, emotions, 1.0, NO_CAPS, 1.0)
+    assert layered_au["AU12"] > 0.0 and layered_emotions["happiness"] > 0.0
+    assert groups.layered(au, emotions, 0.0, NO_CAPS, 1.0) == (au, emotions), "weight 0: none"
 
 
 def test_the_blend_is_a_decaying_weighted_mean() -> None:
