@@ -1,4 +1,4 @@
-"""The streamer's live controls and the account of lines that did not move the face.
+"""The streamer's live controls, and why a line may not move the face.
 
 :class:`Controls` is the state every control source sets — the WebSocket ``control``
 message, OSC ``/kansei/...``, the ``[controls]`` table of the config file (and its hot
@@ -6,16 +6,12 @@ reload), the broadcaster's and moderators' ``!kansei`` chat commands — checked
 (:meth:`Controls.changed`: a :class:`~streamer.errors.ConfigError` naming the bad field).
 What they do to the face is :mod:`streamer.animation.limits`.
 
-:class:`LineLog` counts every line that did not move the face by its reason, keeps the
-latest lines (what they did, or why not) for the control page's status, and logs the first
-drop of each reason once.
+:data:`REASONS` are why a line did not move the face, as every output is told them; the
+engine's account of such lines is :mod:`streamer.engine.linelog`.
 """
 
 from __future__ import annotations
 
-import logging
-import math
-from collections import deque
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from types import MappingProxyType
@@ -26,9 +22,7 @@ from streamer.animation.limits import Caps
 from streamer.errors import ConfigError
 from streamer.vocab import EMOTIONS
 
-__all__ = ["CONTROL_KEYS", "REASONS", "Controls", "LineLog", "top_emotion"]
-
-log = logging.getLogger(__name__)
+__all__ = ["CONTROL_KEYS", "REASONS", "Controls"]
 
 #: Why a line did not move the face (``analysis`` messages' ``reason``), in the order the
 #: control page lists them.
@@ -50,10 +44,6 @@ REASONS: Final[tuple[str, ...]] = (
 CONTROL_KEYS: Final = ("paused", "caps", "off", "hold", "fade", "mood_weight")
 HOLD_RANGE: Final = (0.2, 30.0)
 FADE_RANGE: Final = (0.1, 10.0)
-#: Lines kept for the status's ``recent`` list.
-RECENT: Final = 30
-#: Below this share of a reaction left by its caps, the line counts as not shown.
-VISIBLE: Final = 0.02
 
 
 def _caps(value: Any, what: str, base: Mapping[str, float]) -> Mapping[str, float]:
@@ -128,37 +118,3 @@ class Controls:
         """Caps with the switched-off emotions at 0."""
         return Caps(MappingProxyType({e: 0.0 if e in self.off else self.caps.get(e, 1.0)
                                       for e in EMOTIONS}))
-
-
-class LineLog:
-    """Counters by reason, the latest lines, and one log line at the first drop of each
-    reason (bounded: :data:`RECENT` lines, one counter per reason)."""
-
-    def __init__(self) -> None:
-        self.counts: dict[str, int] = dict.fromkeys(REASONS, 0)
-        self.recent: deque[dict[str, Any]] = deque(maxlen=RECENT)
-        self._logged: set[str] = set()
-
-    def line(self, entry: Mapping[str, Any]) -> None:
-        """Note one line: ``id t source user text moved reason trigger top``."""
-        reason = entry.get("reason")
-        if isinstance(reason, str) and reason in self.counts:
-            self.counts[reason] += 1
-            if reason not in self._logged:
-                self._logged.add(reason)
-                log.info("a line did not move the face (reason: %s; later ones are counted "
-                         "on the control page): %s %r", reason, entry.get("source"),
-                         str(entry.get("text", ""))[:80])
-        self.recent.append(dict(entry))
-
-    def snapshot(self) -> dict[str, Any]:
-        return {"reasons": dict(self.counts), "recent": list(self.recent)}
-
-
-def top_emotion(emotions: Mapping[str, float]) -> str | None:
-    """The strongest emotion of a reading (None if there is none)."""
-    best, value = None, 0.0
-    for name, v in emotions.items():
-        if math.isfinite(v) and v > value:
-            best, value = name, v
-    return best

@@ -52,7 +52,7 @@ from streamer.animation.mood import MoodConfig, MoodGroups
 from streamer.animation.pronunciation import default_lexicon
 from streamer.animation.speech import Utterance, check_duration
 from streamer.animation.steps import Steps
-from streamer.contract.controls import VISIBLE, Controls, LineLog, top_emotion
+from streamer.contract.controls import Controls
 from streamer.contract.fanout import Fanout
 from streamer.contract.frame import (
     TRIGGER_KEY,
@@ -83,6 +83,7 @@ from streamer.engine.analysis_queue import (
 )
 from streamer.engine.clock import Clock, FrameClock, MonotonicClock, Tick
 from streamer.engine.flood import FloodRule
+from streamer.engine.linelog import VISIBLE, LineLog, top_emotion
 from streamer.errors import ConfigError, KanseiError
 from streamer.logs import RateLimitedLog
 from streamer.triggers import Decision, Matcher, Trigger, line_of

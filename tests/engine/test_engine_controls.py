@@ -91,7 +91,7 @@ def test_reasons_are_counted_and_the_recent_lines_kept() -> None:
 def test_the_first_drop_of_each_reason_is_one_log_line(caplog: pytest.LogCaptureFixture
                                                        ) -> None:
     engine, _ = _engine()
-    with caplog.at_level("INFO", logger="streamer.contract.controls"):
+    with caplog.at_level("INFO", logger="streamer.engine.linelog"):
         for _ in range(50):
             engine.reject(TextEvent("spam"), "rate")
             engine.reject(TextEvent("!x"), "command")
