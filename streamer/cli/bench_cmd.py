@@ -59,6 +59,10 @@ def register(subparsers: Any) -> None:
 
 def run(args: argparse.Namespace) -> int:
     names = args.reports or list(REPORTS)
+    if "attack" in names:
+        raise ConfigError("the attack battery is not a bench report (it attacks a running "
+                          "server): run it from a checkout, python3 -m tests.attack.battery "
+                          "[--quick]")
     unknown = [name for name in names if name not in REPORTS]
     if unknown:
         raise ConfigError(f"unknown bench report {unknown[0]!r}; choose from {', '.join(REPORTS)}")

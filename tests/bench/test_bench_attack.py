@@ -20,6 +20,22 @@ from attack.battery.attacks import ATTACKS, report
 from streamer.pipeline import Pipeline
 
 
+def test_kansei_bench_attack_says_where_the_battery_is_now() -> None:
+    from streamer.cli.bench_cmd import run
+    from streamer.errors import ConfigError
+
+    with pytest.raises(ConfigError, match=r"python3 -m tests\.attack\.battery"):
+        run(argparse.Namespace(reports=["attack"], quick=True, seconds=None))
+
+
+def test_the_battery_runs_as_a_module_of_the_checkout() -> None:
+    root = Path(__file__).resolve().parents[2]
+    result = subprocess.run([sys.executable, "-m", "tests.attack.battery", "--help"], cwd=root,
+                            capture_output=True, text=True, timeout=60)
+    assert result.returncode == 0 and "python3 -m tests.attack.battery" in result.stdout, \
+        result.stderr
+
+
 def test_battery_smoke_run_reports_figures(pipeline: Pipeline) -> None:
     out = report(argparse.Namespace(quick=True, attacks=("0", "10", "15")))
     json.dumps(out)
