@@ -36,7 +36,7 @@ from streamer.chat import eventsub as es
 from streamer.chat import twitch_auth as ta
 from streamer.chat.backoff import Backoff
 from streamer.chat.twitch import ChatLine
-from streamer.engine.ports import LinkState, LinkStatus
+from streamer.contract.ports import LinkState, LinkStatus
 from streamer.logs import RateLimitedLog
 
 __all__ = ["DEFAULT_API", "MAX_MESSAGE", "REFRESH_SECRET", "TOKEN_SECRET", "EventSubReader"]

@@ -28,7 +28,7 @@ from streamer.chat import streamerbot as sb
 from streamer.chat.backoff import Backoff
 from streamer.chat.events import ClearChat, ClearMessage
 from streamer.chat.twitch import ChatLine
-from streamer.engine.frame import ActionEvent
+from streamer.contract.frame import ActionEvent
 from streamer.logs import RateLimitedLog
 
 __all__ = ["MAX_MESSAGE", "PASSWORD_ENV", "PASSWORD_SECRET", "StreamerbotReader"]

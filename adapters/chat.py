@@ -79,10 +79,10 @@ from streamer.chat.streamerbot import Config as StreamerbotConfig
 from streamer.chat.targets import BOTS, TWITCH_SERVER, ChatTarget, parse_target
 from streamer.chat.twitch import ChatLine, chat_line
 from streamer.chat.youtube import Config as YouTubeConfig
+from streamer.contract.frame import TRIGGER_KEY, ActionEvent, TextEvent
+from streamer.contract.ports import Control, EventSink, LinkState, LinkStatus
+from streamer.contract.registry import AdapterSpec, BuildContext
 from streamer.endpoint import Endpoint, is_loopback_host
-from streamer.engine.frame import TRIGGER_KEY, ActionEvent, TextEvent
-from streamer.engine.ports import Control, EventSink, LinkState, LinkStatus
-from streamer.engine.registry import AdapterSpec, BuildContext
 from streamer.errors import ConfigError, KanseiError
 from streamer.logs import LogBudget, RateLimitedLog, status
 from streamer.options import Option, Section
@@ -686,7 +686,7 @@ _EVENT_HANDLERS: Final[Mapping[type, Callable[[ChatConnection, Any], None]]] = {
 
 
 class ChatInput:
-    """Every ``--chat`` channel: an :class:`~streamer.engine.ports.Input`."""
+    """Every ``--chat`` channel: an :class:`~streamer.contract.ports.Input`."""
 
     def __init__(self, targets: tuple[ChatTarget, ...], settings: ChatSettings | None = None,
                  control: Control | None = None,
@@ -747,7 +747,7 @@ class ChatInput:
             self._tasks.append(asyncio.create_task(events.run(), name=f"events {target}"))
 
     def status(self, now: float) -> tuple[LinkStatus, ...]:
-        """One link per channel (:class:`~streamer.engine.ports.Reporting`)."""
+        """One link per channel (:class:`~streamer.contract.ports.Reporting`)."""
         bots = {bot.name: bot for bot in self.bots}
         return (*(_bot_link(bots[str(conn.target)], now) if str(conn.target) in bots
                   else conn.link(now) for conn in self.connections),
@@ -770,7 +770,7 @@ class ChatInput:
     def take_bot(self, event: TextEvent, trigger: str) -> None:
         """A bot's line (``POST /api/event``, the WebSocket's ``event``): judged as chat by
         the same policy (bot filter, allow/deny, rates, roles, mood, triggers), in a channel
-        of its own, ``bots`` (:class:`~streamer.engine.ports.BotGate`)."""
+        of its own, ``bots`` (:class:`~streamer.contract.ports.BotGate`)."""
         conn = self.bots_channel
         if conn is None:
             if self._sink is None:
@@ -786,7 +786,7 @@ class ChatInput:
 
     def send_action(self, action: ActionEvent) -> None:
         """A trigger's ``streamerbot`` action: run by every Streamer.bot connection
-        (:class:`~streamer.engine.ports.ActionTaker`)."""
+        (:class:`~streamer.contract.ports.ActionTaker`)."""
         if action.kind != "streamerbot":
             return
         if not self.bots:

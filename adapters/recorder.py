@@ -22,7 +22,7 @@ from pathlib import Path
 from typing import Any, Final, TextIO
 
 from streamer import checks
-from streamer.engine.frame import (
+from streamer.contract.frame import (
     AcceptedEvent,
     ControlsEvent,
     CorrectionEvent,
@@ -30,8 +30,8 @@ from streamer.engine.frame import (
     ParamsEvent,
     TriggerEvent,
 )
-from streamer.engine.ports import EngineInfo
-from streamer.engine.registry import AdapterSpec, BuildContext
+from streamer.contract.ports import EngineInfo
+from streamer.contract.registry import AdapterSpec, BuildContext
 from streamer.errors import RecordingError
 from streamer.options import Option, Section
 from streamer.wire import recording

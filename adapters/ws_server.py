@@ -17,7 +17,7 @@ Frames: each frame is encoded once and written to every client. Two strategies, 
 ``broadcast`` (default)
     one write per client from inside the tick — no task switch per client;
 ``tasks``
-    one task per client awaiting a latest-wins :class:`~streamer.engine.fanout.Subscription`
+    one task per client awaiting a latest-wins :class:`~streamer.contract.fanout.Subscription`
     and ``await send()`` — strict backpressure, more CPU with many clients.
 
 Limits (``docs/security``; each a ``[ws]`` key, most a flag too):
@@ -107,9 +107,8 @@ from adapters.limits import (
     quiet_accept_errors,
 )
 from streamer import checks
-from streamer.endpoint import Endpoint, is_loopback_host, listen_failed
-from streamer.engine.fanout import Fanout, FanoutClosed
-from streamer.engine.frame import (
+from streamer.contract.fanout import Fanout, FanoutClosed
+from streamer.contract.frame import (
     AcceptedEvent,
     ControlsEvent,
     CorrectionEvent,
@@ -118,16 +117,10 @@ from streamer.engine.frame import (
     TextEvent,
     TriggerEvent,
 )
-from streamer.engine.ports import (
-    BotGate,
-    Control,
-    EngineInfo,
-    LinkState,
-    LinkStatus,
-    Reporting,
-)
-from streamer.engine.ratelimit import RateConfig, TokenBucket
-from streamer.engine.registry import AdapterSpec, BuildContext
+from streamer.contract.ports import BotGate, Control, EngineInfo, LinkState, LinkStatus, Reporting
+from streamer.contract.ratelimit import RateConfig, TokenBucket
+from streamer.contract.registry import AdapterSpec, BuildContext
+from streamer.endpoint import Endpoint, is_loopback_host, listen_failed
 from streamer.errors import ConfigError, KanseiError
 from streamer.logs import RateLimitedLog, RateLimitedLogger
 from streamer.options import Option, Section
@@ -379,7 +372,7 @@ class _Peer:
 
 
 class WebSocketServer:
-    """An :class:`~streamer.engine.ports.Output` and the WebSocket input, on one port."""
+    """An :class:`~streamer.contract.ports.Output` and the WebSocket input, on one port."""
 
     def __init__(self, config: WsConfig | None = None, control: Control | None = None,
                  face: str = "default") -> None:
@@ -655,7 +648,7 @@ class WebSocketServer:
 
     def use_gate(self, gate: BotGate) -> None:
         """Bots' lines go to the chat input's policy from now on
-        (:class:`~streamer.engine.ports.BotDoor`)."""
+        (:class:`~streamer.contract.ports.BotDoor`)."""
         self._bot_gate = gate
 
     def _upload(self, post: Post, query: str, kinds: list[str], peer: str

@@ -231,7 +231,7 @@ async def _measure(analyser: Any, make: Callable[[Any, asyncio.Event], Any],
         feeding.cancel()
         await asyncio.gather(feeding, return_exceptions=True)
     conn = connection(chat)
-    mixer = engine._moods.get(conn.target.group)
+    mixer = engine._moods.mixer(conn.target.group)
     out = {
         "lateness_silent": _pcts(probe.lateness["silent"]),
         "lateness_flood": _pcts(probe.lateness["flood"]),

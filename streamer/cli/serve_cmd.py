@@ -23,9 +23,7 @@ from typing import TYPE_CHECKING, Any, Final, TextIO, cast
 
 from streamer.animation.pronunciation import default_lexicon
 from streamer.cli.commands import HelpFormatter, summary
-from streamer.engine.analysis import ProcessWorker, ThreadWorker, Worker
-from streamer.engine.engine import Analyser, Engine, settle_heap
-from streamer.engine.ports import (
+from streamer.contract.ports import (
     ActionTaker,
     BotDoor,
     BotGate,
@@ -34,8 +32,10 @@ from streamer.engine.ports import (
     Output,
     Reporting,
 )
-from streamer.engine.ratelimit import RateConfig
-from streamer.engine.registry import AdapterSpec, BuildContext
+from streamer.contract.ratelimit import RateConfig
+from streamer.contract.registry import AdapterSpec, BuildContext
+from streamer.engine.analysis import ProcessWorker, ThreadWorker, Worker
+from streamer.engine.engine import Analyser, Engine, settle_heap
 from streamer.engine.settings import INPUTS, TEXT, TOP, ServeSettings, load_settings
 
 if TYPE_CHECKING:

@@ -17,9 +17,9 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, Final
 
+from streamer.contract.frame import AcceptedEvent, CorrectionEvent, TextEvent
+from streamer.contract.ratelimit import RateConfig, TokenBucket
 from streamer.corrected import read_corrected
-from streamer.engine.frame import AcceptedEvent, CorrectionEvent, TextEvent
-from streamer.engine.ratelimit import RateConfig, TokenBucket
 from streamer.errors import ConfigError
 from streamer.meaning.correction_files import CorrectionFiles
 from streamer.meaning.corrections import NEUTRAL, Correction, label_of

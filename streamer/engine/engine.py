@@ -2,17 +2,19 @@
 
 Per tick: apply a pending params change, release rate-limited texts whose token came back,
 sample the animator at the frame's time, publish the :class:`Frame` to :attr:`Engine.frames`
-(latest-wins fan-out) and hand it to every :class:`~streamer.engine.ports.Output`.
+(latest-wins fan-out) and hand it to every :class:`~streamer.contract.ports.Output`.
 
 Text takes three steps, none of them inside a tick's critical path:
 
 1. :meth:`Engine.submit` checks the text (too long, undecodable: :class:`InputError` at once,
-   so the sender gets a reply) and applies the per-sender flood rule (token bucket; the excess
-   coalesces into the sender's latest text).
-2. The analysis queue holds at most one text per sender (latest wins) and at most
-   ``max_waiting`` senders (the oldest is dropped beyond that, counted and logged), and a
-   text that waited longer than ``max_wait`` seconds is dropped as stale: the global
-   budget. However many senders, sockets or datagrams, the work waiting is bounded.
+   so the sender gets a reply) and applies the per-sender flood rule
+   (:mod:`streamer.engine.flood`: a token bucket; the excess coalesces into the sender's
+   latest text).
+2. The analysis queue (:mod:`streamer.engine.analysis_queue`) holds at most one text per
+   sender (latest wins) and at most ``max_waiting`` senders (the oldest is dropped beyond
+   that, counted and logged), and a text that waited longer than ``max_wait`` seconds is
+   dropped as stale: the global budget. However many senders, sockets or datagrams, the
+   work waiting is bounded.
 3. The :class:`~streamer.engine.analysis.Worker` analyses it beside the loop (a worker with
    a ``frame_share`` only in the window its :class:`~streamer.engine.analysis.FrameBudget`
    leaves after each frame); the result is triggered at the engine time it comes back and
@@ -49,27 +51,14 @@ from collections.abc import Callable, Mapping, Sequence
 from types import MappingProxyType
 from typing import Any, Final
 
-from streamer import checks
 from streamer.animation import AnimationConfig, Animator, Target
-from streamer.animation.blend import psum2
-from streamer.animation.mood import MOOD_KEY, WEIGHT_KEY, MoodConfig, MoodMixer
+from streamer.animation.mood import MoodConfig, MoodGroups
 from streamer.animation.pronunciation import default_lexicon
 from streamer.animation.speech import Utterance, check_duration
 from streamer.animation.steps import Steps
-from streamer.engine.analysis import (
-    Analyser,
-    Expression,
-    FrameBudget,
-    InlineWorker,
-    Outcome,
-    Worker,
-    params_dict,
-)
-from streamer.engine.clock import Clock, FrameClock, MonotonicClock, Tick
-from streamer.engine.controls import VISIBLE, Controls, LineLog, top_emotion
-from streamer.engine.corrections import CorrectionDesk
-from streamer.engine.fanout import Fanout
-from streamer.engine.frame import (
+from streamer.contract.controls import Controls
+from streamer.contract.fanout import Fanout
+from streamer.contract.frame import (
     TRIGGER_KEY,
     AcceptedEvent,
     ActionEvent,
@@ -80,7 +69,7 @@ from streamer.engine.frame import (
     TextEvent,
     TriggerEvent,
 )
-from streamer.engine.ports import (
+from streamer.contract.ports import (
     ActionTaker,
     Audience,
     ControlsListener,
@@ -88,7 +77,26 @@ from streamer.engine.ports import (
     EngineInfo,
     Output,
 )
-from streamer.engine.ratelimit import FloodRule, RateConfig, TokenBucket
+from streamer.contract.ratelimit import RateConfig, TokenBucket
+from streamer.engine.analysis import (
+    Analyser,
+    Expression,
+    FrameBudget,
+    InlineWorker,
+    Outcome,
+    Worker,
+    params_dict,
+)
+from streamer.engine.analysis_queue import (
+    DEFAULT_MAX_WAIT,
+    DEFAULT_MAX_WAITING,
+    AnalysisQueue,
+    Sender,
+)
+from streamer.engine.clock import Clock, FrameClock, MonotonicClock, Tick
+from streamer.engine.corrections import CorrectionDesk
+from streamer.engine.flood import FloodRule
+from streamer.engine.linelog import VISIBLE, LineLog, top_emotion
 from streamer.errors import ConfigError, KanseiError
 from streamer.logs import RateLimitedLog
 from streamer.meaning.correction_files import CorrectionFiles
@@ -101,11 +109,6 @@ log = logging.getLogger(__name__)
 
 #: Frames between sweeps of idle flood-rule senders (about 4 s at 60 fps).
 _FORGET_EVERY: Final = 256
-#: Senders whose text may wait for analysis at once (the global budget).
-DEFAULT_MAX_WAITING: Final = 256
-#: Seconds a text may wait for analysis before it is stale and dropped: after a flood, the
-#: face must not spend seconds catching up with what nobody is saying any more.
-DEFAULT_MAX_WAIT: Final = 5.0
 #: Longest text the mouth says (characters; about two minutes of speech).
 MAX_SPOKEN_CHARS: Final = 2000
 #: Pieces of speech layout (each :data:`~streamer.animation.steps.STEP` words or items) a
@@ -119,9 +122,6 @@ DEFAULT_PARAMS_INTERVAL: Final = 0.1
 #: twice that): a flood of chat over its rates must not become a flood of messages to every
 #: viewer. Beyond it they are still counted and listed (:meth:`Engine.control_status`).
 TOLD_RATE: Final = 20.0
-
-Sender = tuple[str, str]
-
 
 def settle_heap() -> None:
     """Collect once, then freeze every object alive (the loaded model) out of the collector.
@@ -181,8 +181,6 @@ class Engine:
         self.worker: Worker = worker or InlineWorker()
         share = self.worker.frame_share
         self._budget = None if share is None else FrameBudget(share, 1.0 / fps)
-        self.max_waiting = max_waiting
-        self.max_wait = max_wait
         self.params_interval = params_interval
         #: Rest while nobody receives frames (every output an unwatched Audience, no one
         #: subscribed to :attr:`frames`).
@@ -195,8 +193,7 @@ class Engine:
         self._last_t = 0.0
         self._flood: FloodRule[Sender, TextEvent] = FloodRule(self.rate)
         # Texts waiting for the worker: one per sender, oldest first.
-        self._jobs: dict[Sender, TextEvent] = {}
-        self._queued_at: dict[Sender, float] = {}  # clock time of each sender's newest text
+        self._waiting = AnalysisQueue(self.reject, max_waiting=max_waiting, max_wait=max_wait)
         self._running = 0
         self._dispatching = False
         self._finished: tuple[TextEvent, AcceptedEvent | None] | None = None
@@ -206,17 +203,10 @@ class Engine:
         self._next_id = 1
         self._last_event = 0
         self.frame_count = 0
-        self.dropped = 0  # texts dropped by the global analysis budget
-        self.stale = 0  # texts dropped after waiting longer than max_wait
-        self.coalesced = 0  # texts replaced in the analysis queue by a newer one
         self.lateness: deque[float] = deque(maxlen=100_000)
         self._failures: dict[int, RateLimitedLog] = {}
-        self._drop_log = RateLimitedLog(log, "analysis queue full; dropped the oldest text",
-                                        first=3)
         self._analysis_log = RateLimitedLog(log, "analysis failed; text dropped", first=3)
-        self._stale_log = RateLimitedLog(log, "analysis queue behind; stale text dropped",
-                                         first=3)
-        self._moods: dict[str, MoodMixer] = {}
+        self._moods = MoodGroups()
         self._running_events: list[TextEvent] = []  # being analysed (capacity: a few)
         self._withdrawn: set[int] = set()  # ids of those taken back
         self.withdrawn = 0
@@ -261,7 +251,22 @@ class Engine:
     @property
     def backlog(self) -> int:
         """Texts waiting for analysis or running (the global budget's fill)."""
-        return len(self._jobs) + self._running
+        return len(self._waiting) + self._running
+
+    @property
+    def dropped(self) -> int:
+        """Texts dropped by the global analysis budget (``max_waiting`` senders)."""
+        return self._waiting.dropped
+
+    @property
+    def stale(self) -> int:
+        """Texts dropped after waiting longer than ``max_wait``."""
+        return self._waiting.stale
+
+    @property
+    def coalesced(self) -> int:
+        """Texts replaced in the analysis queue by a newer one of their sender."""
+        return self._waiting.coalesced
 
     def now(self) -> float:
         """Engine time: seconds since :meth:`run` started (0 before)."""
@@ -323,33 +328,8 @@ class Engine:
         return max(self._last_t, min(t, next_t - 1e-4))
 
     def _queue(self, key: Sender, event: TextEvent) -> None:
-        self._queued_at[key] = self.clock.now()
-        if key in self._jobs:
-            self.coalesced += 1
-            self.reject(self._jobs[key], "rate")
-            self._jobs[key] = event
-            return
-        if len(self._jobs) >= self.max_waiting:
-            oldest = next(iter(self._jobs))
-            self.reject(self._unqueue(oldest), "busy")
-            self.dropped += 1
-            self._drop_log("%d senders waiting; dropped %s", self.max_waiting, oldest)
-        self._jobs[key] = event
-        self._dispatch()
-
-    def _unqueue(self, key: Sender) -> TextEvent:
-        self._queued_at.pop(key, None)
-        return self._jobs.pop(key)
-
-    def _drop_stale(self, now: float) -> None:
-        """Drop the texts that waited longer than ``max_wait`` (oldest first)."""
-        while self._jobs:
-            key = next(iter(self._jobs))
-            if now - self._queued_at.get(key, now) <= self.max_wait:
-                return  # a sender whose newest text is fresh keeps its place
-            self.reject(self._unqueue(key), "busy")
-            self.stale += 1
-            self._stale_log("waited over %g s; dropped %s", self.max_wait, key)
+        if self._waiting.put(key, event, self.clock.now()):
+            self._dispatch()
 
     def _dispatch(self) -> None:
         if self._dispatching:
@@ -357,16 +337,15 @@ class Engine:
         self._dispatching = True
         try:
             self._apply_params(self._last_t)
-            self._drop_stale(self.clock.now())
-            while self._jobs and self._running < self.worker.capacity:
-                key = next(iter(self._jobs))
-                event = self._jobs[key]
+            self._waiting.drop_stale(self.clock.now())
+            while (event := self._waiting.first()) is not None \
+                    and self._running < self.worker.capacity:
                 started = self.clock.now()
                 if self._budget is not None:
                     if not self._budget.allows(len(event.text), started, self._running):
                         break  # waits for the window after the next frame
                     self._budget.started()
-                self._unqueue(key)
+                self._waiting.pop_first()
                 self._running += 1
                 self._running_events.append(event)
                 self.worker.run(self.analyser, event.text,
@@ -581,32 +560,13 @@ class Engine:
     def configure_mood(self, group: str, config: MoodConfig) -> None:
         """Texts whose ``meta["mood"]`` is ``group`` blend into one mood (see
         :mod:`streamer.animation.mood`); other texts, and unknown groups, show as themselves."""
-        self._moods[group] = MoodMixer(config)
+        self._moods.configure(group, config)
 
     def _show(self, event: TextEvent, target: Target, t: float) -> None:
-        group = event.meta.get(MOOD_KEY) if event.meta else None
-        mixer = self._moods.get(group) if isinstance(group, str) else None
-        if mixer is not None:
-            weight = event.meta.get(WEIGHT_KEY, 1.0)
-            if not mixer.add(target, float(weight) if checks.is_number(weight) else 1.0, t):
-                return  # folded into the group's mood
+        if self._moods.fold(target, event.meta, t):
+            return  # folded into the group's mood
         if not target.is_neutral:
             self.animator.trigger(target, t)
-
-    def _mood_layers(self, au: Mapping[str, float], emotions: Mapping[str, float],
-                     t: float) -> tuple[Mapping[str, float], Mapping[str, float]]:
-        """``au``/``emotions`` with every active mood layer added (probabilistic sum)."""
-        weight = self.controls.mood_weight * self.animator.pause.gain(t)
-        caps = self.animator.caps
-        for mixer in self._moods.values():
-            layer = mixer.sample(t) if mixer.active else None
-            if layer is None or weight <= 0.0:
-                continue
-            scale = weight * caps.scale(layer.emotions)
-            au = {k: psum2(v, scale * layer.au.get(k, 0.0)) for k, v in au.items()}
-            emotions = {k: psum2(v, weight * caps.clip(k, layer.emotions.get(k, 0.0)))
-                        for k, v in emotions.items()}
-        return au, emotions
 
     def withdraw(self, match: Callable[[TextEvent], bool]) -> int:
         """Take back every text ``match`` accepts that has not moved the face yet: pending
@@ -622,10 +582,7 @@ class Engine:
         removed = self._flood.withdraw(take)
         for event in taken:
             self.reject(event, "removed")
-        for key, event in list(self._jobs.items()):
-            if match(event):
-                self.reject(self._unqueue(key), "removed")
-                removed += 1
+        removed += self._waiting.withdraw(match)
         for event in self._running_events:
             if match(event):
                 self._withdrawn.add(id(event))
@@ -672,7 +629,8 @@ class Engine:
         state = self.animator.sample(tick.t)
         au, emotions = state.au, state.emotions
         if self._moods:
-            au, emotions = self._mood_layers(au, emotions, tick.t)
+            weight = self.controls.mood_weight * self.animator.pause.gain(tick.t)
+            au, emotions = self._moods.layered(au, emotions, weight, self.animator.caps, tick.t)
         frame = Frame(tick.index, tick.t, au, emotions, self._last_event,
                       state.head, state.gaze, state.visemes)
         self.frame_count += 1

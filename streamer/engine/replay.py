@@ -13,8 +13,7 @@ import dataclasses
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from typing import Any, Final, Protocol
 
-from streamer.engine.clock import Clock
-from streamer.engine.frame import (
+from streamer.contract.frame import (
     AcceptedEvent,
     ControlsEvent,
     CorrectionEvent,
@@ -22,7 +21,8 @@ from streamer.engine.frame import (
     ParamsEvent,
     TriggerEvent,
 )
-from streamer.engine.ports import ControlsListener, CorrectionListener, Output
+from streamer.contract.ports import ControlsListener, CorrectionListener, Output
+from streamer.engine.clock import Clock
 from streamer.errors import ConfigError
 
 __all__ = ["Player", "Source"]

@@ -1,7 +1,7 @@
 """``kansei serve`` / ``replay`` settings: a TOML file (``--config``) overridden by flags.
 
 The engine's own options are the sections below; every adapter adds its own section
-(:mod:`streamer.engine.registry`), so the file's layout is::
+(:mod:`streamer.contract.registry`), so the file's layout is::
 
     mode = "default"          # meaning model: default | paper
     fps = 60
@@ -25,7 +25,7 @@ The engine's own options are the sections below; every adapter adds its own sect
     [animation]               # see streamer.animation.config.AnimationConfig
     attack = 0.25
 
-    [controls]                # the live controls at start (see streamer.engine.controls)
+    [controls]                # the live controls at start (see streamer.contract.controls)
     caps = { anger = 0.4 }
 
     [[triggers]]              # see streamer.triggers.spec
@@ -45,29 +45,26 @@ from typing import Any, Final
 
 from streamer import checks
 from streamer.animation import AnimationConfig
+from streamer.contract.registry import AdapterSpec
 from streamer.endpoint import Endpoint
 from streamer.engine.analysis import WORKERS
 from streamer.engine.loops import DEFAULT as DEFAULT_LOOP
 from streamer.engine.loops import LOOPS
-from streamer.engine.registry import AdapterSpec
 from streamer.errors import ConfigError
 from streamer.expression.paramspec import PARAM_SPECS
 from streamer.options import Option, Section, read_sections
+from streamer.text.analysis import DEFAULT_MAX_CHARS
 from streamer.tomlfile import read_toml
 from streamer.triggers.spec import Trigger, parse_triggers
 
 __all__ = [
     "CORE_SECTIONS",
-    "DEFAULT_MAX_TEXT_CHARS",
     "Endpoint",
     "ServeSettings",
     "load_settings",
 ]
 
-#: Longest live text event, in characters: the pipeline's own limit. Analysis runs beside
-#: the frame loop (streamer.engine.analysis), so a long text costs its sender time, not
-#: everyone's frames.
-DEFAULT_MAX_TEXT_CHARS: Final = 10_000
+
 def _face(value: Any, what: str) -> str:
     from streamer.face.model import FACES  # the shipped styles are the face package's fact
 
@@ -111,8 +108,8 @@ INPUTS: Final = Section("inputs", "flood rule (every input)", (
     Option("burst", lambda v, w: checks.integer(v, w, low=1, high=10_000),
            "texts a sender may send at once before the rate applies", 10, flag="--burst",
            metavar="N", toml="integer"),
-    Option("max_text_chars", lambda v, w: checks.integer(v, w, low=1, high=DEFAULT_MAX_TEXT_CHARS),
-           "longest text accepted, in characters", DEFAULT_MAX_TEXT_CHARS,
+    Option("max_text_chars", lambda v, w: checks.integer(v, w, low=1, high=DEFAULT_MAX_CHARS),
+           "longest text accepted, in characters", DEFAULT_MAX_CHARS,
            flag="--max-text-chars", metavar="N", toml="integer"),
     Option("analysis", lambda v, w: checks.choice(v, w, WORKERS),
            "where texts are analysed: thread (beside the frame loop) or process (a child "
@@ -165,7 +162,7 @@ ANIMATION: Final = Section(
 
 def _control(key: str) -> Any:
     def check(value: Any, what: str) -> Any:
-        from streamer.engine.controls import Controls
+        from streamer.contract.controls import Controls
 
         checked = Controls().changed({key: value}, what.rsplit(".", 1)[0])
         return checked.to_dict()[key] if key != "caps" else dict(value)
@@ -204,7 +201,7 @@ class ServeSettings:
     triggers: tuple[Trigger, ...] = ()
     rate: float = 5.0
     burst: int = 10
-    max_text_chars: int = DEFAULT_MAX_TEXT_CHARS
+    max_text_chars: int = DEFAULT_MAX_CHARS
     lexicons: tuple[Path, ...] = ()
     spelling: bool = True
     languages: bool = True

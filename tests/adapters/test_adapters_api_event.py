@@ -21,7 +21,8 @@ from websockets.asyncio.client import connect
 from adapters._post import Post
 from adapters.ws_server import API_PATH, WebSocketServer, WsConfig
 from streamer.animation import AnimationConfig
-from streamer.engine import Engine, TextEvent
+from streamer.contract.frame import TextEvent
+from streamer.engine import Engine
 from streamer.engine.analysis import InlineWorker
 from streamer.errors import InputError
 from streamer.triggers import parse_triggers

@@ -20,7 +20,8 @@ from adapters.osc_in import OscInput
 from adapters.recorder import Recorder
 from adapters.ws_server import WebSocketServer, WsConfig
 from streamer.animation import AnimationConfig
-from streamer.engine import Engine, FakeClock, TextEvent
+from streamer.contract.frame import TextEvent
+from streamer.engine import Engine, FakeClock
 from streamer.engine.analysis import InlineWorker
 from streamer.engine.replay import Player
 from streamer.meaning.correction_files import CorrectionFiles

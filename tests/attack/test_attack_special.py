@@ -14,9 +14,9 @@ from pathlib import Path
 from typing import Any
 
 import pytest
+from attack.battery import attacks as attack
 from fixtures.doubles import KeywordAnalyser
 
-from streamer.bench import attack
 from streamer.pipeline import Pipeline
 from streamer.wire.recording import read_recording
 
@@ -118,9 +118,9 @@ async def test_11_a_failing_writer_is_reported_once(
         tmp_path: Path, caplog: pytest.LogCaptureFixture) -> None:
     """The same path without root: the recorder's file fails with ENOSPC after 20 KB."""
     from adapters.recorder import Recorder
+    from streamer.contract.frame import TextEvent
     from streamer.engine.clock import FakeClock
     from streamer.engine.engine import Engine
-    from streamer.engine.frame import TextEvent
     clock = FakeClock()
     engine = Engine(KeywordAnalyser(), clock=clock, fps=60)
     recorder = Recorder(tmp_path / "r.jsonl")

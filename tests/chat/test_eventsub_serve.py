@@ -25,7 +25,7 @@ from adapters.chat import ChatInput, ChatSettings
 from streamer.chat import eventsub as es
 from streamer.chat.policy import PolicyConfig, Rates
 from streamer.chat.targets import parse_target
-from streamer.engine import TextEvent
+from streamer.contract.frame import TextEvent
 from streamer.userconfig import read_secret, secret_path
 
 OPEN = PolicyConfig(rates=Rates(user=100.0, user_burst=100, channel=1e5, channel_burst=10**5,

@@ -29,7 +29,8 @@ from streamer.chat import streamerbot as sb
 from streamer.chat.policy import PolicyConfig, Rates
 from streamer.chat.targets import parse_target
 from streamer.chat.twitch import ChatLine
-from streamer.engine import Engine, TextEvent
+from streamer.contract.frame import TextEvent
+from streamer.engine import Engine
 from streamer.engine.analysis import InlineWorker
 from streamer.errors import ConfigError
 from streamer.triggers import parse_triggers
@@ -307,7 +308,7 @@ async def test_kansei_serve_reads_streamerbot_and_a_redemption_runs_its_action()
 def test_a_streamerbot_on_another_computer_without_a_password_is_warned_of(
         caplog: Any, monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
     from adapters.chat import SPEC
-    from streamer.engine.registry import BuildContext
+    from streamer.contract.registry import BuildContext
 
     monkeypatch.setenv("KANSEI_CONFIG_DIR", str(tmp_path))
     monkeypatch.delenv("KANSEI_STREAMERBOT_PASSWORD", raising=False)

@@ -9,7 +9,8 @@ import pytest
 from fixtures.doubles import ListOutput
 
 from streamer.animation import AnimationConfig
-from streamer.engine import Engine, FakeClock, TextEvent
+from streamer.contract.frame import TextEvent
+from streamer.engine import Engine, FakeClock
 from streamer.engine.analysis import InlineWorker
 from streamer.engine.corrections import LOCAL, REMEMBERED
 from streamer.errors import ConfigError
@@ -53,7 +54,8 @@ def test_a_correction_by_id_changes_the_next_identical_and_similar_lines_of_its_
     assert again is not None and _top(dict(again.analysis)) == "surprise" and again.moved
     assert again.analysis["corrected"] == {"label": "surprise", "weight": 1.0, "number": 1}
     similar = engine.submit(_chat("don't open that door!!", "twitch:#aki"))
-    assert similar is not None and similar.analysis["em"]["surprise"] > first.analysis["em"]["surprise"]
+    assert similar is not None
+    assert similar.analysis["em"]["surprise"] > first.analysis["em"]["surprise"]
     other = engine.submit(_chat(DOOR, "twitch:#other"))
     assert other is not None and "corrected" not in other.analysis
     assert _top(dict(other.analysis)) == _top(dict(first.analysis))
