@@ -126,7 +126,7 @@ class Expression:
     #: a language the text step has no lexicon for ("ko"; "" when the line was read)
     language: str = ""
     #: the channel's corrections that moved this reading (``label``, ``weight`` 0-1,
-    #: ``number``; :mod:`streamer.corrected`), None when none did
+    #: ``number``; :mod:`streamer.corrections.apply`), None when none did
     corrected: Mapping[str, Any] | None = None
     #: what each reader contributed (``lexicon``, ``model``, ``rules``, ``fused``:
     #: :meth:`streamer.meaning.fusion.ReaderTrace.to_dict`); empty without the sentence reader

@@ -1,5 +1,5 @@
 """``kansei corrections list|undo|export``: the streamer's corrections, kept per channel in
-the config directory (:mod:`streamer.meaning.correction_files`;
+the config directory (:mod:`streamer.corrections.files`;
 docs/streaming/corrections.md).
 
 ::
@@ -22,9 +22,9 @@ from pathlib import Path
 from typing import Any
 
 from streamer.cli.commands import HelpFormatter, summary
+from streamer.corrections.files import user_files
+from streamer.corrections.table import Correction, normalised
 from streamer.errors import ConfigError
-from streamer.meaning.correction_files import user_files
-from streamer.meaning.corrections import Correction, normalised
 
 __all__ = ["evaluation_lines", "register", "run_export", "run_list", "run_undo"]
 

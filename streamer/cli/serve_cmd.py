@@ -39,7 +39,7 @@ from streamer.engine.engine import Analyser, Engine, settle_heap
 from streamer.engine.settings import INPUTS, TEXT, TOP, ServeSettings, load_settings
 
 if TYPE_CHECKING:
-    from streamer.meaning.correction_files import CorrectionFiles
+    from streamer.corrections.files import CorrectionFiles
 
 __all__ = [
     "LOADING",
@@ -216,7 +216,7 @@ def corrections_for(mode: str) -> CorrectionFiles | None:
     """Where ``kansei serve`` keeps the streamer's corrections: the config directory's
     (docs/streaming/corrections.md); none with ``--mode paper``, which reads words exactly
     as the paper did."""
-    from streamer.meaning.correction_files import user_files
+    from streamer.corrections.files import user_files
 
     return None if mode == "paper" else user_files()
 

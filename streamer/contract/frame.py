@@ -135,7 +135,7 @@ class ParamsEvent:
 @dataclass(frozen=True, slots=True)
 class CorrectionEvent:
     """A correction was ``added`` or ``undone`` at engine time ``t`` by ``source``/``user``;
-    ``correction`` is :meth:`streamer.meaning.corrections.Correction.to_dict`."""
+    ``correction`` is :meth:`streamer.corrections.table.Correction.to_dict`."""
 
     t: float
     action: str

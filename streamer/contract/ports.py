@@ -29,7 +29,7 @@ from streamer.triggers.spec import Trigger
 from streamer.vocab import AU_NAMES, EMOTIONS, GAZE_AXES, HEAD_AXES, VISEMES
 
 if TYPE_CHECKING:
-    from streamer.engine.corrections import CorrectionDesk
+    from streamer.corrections.desk import CorrectionDesk
 
 __all__ = ["ActionTaker", "Audience", "BotDoor", "BotGate", "Control", "ControlsListener",
            "CorrectionListener",

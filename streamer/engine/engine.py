@@ -35,7 +35,7 @@ yet (a moderator removed them).
 
 With ``corrections`` (the streamer's, kept per channel), each reading is moved by its
 channel's corrections as it comes back from the worker, before it is triggered
-(:mod:`streamer.engine.corrections`).
+(:mod:`streamer.corrections.desk`).
 """
 
 from __future__ import annotations
@@ -78,6 +78,8 @@ from streamer.contract.ports import (
     Output,
 )
 from streamer.contract.ratelimit import RateConfig, TokenBucket
+from streamer.corrections.desk import CorrectionDesk
+from streamer.corrections.files import CorrectionFiles
 from streamer.engine.analysis import (
     Analyser,
     Expression,
@@ -94,12 +96,10 @@ from streamer.engine.analysis_queue import (
     Sender,
 )
 from streamer.engine.clock import Clock, FrameClock, MonotonicClock, Tick
-from streamer.engine.corrections import CorrectionDesk
 from streamer.engine.flood import FloodRule
 from streamer.engine.linelog import VISIBLE, LineLog, top_emotion
 from streamer.errors import ConfigError, KanseiError
 from streamer.logs import RateLimitedLog
-from streamer.meaning.correction_files import CorrectionFiles
 from streamer.triggers import Decision, Matcher, Trigger, line_of
 from streamer.triggers.spec import DEFAULT_ACTION_HOLD
 

@@ -21,10 +21,10 @@ from adapters.recorder import Recorder
 from adapters.ws_server import WebSocketServer, WsConfig
 from streamer.animation import AnimationConfig
 from streamer.contract.frame import TextEvent
+from streamer.corrections.files import CorrectionFiles
 from streamer.engine import Engine, FakeClock
 from streamer.engine.analysis import InlineWorker
 from streamer.engine.replay import Player
-from streamer.meaning.correction_files import CorrectionFiles
 from streamer.pipeline import Pipeline
 from streamer.vocab import EMOTIONS
 from streamer.wire.recording import SCHEMA_PATH, RecordingReader, read_recording

@@ -18,9 +18,9 @@ from adapters.chat import ChatSettings
 from streamer.animation import AnimationConfig
 from streamer.bench.chat_server import ReplayServer, chat
 from streamer.chat.commands import CorrectionCommand, parse_correction
+from streamer.corrections.files import CorrectionFiles
 from streamer.engine import Engine
 from streamer.errors import ConfigError
-from streamer.meaning.correction_files import CorrectionFiles
 from streamer.pipeline import Pipeline
 from streamer.vocab import EMOTIONS
 

@@ -10,11 +10,11 @@ from fixtures.doubles import ListOutput
 
 from streamer.animation import AnimationConfig
 from streamer.contract.frame import TextEvent
+from streamer.corrections.desk import LOCAL, REMEMBERED
+from streamer.corrections.files import CorrectionFiles
 from streamer.engine import Engine, FakeClock
 from streamer.engine.analysis import InlineWorker
-from streamer.engine.corrections import LOCAL, REMEMBERED
 from streamer.errors import ConfigError
-from streamer.meaning.correction_files import CorrectionFiles
 from streamer.pipeline import Pipeline
 from streamer.vocab import EMOTIONS
 
@@ -116,7 +116,7 @@ def test_without_corrections_the_engine_reads_as_before(pipeline: Pipeline) -> N
 
 
 def test_a_list_holds_the_newest_corrections_oldest_first(tmp_path: Path) -> None:
-    from streamer.engine import corrections as desk_module
+    from streamer.corrections import desk as desk_module
 
     files = CorrectionFiles(tmp_path)
     clock = iter(range(100, 10_000))

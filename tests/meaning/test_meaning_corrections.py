@@ -8,10 +8,9 @@ from pathlib import Path
 
 import pytest
 
-from streamer.corrected import read_corrected, scores_of
-from streamer.errors import ConfigError
-from streamer.meaning.correction_files import MAX_FILE_BYTES, CorrectionFiles, file_name
-from streamer.meaning.corrections import (
+from streamer.corrections.apply import read_corrected, scores_of
+from streamer.corrections.files import MAX_FILE_BYTES, CorrectionFiles, file_name
+from streamer.corrections.table import (
     NEUTRAL,
     SCORE_KEYS,
     SIMILAR_FLOOR,
@@ -22,6 +21,7 @@ from streamer.meaning.corrections import (
     label_of,
     similarity,
 )
+from streamer.errors import ConfigError
 from streamer.pipeline import Pipeline
 from streamer.vocab import EMOTIONS
 

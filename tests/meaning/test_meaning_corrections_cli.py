@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 
 from streamer.cli import main
-from streamer.meaning.correction_files import user_files
+from streamer.corrections.files import user_files
 from streamer.meaning.sentences import read_sentences
 
 

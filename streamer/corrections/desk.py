@@ -1,5 +1,5 @@
 """The engine's side of corrections: which line a correction means, and the hook that reads
-the next lines of a channel with its corrections (:mod:`streamer.meaning.corrections`).
+the next lines of a channel with its corrections (:mod:`streamer.corrections.table`).
 
 A line's *channel* is the chat channel it came from (``meta["chat"]``: ``twitch:#name``,
 ``youtube:…``, ``irc:host:port/#channel``); every other line (the control page, WebSocket
@@ -19,10 +19,10 @@ from typing import Any, Final
 
 from streamer.contract.frame import AcceptedEvent, CorrectionEvent, TextEvent
 from streamer.contract.ratelimit import RateConfig, TokenBucket
-from streamer.corrected import read_corrected
+from streamer.corrections.apply import read_corrected
+from streamer.corrections.files import CorrectionFiles
+from streamer.corrections.table import NEUTRAL, Correction, label_of
 from streamer.errors import ConfigError
-from streamer.meaning.correction_files import CorrectionFiles
-from streamer.meaning.corrections import NEUTRAL, Correction, label_of
 
 __all__ = ["LISTED", "LOCAL", "RATE", "REMEMBERED", "CorrectionDesk", "channel_of"]
 

@@ -29,14 +29,14 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Final
 
-from streamer.errors import ConfigError
-from streamer.meaning.corrections import (
+from streamer.corrections.table import (
     LABELS,
     MAX_TEXT,
     Correction,
     CorrectionTable,
     label_of,
 )
+from streamer.errors import ConfigError
 from streamer.userconfig import config_dir
 
 __all__ = ["FOLDER", "MAX_CHANNELS", "MAX_ENTRIES", "MAX_FILE_BYTES", "CorrectionFiles",

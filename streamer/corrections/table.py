@@ -18,7 +18,7 @@ the channel's words
 
 Scores are seven-class (:data:`SCORE_KEYS`: the six emotions, then ``neutral``), non-negative
 and summing to 1 — what a learned sentence reader gives, and what
-:func:`streamer.corrected.scores_of` makes of a lexicon reading. The newest correction of a
+:func:`streamer.corrections.apply.scores_of` makes of a lexicon reading. The newest correction of a
 line wins; where several similar lines were corrected differently, their emotions are mixed
 by weight.
 """

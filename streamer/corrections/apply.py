@@ -1,8 +1,8 @@
 """A pipeline reading with its channel's corrections applied
-(:mod:`streamer.meaning.corrections`).
+(:mod:`streamer.corrections.table`).
 
 The lexicon reading becomes seven-class scores (:func:`scores_of`: each emotion's share of
-eq. 9 times the salience, and ``neutral`` the rest), :func:`~streamer.meaning.corrections.
+eq. 9 times the salience, and ``neutral`` the rest), :func:`~streamer.corrections.table.
 adjust` moves them, and :func:`corrected` makes the expression of the moved scores again
 (eq. 8-13 on the six emotion scores, the salience their sum), keeping the words and
 register of the reading (a calm rule's softening is lifted as far as the correction moved
@@ -15,9 +15,9 @@ import dataclasses
 from types import MappingProxyType
 from typing import Final
 
+from streamer.corrections.table import NEUTRAL, Adjustment, CorrectionTable
 from streamer.expression.synthesis import synthesise
 from streamer.expression.table import default_table
-from streamer.meaning.corrections import NEUTRAL, Adjustment, CorrectionTable
 from streamer.pipeline import Expression
 from streamer.vocab import AU_NAMES, EMOTIONS
 
