@@ -160,3 +160,51 @@ def test_a_timing_test_runs_alone_under_xdist(
     # and the others did run two at a time
     ordered = sorted(spans.values())
     assert any(b[0] < a[1] for a, b in itertools.pairwise(ordered)), ordered
+
+
+ORDER_NOTE = """
+from pathlib import Path
+
+import pytest
+
+
+def note(name):
+    with Path({log!r}).open("a") as fh:
+        fh.write(name + "\\n")
+"""
+
+ORDER_MODULES = {
+    "test_a_fast": "def test_fast():\n    note('fast')\n",
+    # three tests in one xdist group (as tests sharing a module-scoped server are), which
+    # xdist's own reorder (the largest group first) would run before everything else
+    "test_b_group": "".join(
+        f"@pytest.mark.xdist_group('shared')\ndef test_group_{n}():\n    note('group')\n\n\n"
+        for n in range(3)),
+    "test_c_slow": "@pytest.mark.slow\ndef test_slow():\n    note('slow')\n",
+    "test_install": "def test_build():\n    note('long')\n",
+    "test_d_timed": "@pytest.mark.timing\ndef test_timed():\n    note('timed')\n",
+}
+
+
+def test_timing_tests_run_first_then_the_long_ones_then_slow_then_fast_under_xdist(
+        pytester: pytest.Pytester, monkeypatch: pytest.MonkeyPatch) -> None:
+    """The order markers.py gives reaches the workers, with the project's own options: timing
+    tests first (they run alone: first, they never wait for another worker's long test), the
+    long single builds next, then slow tests, fast ones last."""
+    import shlex
+    import tomllib
+
+    log = pytester.path / "order.txt"
+    for name, body in ORDER_MODULES.items():
+        pytester.makepyfile(**{name: ORDER_NOTE.format(log=str(log)) + "\n\n" + body})
+    pytester.makeini("[pytest]\nmarkers =\n" + "".join(
+        f"    {m}: x\n" for m in ("browser", "peers", "docs", "slow", "timing", "xdist_group")))
+    monkeypatch.setenv("PYTHONPATH", os.pathsep.join([str(ROOT / "tests"), str(ROOT)]))
+    project = tomllib.loads((ROOT / "pyproject.toml").read_text(encoding="utf-8"))
+    options = shlex.split(project["tool"]["pytest"]["ini_options"]["addopts"])
+    options[options.index("-n") + 1] = "1"  # one worker: the order it is handed is the order
+    result = pytester.runpytest_subprocess("-p", "fixtures.markers", "-p", "no:cacheprovider",
+                                           *options)
+    result.assert_outcomes(passed=7)
+    assert log.read_text().split() == [
+        "timed", "long", "slow", "fast", "group", "group", "group"]
