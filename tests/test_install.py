@@ -41,8 +41,11 @@ def test_the_wheel_installs_into_a_fresh_venv_and_serves_a_face(tmp_path: Path) 
     venv = tmp_path / "venv"
     _run(sys.executable, "-m", "venv", venv, cwd=tmp_path, env=env)
     scripts = venv / ("Scripts" if os.name == "nt" else "bin")
+    # --no-compile: pip would byte-compile every module of numpy, scipy, OpenCV... (the install
+    # took 17 s of CPU with it, 10 s without); Python compiles the few that doctor and serve
+    # import.
     _run(scripts / "python", "-m", "pip", "install", "-q", "--disable-pip-version-check",
-         wheels[0], cwd=tmp_path, env=env)
+         "--no-compile", wheels[0], cwd=tmp_path, env=env)
     kansei = scripts / ("kansei.exe" if os.name == "nt" else "kansei")
     located = _run(scripts / "python", "-c", "import streamer; print(streamer.__file__)",
                    cwd=tmp_path, env=env)
