@@ -70,7 +70,7 @@ async def test_serve_with_shipped_defaults_sends_no_tracking_owned_input(
     assert dump.stdout is not None
     osc: list[str] = []
     dump_reader = asyncio.create_task(_collect(dump.stdout, osc))
-    server = ReplayServer(twitch_chat, ssl_context=context)
+    server = ReplayServer(_chat_kept, ssl_context=context)
     lines: list[str] = []
     try:
         async with VtsPeer() as peer, server:
@@ -121,6 +121,14 @@ async def test_serve_with_shipped_defaults_sends_no_tracking_owned_input(
     joy = [float(p[4]) for p in parsed if len(p) > 4 and p[1] == "/VMC/Ext/Blend/Val"
            and p[3].strip('"') == "Joy"]
     assert max(joy) > 0.1, "chat moved the VMC face too"
+
+
+def _chat_kept() -> list[str]:
+    """The recorded session without its closing CLEARCHAT of the whole channel: that arrives
+    in the same read as the lines and takes back every one not yet shown (as it should),
+    which would make this test a race between the analysis and the moderator."""
+    return [line for line in twitch_chat()
+            if not line.rstrip().endswith("CLEARCHAT #kanseitest")]
 
 
 def _free_udp_port() -> int:
