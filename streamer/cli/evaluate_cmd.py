@@ -84,7 +84,7 @@ def register(subparsers: Any) -> None:
   kansei evaluate bundled:chat-dev              the chat lines shipped with Kansei Face
   kansei evaluate my_lines.tsv --misses         which of your lines it reads wrong
   kansei evaluate words.tsv --confusion-png c.png --json
-  kansei evaluate --goemotions data/goemotions/dev.tsv.gz
+  kansei evaluate --goemotions tests/data/goemotions/dev.tsv.gz
 """,
         formatter_class=HelpFormatter,
     )

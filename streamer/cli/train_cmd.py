@@ -2,7 +2,7 @@
 
 Needs scikit-learn (``pip install "kansei-face[train]"``) and GoEmotions' Ekman folder
 (``--goemotions DIR``: train.tsv, dev.tsv, labels.txt, plain or .gz; the source checkout
-has a copy in ``data/goemotions``). Prints progress, the reader's own dev figures and the
+has a copy in ``tests/data/goemotions``). Prints progress, the reader's own dev figures and the
 SHA-256 of the arrays, and says whether they are the shipped ones, bit for bit.
 """
 
@@ -32,7 +32,7 @@ def register(subparsers: Any) -> None:
             "bit for bit. Needs scikit-learn: pip install \"kansei-face[train]\"."
         ),
         epilog="""examples:
-  kansei train --goemotions data/goemotions              writes reader.npz here
+  kansei train --goemotions tests/data/goemotions              writes reader.npz here
   kansei train --goemotions DIR --out my_reader.npz
 """,
         formatter_class=HelpFormatter,

@@ -1,5 +1,5 @@
 """`kansei train` rebuilds the shipped sentence reader byte for byte from the data in the
-repository (GoEmotions train in data/goemotions and the shipped chat lines)."""
+repository (GoEmotions train in tests/data/goemotions and the shipped chat lines)."""
 
 from __future__ import annotations
 
@@ -34,7 +34,7 @@ def test_the_same_examples_give_the_same_bytes(tmp_path: Path) -> None:
 def test_kansei_train_rebuilds_the_shipped_weights(
         tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     out = tmp_path / "reader.npz"
-    assert main(["train", "--goemotions", str(ROOT / "data" / "goemotions"),
+    assert main(["train", "--goemotions", str(ROOT / "tests" / "data" / "goemotions"),
                  "--out", str(out)]) == 0
     printed = capsys.readouterr().out
     assert "GoEmotions dev" in printed and "macro-F1" in printed
