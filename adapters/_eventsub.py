@@ -136,12 +136,12 @@ class EventSubReader:
             self._listening_since = None
             if stable:
                 self._backoff.reset()
-            await self._wait(self._backoff.next(), f"events {self.name}: {why}; reconnecting")
+            await self._wait(self._backoff.next(), why)
         self.state = "closed"
 
-    async def _wait(self, delay: float, line: str) -> None:
+    async def _wait(self, delay: float, why: str) -> None:
         self.state = "waiting"
-        self._report(f"{line} in {delay:.1f} s")
+        self._report(f"events {self.name}: {why}; reconnecting in {delay:.1f} s")
         self._retry_at = asyncio.get_running_loop().time() + delay
         try:
             await asyncio.sleep(delay)  # the glue's backoff wait

@@ -756,7 +756,7 @@ class ChatInput:
     def _eventsub(self, target: ChatTarget, conn: ChatConnection) -> EventSubReader:
         s = self.settings
         if not s.twitch_client_id:
-            raise ConfigError(_NO_CLIENT_ID.format(target=target))
+            raise ConfigError(_no_client_id(target))
         auth = twitch_auth.TwitchAuth(
             twitch_auth.Config(s.twitch_client_id, EVENTSUB_SCOPES, s.backoff_base,
                                s.backoff_cap),
@@ -899,10 +899,10 @@ def _youtube_key() -> str | None:
     return os.environ.get(KEY_ENV, "").strip() or read_secret(KEY_SECRET)
 
 
-_NO_CLIENT_ID: Final = (
-    "--events {target} needs a Twitch app's client id: register an app (Public client) at "
-    "dev.twitch.tv/console and set inputs.chat.twitch_client_id or --twitch-client-id (see "
-    "docs/streaming/eventsub.md)")
+def _no_client_id(target: object) -> str:
+    return (f"--events {target} needs a Twitch app's client id: register an app (Public "
+            "client) at dev.twitch.tv/console and set inputs.chat.twitch_client_id or "
+            "--twitch-client-id (see docs/streaming/eventsub.md)")
 
 
 def _read_secret(name: str) -> str | None:
@@ -995,7 +995,7 @@ def _build(values: Mapping[str, Any], ctx: BuildContext) -> ChatInput:
                           "docs/streaming/youtube.md)")
     events = next(iter(settings.events), None)
     if events is not None and not settings.twitch_client_id:
-        raise ConfigError(_NO_CLIENT_ID.format(target=events))
+        raise ConfigError(_no_client_id(events))
     for target in targets:
         if target.streamerbot and not settings.streamerbot_password \
                 and not is_loopback_host(target.host):

@@ -271,8 +271,8 @@ class Pipeline:
     def warm(self) -> None:
         """Read a line once and build a deferred speller now, so that the first real line
         (or the first typo) does not pay for cold caches. The language identifier is not
-        loaded here: like the Japanese segmenter, it is loaded by the first line that needs
-        it, so an English-only stream never holds it."""
+        loaded here (``kansei serve`` loads it with the model, in the background; elsewhere
+        the first line that needs it does)."""
         self.analyse("hello")
         if isinstance(self.speller, DeferredSpeller):
             self.speller.built()

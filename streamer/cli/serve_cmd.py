@@ -145,7 +145,7 @@ def analysis(settings: ServeSettings, params: Any, *,
     :func:`serve` listens (``hold``, for tests, keeps it back until set)."""
     from streamer.meaning.model import space_built
     from streamer.meaning.wordnet import find_wordnet_dir
-    from streamer.pipeline import ParamsOnly, load_pipeline
+    from streamer.pipeline import ParamsOnly, Pipeline, load_pipeline
     from streamer.staged import Loading, StagedPipeline, light_pipeline
     from streamer.text.rules import rules_with
 
@@ -156,9 +156,17 @@ def analysis(settings: ServeSettings, params: Any, *,
                                   lexicons=settings.lexicons, spelling=settings.spelling,
                                   languages=settings.languages)
         return ParamsOnly(params, settings.max_text_chars), ProcessWorker(child)
-    load = functools.partial(load_pipeline, settings.mode, params, progress=True,
-                             max_chars=settings.max_text_chars, lexicons=settings.lexicons,
-                             spelling=settings.spelling, languages=settings.languages)
+    def load() -> Pipeline:
+        pipeline = load_pipeline(settings.mode, params, progress=True,
+                                 max_chars=settings.max_text_chars, lexicons=settings.lexicons,
+                                 spelling=settings.spelling, languages=settings.languages)
+        if settings.languages and settings.mode != "paper":
+            # With the model, in the background: the first line that needs the language
+            # identifier (a name, an emote, a typo is enough) would otherwise wait for it.
+            from streamer.text.latin import shared_identifier
+
+            shared_identifier().load()
+        return pipeline
     find_wordnet_dir()  # no dictionary at all: say so now, not from the background
     light = light_pipeline(params, rules_with(settings.lexicons), settings.max_text_chars,
                            languages=settings.languages)

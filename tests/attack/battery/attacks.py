@@ -441,13 +441,18 @@ class Server:
 
     def _wait_started(self, keys: int) -> dict[str, str]:
         end = time.monotonic() + 90
+        ready_by = time.monotonic() + 45  # a server whose model never says ready goes on
         said: dict[str, str] = {}
         while time.monotonic() < end:
             said = {}
             for line in self.log_path.read_text(errors="replace").splitlines():
                 key, _, rest = line.removeprefix("kansei: ").partition(": ")
                 said.setdefault(key, rest.strip())
-            if "listening" in said and len(said) > keys:
+            if "listening" in said and len(said) > keys and (
+                    any(key.startswith("meaning model ready") for key in said)
+                    or time.monotonic() > ready_by):
+                # Measured once the model (and what loads with it) is in: an attack's memory
+                # is what the attack adds, not the start-up's background load.
                 return said
             if self.proc.poll() is not None:
                 raise RuntimeError(f"serve exited at start: {self.log_text()[-500:]}")
