@@ -90,7 +90,8 @@ def register(subparsers: Any) -> None:
             "  kansei render 'sorrow' --face anime --transparent -o sad.webm\n"
             "  kansei render 'so happy to see you all' --speak -o hello.mp4\n"
             "  kansei render 'what a day' --speak --duration 2.5 -o line.webm\n"
-            "  kansei render --au 6+12 --size 320 -o smile.gif"
+            "  kansei render --au 6+12 --size 320 -o smile.gif\n"
+            "  kansei render 'このゲーム怖すぎる' --caption -o scared.png"
         ),
         formatter_class=HelpFormatter,
     )

@@ -65,6 +65,9 @@ examples:
   kansei serve --stdin --speak                   type lines; the face says them
   kansei serve --vts --vmc 127.0.0.1:39539       drive VTube Studio and a VMC app
   kansei serve --chat twitch:somechannel         a Twitch channel's mood on the face
+  kansei serve --chat youtube:@yourhandle        your YouTube live chat (API key: docs)
+  kansei serve --events twitch:yourchannel       channel points, raids (your app's client id)
+  kansei serve --chat streamerbot://127.0.0.1:8080   every chat Streamer.bot reads
   kansei serve --config examples/serve.toml      everything from a file
 """
 
