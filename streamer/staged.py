@@ -20,6 +20,7 @@ from collections.abc import Callable
 from typing import Any, Final
 
 from streamer.errors import KanseiError
+from streamer.meaning.fusion import Adjust
 from streamer.meaning.light import load_light
 from streamer.pipeline import Expression, Pipeline
 from streamer.text.analysis import check_text
@@ -104,12 +105,13 @@ class StagedPipeline:
     """An analyser reading with ``light`` until ``loading`` holds the full pipeline."""
 
     def __init__(self, light: Pipeline, loading: Loading,
-                 changes: tuple[dict[str, Any], ...] = ()) -> None:
+                 changes: tuple[dict[str, Any], ...] = (), adjust: Adjust | None = None) -> None:
         self._light = light
         self._loading = loading
         # Each change in order: one depends on the ones before (removal "mean" drops the
         # epsilon a "fixed" removal needed), so they are replayed one by one, not merged.
         self._changes = changes
+        self._adjust = adjust
         self._full: Pipeline | None = None
 
     @property
@@ -131,6 +133,8 @@ class StagedPipeline:
                 return self._light
             for changes in self._changes:
                 loaded = loaded.with_params(**changes)
+            if self._adjust is not None:
+                loaded = loaded.with_adjust(self._adjust)
             self._full = loaded
         return self._full
 
@@ -142,7 +146,12 @@ class StagedPipeline:
 
     def with_params(self, **changes: Any) -> StagedPipeline:
         return StagedPipeline(self._light.with_params(**changes), self._loading,
-                              (*self._changes, dict(changes)))
+                              (*self._changes, dict(changes)), self._adjust)
+
+    def with_adjust(self, adjust: Adjust | None) -> StagedPipeline:
+        """The same, its full pipeline's sentence reader passing through ``adjust``
+        (:meth:`Pipeline.with_adjust`; the light reader has none)."""
+        return StagedPipeline(self._light, self._loading, self._changes, adjust)
 
 
 def light_pipeline(params: Any, rules: TextRules, max_chars: int,

@@ -27,6 +27,12 @@ Figures (measured, never asserted in tests), per line over a fixed set of chat l
 ``reader_load_ms``, ``reader_mb``
     Loading the reader's shipped arrays (once per process, with the model), and the memory
     they take.
+``corrected_line_us``, ``corrected_line_p99_us``, ``corrected_build_ms``
+    The English chat lines read with a channel of :data:`BENCH_CORRECTIONS` corrections
+    nudging the sentence reader (:mod:`streamer.corrections.nearest`; every corrected line
+    shares words with the lines read, the costly case), the nudge not remembered between
+    calls: median and 99th percentile of single calls; and building the corrections' vectors
+    and index from scratch (once per channel and start; a new correction adds its own).
 ``langid_first_ms``
     Loading the language identifier (py3langid's model; 0 when it was loaded already, as
     after :meth:`~streamer.pipeline.Pipeline.warm`).
@@ -45,14 +51,19 @@ import string
 import time
 from collections.abc import Callable
 from functools import partial
-from typing import Any
+from typing import Any, Final
 
+from streamer.corrections.nearest import ReaderCorrections
+from streamer.corrections.table import LABELS, Correction, CorrectionTable
 from streamer.expression.synthesis import synthesise
 from streamer.meaning.reader import load_reader_file
 from streamer.pipeline import Pipeline, load_pipeline
 from streamer.text.latin import shared_identifier
 
-__all__ = ["CHAT_LINES", "JA_LINES", "OTHER_LINES", "report"]
+__all__ = ["BENCH_CORRECTIONS", "CHAT_LINES", "JA_LINES", "OTHER_LINES", "report"]
+
+#: Corrections of the channel ``corrected_line_us`` reads with.
+BENCH_CORRECTIONS: Final = 200
 
 CHAT_LINES: tuple[str, ...] = (
     "sooo happyyy 😂",
@@ -144,6 +155,27 @@ def _reader(pipeline: Pipeline, repeat: int) -> dict[str, float]:
             "reader_load_ms": round(load_ms, 1), "reader_mb": round(size / 2**20, 1)}
 
 
+def _corrected(pipeline: Pipeline, repeat: int) -> dict[str, float]:
+    junk = _junk_lines(BENCH_CORRECTIONS, seed=22)
+    table = CorrectionTable.of(
+        Correction(i + 1, "local", f"{CHAT_LINES[i % len(CHAT_LINES)]} {junk[i]}",
+                   LABELS[i % len(LABELS)]) for i in range(BENCH_CORRECTIONS))
+    nearest = ReaderCorrections(table)
+    start = time.perf_counter()
+    nearest.similarities("")  # builds the vectors and their index
+    build_ms = (time.perf_counter() - start) * 1e3
+    adjusted = pipeline.with_adjust(nearest)
+
+    def read(line: str) -> object:
+        nearest.nudge.cache_clear()  # a new line each time, as in a live chat
+        return adjusted.analyse(line)
+
+    calls = _single_calls_us(read, CHAT_LINES, repeat)
+    return {"corrected_line_us": round(statistics.median(calls), 1),
+            "corrected_line_p99_us": round(calls[int(0.99 * (len(calls) - 1))], 1),
+            "corrected_build_ms": round(build_ms, 1)}
+
+
 def _per_call_us(fn: Callable[[], object], repeat: int) -> float:
     start = time.perf_counter()
     for _ in range(repeat):
@@ -173,6 +205,7 @@ def measure(pipeline: Pipeline, quick: bool = False) -> dict[str, Any]:
     correlations = [pipeline.analyse(line).correlations for line in CHAT_LINES]
     synth = [_per_call_us(partial(synthesise, c, pipeline.params), repeat) for c in correlations]
     reader = _reader(pipeline, repeat // 5)
+    corrected = _corrected(pipeline, repeat // 5) if pipeline.fusion is not None else {}
     others = _others(pipeline, repeat // 5)
     japanese = _japanese(pipeline, repeat // 5)
     junk = _junk_lines(20 if quick else 200)
@@ -192,6 +225,7 @@ def measure(pipeline: Pipeline, quick: bool = False) -> dict[str, Any]:
         "cold_text_us": round(cold, 1),
         "cold_lines": len(junk),
         **reader,
+        **corrected,
         **japanese,
         "langid_first_ms": round(langid_ms, 1),
         **others,

@@ -6,7 +6,9 @@ eq. 9 times the salience, and ``neutral`` the rest), :func:`~streamer.correction
 adjust` moves them, and :func:`corrected` makes the expression of the moved scores again
 (eq. 8-13 on the six emotion scores, the salience their sum), keeping the words and
 register of the reading (a calm rule's softening is lifted as far as the correction moved
-it toward an emotion) and naming the correction in ``corrected``.
+it toward an emotion) and naming the correction in ``corrected``. :func:`with_nudge` names
+the correction that nudged the sentence reader (:mod:`streamer.corrections.nearest`) in
+``reader.adjusted``.
 """
 
 from __future__ import annotations
@@ -15,13 +17,14 @@ import dataclasses
 from types import MappingProxyType
 from typing import Final
 
+from streamer.corrections.nearest import ReaderCorrections
 from streamer.corrections.table import NEUTRAL, Adjustment, CorrectionTable
 from streamer.expression.synthesis import synthesise
 from streamer.expression.table import default_table
 from streamer.pipeline import Expression
 from streamer.vocab import AU_NAMES, EMOTIONS
 
-__all__ = ["corrected", "read_corrected", "scores_of"]
+__all__ = ["corrected", "read_corrected", "scores_of", "with_nudge"]
 
 #: Below this share of emotion the corrected reading is calm (no emotion to synthesise).
 _CALM: Final = 1e-6
@@ -74,3 +77,17 @@ def read_corrected(table: CorrectionTable, expr: Expression) -> Expression:
         return expr
     return corrected(expr, table.adjust(expr.text, scores_of(expr)))
 
+
+
+def with_nudge(expr: Expression, nearest: ReaderCorrections | None) -> Expression:
+    """``expr``, read by a pipeline whose sentence reader ``nearest`` adjusted, with
+    ``reader.adjusted`` naming the correction that moved it (``label``, ``weight``,
+    ``number``, ``similarity``), or without it when none did."""
+    reader = expr.reader
+    if not reader or "adjusted" not in reader:
+        return expr
+    nudge = nearest.nudge(expr.text) if nearest is not None else None
+    trace = {k: v for k, v in reader.items() if k != "adjusted"}
+    if nudge is not None:
+        trace["adjusted"] = nudge.to_dict()
+    return dataclasses.replace(expr, reader=MappingProxyType(trace))

@@ -7,6 +7,12 @@ and OSC texts, stdin, ``POST /api/event``) belongs to :data:`LOCAL`. A correctio
 analysed line by its ``analysis`` id (one of the last :data:`REMEMBERED`), or gives the text
 itself with a channel. Corrections from everywhere together are rate-limited
 (:data:`RATE`); each error is one :class:`~streamer.errors.ConfigError` that says the fix.
+
+A channel's corrections act twice on its lines: :meth:`CorrectionDesk.analyser_for` gives
+the analyser its lines are read with, whose sentence reader is nudged toward what similar
+corrected lines were (:mod:`streamer.corrections.nearest`), and :meth:`CorrectionDesk.reading`
+moves the reading by the channel's table (:mod:`streamer.corrections.apply`) and names the
+correction that nudged the reader in ``reader.adjusted``.
 """
 
 from __future__ import annotations
@@ -19,10 +25,12 @@ from typing import Any, Final
 
 from streamer.contract.frame import AcceptedEvent, CorrectionEvent, TextEvent
 from streamer.contract.ratelimit import RateConfig, TokenBucket
-from streamer.corrections.apply import read_corrected
-from streamer.corrections.files import CorrectionFiles
-from streamer.corrections.table import NEUTRAL, Correction, label_of
+from streamer.corrections.apply import read_corrected, with_nudge
+from streamer.corrections.files import MAX_CHANNELS, CorrectionFiles
+from streamer.corrections.nearest import ReaderCorrections
+from streamer.corrections.table import NEUTRAL, Correction, CorrectionTable, label_of
 from streamer.errors import ConfigError
+from streamer.pipeline import Expression
 
 __all__ = ["LISTED", "LOCAL", "RATE", "REMEMBERED", "CorrectionDesk", "channel_of"]
 
@@ -34,11 +42,22 @@ REMEMBERED: Final = 512
 RATE: Final = RateConfig(0.5, 10)
 #: Corrections one list (the ``corrections`` message) holds at most: the newest.
 LISTED: Final = 1000
+_NO_FUSION: Final = object()
 
 
 def channel_of(event: TextEvent) -> str:
     chat = event.meta.get("chat") if event.meta else None
     return chat if isinstance(chat, str) and chat else LOCAL
+
+
+@dataclass(frozen=True, slots=True)
+class _Nudged:
+    """A channel's analyser with its reader nudged, for the table and base it was made of."""
+
+    table: CorrectionTable
+    base: Any
+    nearest: ReaderCorrections
+    analyser: Any
 
 
 @dataclass(frozen=True, slots=True)
@@ -65,12 +84,45 @@ class CorrectionDesk:
         self._lines: OrderedDict[int, _Line] = OrderedDict()
         self._last: OrderedDict[str, int] = OrderedDict()  # channel -> its newest line id
         self._bucket = TokenBucket(RATE, clock())
+        self._nudged: OrderedDict[str, _Nudged] = OrderedDict()  # channel -> its analyser
         self.refused = 0  # corrections refused (rate, unknown line, bad emotion, full)
 
     # -- the engine's hooks ----------------------------------------------------------------
+    def analyser_for(self, event: TextEvent, base: Any) -> Any:
+        """The analyser ``event`` is read with: ``base`` (a pipeline) with its sentence
+        reader nudged by the channel's corrections; ``base`` itself when the channel has
+        none or ``base`` cannot be nudged (no sentence reader; a process worker's
+        stand-in, whose child reads without the nudge)."""
+        channel = channel_of(event)
+        table = self.files.table(channel)
+        nudged = self._nudged.get(channel)
+        if not len(table):
+            self._nudged.pop(channel, None)
+            return base
+        if nudged is not None and nudged.table is table and nudged.base is base:
+            self._nudged.move_to_end(channel)
+            return nudged.analyser
+        with_adjust = getattr(base, "with_adjust", None)
+        if with_adjust is None or getattr(base, "fusion", _NO_FUSION) is None:
+            return base
+        if nudged is not None and nudged.table is table:
+            nearest = nudged.nearest  # the parameters changed, not the corrections
+        else:
+            nearest = ReaderCorrections(table, previous=nudged.nearest if nudged else None)
+        made = _Nudged(table, base, nearest, with_adjust(nearest))
+        self._nudged[channel] = made
+        self._nudged.move_to_end(channel)
+        while len(self._nudged) > MAX_CHANNELS:
+            self._nudged.popitem(last=False)
+        return made.analyser
+
     def reading(self, event: TextEvent, expr: Any) -> Any:
         """``expr`` (a pipeline expression) read with its channel's corrections."""
-        return read_corrected(self.files.table(channel_of(event)), expr)
+        channel = channel_of(event)
+        if isinstance(expr, Expression):
+            nudged = self._nudged.get(channel)
+            expr = with_nudge(expr, nudged.nearest if nudged is not None else None)
+        return read_corrected(self.files.table(channel), expr)
 
     def seen(self, accepted: AcceptedEvent, top: str | None) -> None:
         """Remember an analysed line, so a correction can name it by id."""

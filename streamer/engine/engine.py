@@ -33,7 +33,8 @@ Two hooks serve chat inputs: a text whose ``meta`` names a *mood group* configur
 one each line), and :meth:`Engine.withdraw` takes back texts that have not moved the face
 yet (a moderator removed them).
 
-With ``corrections`` (the streamer's, kept per channel), each reading is moved by its
+With ``corrections`` (the streamer's, kept per channel), a text is analysed with its
+channel's corrections nudging the sentence reader, and each reading is moved by its
 channel's corrections as it comes back from the worker, before it is triggered
 (:mod:`streamer.corrections.desk`).
 """
@@ -348,10 +349,22 @@ class Engine:
                 self._waiting.pop_first()
                 self._running += 1
                 self._running_events.append(event)
-                self.worker.run(self.analyser, event.text,
+                self.worker.run(self._analyser_for(event), event.text,
                                 functools.partial(self._done, event, started))
         finally:
             self._dispatching = False
+
+    def _analyser_for(self, event: TextEvent) -> Analyser:
+        """The analyser ``event`` is read with: its channel's corrections nudge the
+        sentence reader (:meth:`CorrectionDesk.analyser_for`)."""
+        if self.corrections is None:
+            return self.analyser
+        try:
+            analyser: Analyser = self.corrections.analyser_for(event, self.analyser)
+        except Exception:  # a reading without them beats no reading
+            self._correction_log("from %s/%s", event.source, event.client, exc_info=True)
+            return self.analyser
+        return analyser
 
     def _done(self, event: TextEvent, started: float, outcome: Outcome) -> None:
         self._running -= 1

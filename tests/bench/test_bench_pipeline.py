@@ -22,3 +22,6 @@ def test_bench_reports_japanese_figures(pipeline: Pipeline) -> None:
     for key in ("ja_analyse_us", "ja_analyse_p99_us"):
         assert figures[key] > 0, key
     assert figures["ja_analyse_p99_us"] >= figures["ja_analyse_us"]
+    for key in ("corrected_line_us", "corrected_line_p99_us", "corrected_build_ms"):
+        assert figures[key] > 0, key
+    assert figures["corrected_line_p99_us"] >= figures["corrected_line_us"]

@@ -129,3 +129,63 @@ def test_a_list_holds_the_newest_corrections_oldest_first(tmp_path: Path) -> Non
         assert [c["text"] for c in desk.listed()] == [f"line {i}" for i in range(3, 8)]
     finally:
         desk_module.LISTED = old
+
+
+PLEASE = "please don't open the door"
+
+
+def test_a_correction_nudges_the_reader_for_similar_lines_at_once_and_undo_restores(
+        pipeline: Pipeline, tmp_path: Path) -> None:
+    engine, _ = _engine(pipeline, tmp_path)
+    desk = engine.corrections
+    assert desk is not None
+    before = engine.submit(_chat(PLEASE, "twitch:#aki"))
+    calm_before = engine.submit(_chat("so happy to see you", "twitch:#aki"))
+    assert before is not None and calm_before is not None
+    assert _top(dict(before.analysis)) == "fear" and "adjusted" not in before.analysis["reader"]
+    desk.correct("surprise", text="don't open that door", channel="twitch:#aki")
+    after = engine.submit(_chat(PLEASE, "twitch:#aki"))
+    assert after is not None and _top(dict(after.analysis)) == "surprise"
+    adjusted = after.analysis["reader"]["adjusted"]
+    assert adjusted["label"] == "surprise" and adjusted["number"] == 1
+    assert 0.0 < adjusted["weight"] < 1.0 and adjusted["similarity"] > 0.6
+    model = after.analysis["reader"]["model"]
+    assert model["surprise"] > model["fear"]  # the reader itself reads it differently
+    assert before.analysis["reader"]["model"]["surprise"] < 0.05
+    unrelated = engine.submit(_chat("so happy to see you", "twitch:#aki"))
+    assert unrelated is not None and unrelated.analysis == calm_before.analysis
+    other = engine.submit(_chat(PLEASE, "twitch:#other"))
+    assert other is not None and other.analysis == before.analysis
+    desk.undo("twitch:#aki")
+    undone = engine.submit(_chat(PLEASE, "twitch:#aki"))
+    assert undone is not None and undone.analysis == before.analysis
+
+
+def test_the_nudged_analyser_is_made_once_per_table_and_follows_a_params_change(
+        pipeline: Pipeline, tmp_path: Path) -> None:
+    engine, _ = _engine(pipeline, tmp_path)
+    desk = engine.corrections
+    assert desk is not None
+    event = _chat(PLEASE, "twitch:#aki")
+    assert desk.analyser_for(event, engine.analyser) is engine.analyser  # no corrections
+    desk.correct("surprise", text="don't open that door", channel="twitch:#aki")
+    first = desk.analyser_for(event, engine.analyser)
+    assert first is not engine.analyser and desk.analyser_for(event, engine.analyser) is first
+    assert first.fusion.adjust is not None
+    changed = engine.analyser.with_params(k=4.0)
+    again = desk.analyser_for(event, changed)
+    assert again is not first and again.params.k == 4.0
+    assert again.fusion.adjust is first.fusion.adjust  # the same corrections, not rebuilt
+    desk.correct("anger", text="leave me alone", channel="twitch:#aki")
+    assert desk.analyser_for(event, changed).fusion.adjust is not again.fusion.adjust
+
+
+def test_an_analyser_that_cannot_be_nudged_is_used_as_it_is(tmp_path: Path) -> None:
+    from streamer.pipeline import ParamsOnly
+
+    engine = Engine(ParamsOnly(), clock=FakeClock(), worker=InlineWorker(),
+                    corrections=CorrectionFiles(tmp_path))
+    desk = engine.corrections
+    assert desk is not None
+    desk.correct("surprise", text="don't open that door")
+    assert desk.analyser_for(TextEvent(PLEASE), engine.analyser) is engine.analyser

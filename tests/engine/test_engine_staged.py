@@ -152,3 +152,28 @@ def test_a_failed_load_leaves_the_light_reader_answering(pipeline: Pipeline) -> 
     loading.done.wait()
     assert errors == ["kansei: cannot write the space cache"]
     assert staged.analyse("so sad").model == "light"
+
+
+async def test_a_correction_over_the_websocket_nudges_the_full_readers_next_similar_line(
+        pipeline: Pipeline, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    # kansei serve's own analyser (staged) and worker (a thread), its corrections in the
+    # config folder: the nudge reaches the full pipeline the thread reads with.
+    monkeypatch.setenv("KANSEI_CONFIG_DIR", str(tmp_path / "config"))
+    monkeypatch.setattr(model_module, "space_built", lambda *a, **k: True)
+    hold = threading.Event()
+    hold.set()
+    async with _served(pipeline, hold, monkeypatch) as (client, _):
+        before = await _analysis(client, "please don't open the door")
+        assert before["model"] == "default" and "adjusted" not in before["reader"]
+        await client.send(json.dumps({"type": "correct", "text": "don't open that door",
+                                      "emotion": "surprise"}))
+        after = await _analysis(client, "please don't open the door")
+        assert after["reader"]["adjusted"]["label"] == "surprise"
+        assert after["reader"]["adjusted"]["number"] == 1
+        assert after["reader"]["model"]["surprise"] > before["reader"]["model"]["surprise"]
+        assert max(after["em"], key=after["em"].get) == "surprise"
+        await client.send(json.dumps({"type": "undo_correction"}))
+        undone = await _analysis(client, "please don't open the door")
+        assert "adjusted" not in undone["reader"] and undone["em"] == before["em"]
+    kept = list((tmp_path / "config" / "corrections").glob("*.jsonl"))
+    assert len(kept) == 1 and kept[0].read_text(encoding="utf-8") == ""

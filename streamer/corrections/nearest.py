@@ -1,0 +1,216 @@
+"""A channel's corrections as a nudge of the sentence reader (issue 22): lines *like* a
+corrected one, not only its words, read more as the emotion the streamer gave.
+
+Each corrected line becomes the reader's own vector of it (its hashed, L2-normalised TF-IDF:
+:func:`streamer.meaning.reader.line_features` and :func:`~streamer.meaning.reader.tfidf`,
+word 1-2-grams and character n-grams), and a new line's cosine ``s`` to every corrected line
+is one sparse product. A corrected line with ``s`` at least :data:`THRESHOLD` pulls with
+weight ``CAP x min(1, (s - THRESHOLD) / (FULL - THRESHOLD))``; several combine — their
+emotions mixed by weight, the total weight ``1 - prod(1 - w)``, at most :data:`CAP` — and
+the reader's seven probabilities ``p`` become ``(1 - weight) x p + weight x toward``. The
+fusion (:mod:`streamer.meaning.fusion`) then reads the moved probabilities as it reads the
+reader's own, so the lexicon and the rules keep what they see.
+
+Pure and deterministic: the same corrections and line give the same probabilities. Bounded:
+a channel holds at most :data:`~streamer.corrections.files.MAX_ENTRIES` corrections; the
+vectors are built once per correction (a channel's new table reuses those of its previous
+one) and a line costs its own features and one gather over the
+corrected lines that share a feature with it (``kansei bench``-style figures on the
+corrections page).
+"""
+
+from __future__ import annotations
+
+import threading
+from collections.abc import Mapping
+from dataclasses import dataclass
+from functools import lru_cache
+from types import MappingProxyType
+from typing import Any, Final
+
+import numpy as np
+import numpy.typing as npt
+
+from streamer.corrections.table import CorrectionTable
+from streamer.meaning.reader import (
+    READER_LABELS,
+    SentenceReader,
+    line_features,
+    shipped_reader,
+    tfidf,
+)
+
+__all__ = ["CAP", "FULL", "THRESHOLD", "Nudge", "ReaderCorrections", "reader_vector"]
+
+#: A corrected line less alike than this (the reader's cosine) moves nothing.
+THRESHOLD: Final = 0.45
+#: A corrected line at least this alike pulls with the full :data:`CAP`.
+FULL: Final = 0.8
+#: The most the reader's probabilities are moved (the reader keeps a say).
+CAP: Final = 0.9
+#: Lines whose nudge is remembered (the engine asks again for the trace of a line it read).
+REMEMBERED: Final = 256
+
+_Vector = tuple[npt.NDArray[np.int64], npt.NDArray[np.float32]]
+_EMPTY_INDEX: Final = np.zeros(0, dtype=np.int64)
+_EMPTY_VALUES: Final = np.zeros(0, dtype=np.float32)
+
+
+def reader_vector(reader: SentenceReader, text: str) -> _Vector:
+    """``text`` as ``reader`` sees it: sorted buckets and their unit TF-IDF values."""
+    counts = line_features(text)
+    if not counts:
+        return _EMPTY_INDEX, _EMPTY_VALUES
+    index, values = tfidf(counts, reader.idf)
+    order = np.argsort(index, kind="stable")
+    return index[order], values[order]
+
+
+@dataclass(frozen=True, slots=True)
+class Nudge:
+    """What a channel's corrections do to one line's reading: move it by ``weight`` toward
+    ``toward`` (label -> share, summing 1), ``label`` the strongest of them, ``number`` the
+    closest corrected line (its ``similarity``, the reader's cosine)."""
+
+    toward: Mapping[str, float]
+    weight: float
+    label: str
+    number: int
+    similarity: float
+
+    def apply(self, probabilities: Mapping[str, float]) -> dict[str, float]:
+        """``probabilities`` (seven, :data:`READER_LABELS`) moved by this nudge."""
+        keep = 1.0 - self.weight
+        return {k: keep * max(0.0, float(probabilities.get(k, 0.0)))
+                + self.weight * self.toward.get(k, 0.0) for k in READER_LABELS}
+
+    def to_dict(self) -> dict[str, Any]:
+        """``reader.adjusted`` of an analysis."""
+        return {"label": self.label, "weight": round(self.weight, 4), "number": self.number,
+                "similarity": round(self.similarity, 4)}
+
+
+@dataclass(frozen=True, slots=True)
+class _Built:
+    """The corrected lines' vectors and their entries grouped by bucket (postings: ``keys``
+    sorted, a key's entries ``starts[i]:starts[i + 1]`` of ``owner`` (row) and ``values``)."""
+
+    reader: SentenceReader
+    vectors: tuple[_Vector, ...]
+    keys: npt.NDArray[np.int64]
+    starts: npt.NDArray[np.int64]
+    owner: npt.NDArray[np.int64]
+    values: npt.NDArray[np.float64]
+
+    @classmethod
+    def of(cls, reader: SentenceReader, vectors: tuple[_Vector, ...]) -> _Built:
+        if vectors:
+            buckets = np.concatenate([v[0] for v in vectors])
+            values = np.concatenate([v[1] for v in vectors]).astype(np.float64)
+            owner = np.repeat(np.arange(len(vectors), dtype=np.int64),
+                              [len(v[0]) for v in vectors])
+        else:
+            buckets, values, owner = _EMPTY_INDEX, _EMPTY_VALUES.astype(np.float64), \
+                _EMPTY_INDEX
+        order = np.argsort(buckets, kind="stable")
+        keys, starts = np.unique(buckets[order], return_index=True)
+        return cls(reader, vectors, keys, np.append(starts, len(order)).astype(np.int64),
+                   owner[order], values[order])
+
+
+class ReaderCorrections:
+    """One channel's corrections as ``reader`` sees them (None: the shipped reader); an
+    ``adjust`` for :meth:`streamer.pipeline.Pipeline.with_adjust` (see the module
+    docstring). Made at once on the event loop; the vectors and their index are built on
+    first use, in the worker that reads the line, reusing those ``previous`` (the channel's
+    earlier table) already made."""
+
+    def __init__(self, table: CorrectionTable, reader: SentenceReader | None = None,
+                 previous: ReaderCorrections | None = None) -> None:
+        self.table = table
+        self._given = reader
+        self._previous: ReaderCorrections | None
+        while previous is not None and previous._built is None:
+            previous = previous._previous  # one never used: keep no chain of them
+        self._previous = previous
+        self._numbers = tuple(c.number for c in table.corrections)
+        self._label_at = np.array([READER_LABELS.index(c.label) for c in table.corrections],
+                                  dtype=np.int64)
+        self._built: _Built | None = None
+        self._lock = threading.Lock()
+        self.nudge = lru_cache(maxsize=REMEMBERED)(self._nudge)
+
+    @property
+    def reader(self) -> SentenceReader:
+        return self._given if self._given is not None else shipped_reader()
+
+    def _index(self) -> _Built:
+        built = self._built
+        if built is None:
+            with self._lock:
+                if self._built is None:
+                    self._built = self._build()
+                    self._previous = None  # its vectors are ours now
+                built = self._built
+        return built
+
+    def _build(self) -> _Built:
+        reader = self.reader
+        known: dict[int, _Vector] = {}
+        previous = self._previous
+        if previous is not None and previous._built is not None \
+                and previous._built.reader is reader:
+            known = dict(zip(previous._numbers, previous._built.vectors, strict=True))
+        vectors = tuple(known.get(c.number) or reader_vector(reader, c.text)
+                        for c in self.table.corrections)
+        return _Built.of(reader, vectors)
+
+    def __len__(self) -> int:
+        return len(self._numbers)
+
+    def similarities(self, text: str) -> npt.NDArray[np.float64]:
+        """The reader's cosine of ``text`` to every corrected line, oldest first."""
+        rows = len(self._numbers)
+        built = self._index() if rows else None
+        if built is None or not len(built.keys):
+            return np.zeros(rows)
+        index, values = reader_vector(built.reader, text)
+        if not len(index):
+            return np.zeros(rows)
+        at = np.minimum(np.searchsorted(built.keys, index), len(built.keys) - 1)
+        hit = built.keys[at] == index
+        at, weights = at[hit], values[hit].astype(np.float64)
+        begin, end = built.starts[at], built.starts[at + 1]
+        lengths = end - begin
+        total = int(lengths.sum())
+        if not total:
+            return np.zeros(rows)
+        # every posting of every shared bucket, gathered in one go
+        offsets = np.cumsum(lengths) - lengths
+        entries = np.repeat(begin - offsets, lengths) + np.arange(total)
+        products = built.values[entries] * np.repeat(weights, lengths)
+        out = np.bincount(built.owner[entries], weights=products, minlength=rows)
+        return out.astype(np.float64, copy=False)
+
+    def _nudge(self, text: str) -> Nudge | None:
+        sims = self.similarities(text)
+        near = np.flatnonzero(sims >= THRESHOLD)
+        if not near.size:
+            return None
+        pull = CAP * np.minimum(1.0, (sims[near] - THRESHOLD) / (FULL - THRESHOLD))
+        toward = np.bincount(self._label_at[near], weights=pull, minlength=len(READER_LABELS))
+        mass = float(toward.sum())
+        weight = min(CAP, 1.0 - float(np.prod(1.0 - pull)))
+        if mass <= 0.0 or weight <= 0.0:
+            return None
+        closest = int(near[np.argmax(sims[near])])
+        shares = MappingProxyType({k: float(v) / mass
+                                   for k, v in zip(READER_LABELS, toward, strict=True)})
+        return Nudge(shares, weight, READER_LABELS[int(np.argmax(toward))],
+                     self._numbers[closest], min(1.0, float(sims[closest])))
+
+    def __call__(self, text: str, probabilities: Mapping[str, float]) -> Mapping[str, float]:
+        """The reader's ``probabilities`` of ``text`` moved by the corrections (the
+        :data:`streamer.meaning.fusion.Adjust` hook)."""
+        nudge = self.nudge(text)
+        return probabilities if nudge is None else nudge.apply(probabilities)
