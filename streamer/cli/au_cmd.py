@@ -7,6 +7,7 @@
     kansei au --json sorrow dark               # one JSON record (Expression.to_dict)
     kansei au --k 14 --alpha 16 --removal none cheerful exciting
     kansei au --batch lines.txt                # one JSON record per input line, in order
+    kansei au --json --channel twitch:#you …   # with the corrections kept for a channel
     printf 'joy merry\\nsorrow dark\\n' | kansei au --batch -
 
 Batch contract: every input line yields exactly one output line, in input order, with its
@@ -22,7 +23,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import IO, Any, Final
 
@@ -119,6 +120,8 @@ def register(subparsers: Any) -> None:
   kansei au --json "KEKW that was so good"       one JSON record (what the engine sends)
   kansei au --batch chat.txt > out.jsonl          one record per line of a file
   kansei au --mode paper "joy merry"              the paper's method, faithfully
+  kansei au --json --channel twitch:#you "please don't open the door"
+                                                  with that channel's corrections
 """,
         formatter_class=HelpFormatter,
     )
@@ -143,6 +146,11 @@ def register(subparsers: Any) -> None:
     )
     parser.add_argument(
         "--no-progress", action="store_true", help="no progress bar while a space is built"
+    )
+    parser.add_argument(
+        "--channel", metavar="NAME",
+        help="read as kansei serve reads that channel's lines: with the corrections kept "
+        "for it (twitch:#name, local; see kansei corrections list)",
     )
     add_text_flags(parser)
     add_synthesis_flags(parser)
@@ -169,8 +177,11 @@ def _stdin_text(max_chars: int) -> str:
     return text
 
 
-def run_batch(pipeline: Pipeline, stream: IO[bytes], out: IO[str], what: str) -> tuple[int, int]:
-    """Process ``stream`` line by line; returns (lines, failed)."""
+def run_batch(pipeline: Pipeline, stream: IO[bytes], out: IO[str], what: str,
+              analyse: Callable[[str], Expression] | None = None) -> tuple[int, int]:
+    """Process ``stream`` line by line (each read by ``analyse``, default the pipeline's);
+    returns (lines, failed)."""
+    analyse = analyse or pipeline.analyse
     peek = getattr(stream, "peek", None)
     head: bytes = peek(_SNIFF_BYTES)[:_SNIFF_BYTES] if callable(peek) else b""
     nul = head.find(b"\x00")
@@ -190,7 +201,7 @@ def run_batch(pipeline: Pipeline, stream: IO[bytes], out: IO[str], what: str) ->
             record["text"] = text
             if not text.strip():
                 raise InputError("empty text")
-            expr = pipeline.analyse(text)
+            expr = analyse(text)
             if expr.empty:
                 record["unknown"] = list(expr.unknown)
                 raise InputError(explain_empty(expr))
@@ -223,10 +234,32 @@ def _pipeline(args: argparse.Namespace, params: SynthesisParams) -> Pipeline:
     )
 
 
+def _reader(args: argparse.Namespace, pipeline: Pipeline) -> Callable[[str], Expression]:
+    """How a text is read: by ``pipeline``, or, with ``--channel``, with that channel's
+    corrections as ``kansei serve`` applies them (:mod:`streamer.corrections.desk`)."""
+    if args.channel is None:
+        return pipeline.analyse
+    from streamer.corrections.apply import read_corrected, with_nudge
+    from streamer.corrections.files import user_files
+    from streamer.corrections.nearest import ReaderCorrections
+
+    table = user_files().table(args.channel)
+    if not len(table):
+        print(f"kansei au: no corrections kept for {args.channel} "
+              "(see kansei corrections list)", file=sys.stderr)
+        return pipeline.analyse
+    nearest = ReaderCorrections(table)
+    nudged = pipeline.with_adjust(nearest)
+    return lambda text: read_corrected(table, with_nudge(nudged.analyse(text), nearest))
+
+
 def run(args: argparse.Namespace) -> int:
     params = params_from_args(args)  # flag errors before any expensive work
     if args.max_chars < 1:
         raise InputError("--max-chars must be at least 1")
+    if args.channel is not None and args.mode == "paper":
+        raise InputError("--mode paper takes no corrections (it reads words as the paper "
+                         "did); leave out --channel")
     if args.batch is not None:
         if args.text:
             raise InputError("give either TEXT or --batch FILE, not both")
@@ -234,7 +267,8 @@ def run(args: argparse.Namespace) -> int:
         what = "standard input" if args.batch == "-" else args.batch
         try:
             pipeline = _pipeline(args, params)
-            total, failed = run_batch(pipeline, stream, sys.stdout, what)
+            total, failed = run_batch(pipeline, stream, sys.stdout, what,
+                                      _reader(args, pipeline))
         finally:
             if stream is not sys.stdin.buffer:
                 stream.close()
@@ -245,7 +279,8 @@ def run(args: argparse.Namespace) -> int:
         text = _stdin_text(args.max_chars)
     else:
         text = _argv_text(args.text, args.max_chars)
-    expr = _pipeline(args, params).analyse(text)
+    pipeline = _pipeline(args, params)
+    expr = _reader(args, pipeline)(text)
     if expr.empty:
         raise InputError(explain_empty(expr))
     if args.json:

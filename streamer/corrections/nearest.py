@@ -5,18 +5,17 @@ Each corrected line becomes the reader's own vector of it (its hashed, L2-normal
 :func:`streamer.meaning.reader.line_features` and :func:`~streamer.meaning.reader.tfidf`,
 word 1-2-grams and character n-grams), and a new line's cosine ``s`` to every corrected line
 is one sparse product. A corrected line with ``s`` at least :data:`THRESHOLD` pulls with
-weight ``CAP x min(1, (s - THRESHOLD) / (FULL - THRESHOLD))``; several combine — their
-emotions mixed by weight, the total weight ``1 - prod(1 - w)``, at most :data:`CAP` — and
-the reader's seven probabilities ``p`` become ``(1 - weight) x p + weight x toward``. The
-fusion (:mod:`streamer.meaning.fusion`) then reads the moved probabilities as it reads the
-reader's own, so the lexicon and the rules keep what they see.
+weight ``CAP x min(1, (s - THRESHOLD) / (FULL - THRESHOLD))`` (of several corrections of the
+same line, the newest). Several lines combine: their emotions mixed by weight, the total
+weight ``1 - prod(1 - w)``, at most :data:`CAP`. The reader's seven probabilities ``p``
+become ``(1 - weight) x p + weight x toward``, and the fusion (:mod:`streamer.meaning.fusion`)
+reads them as it reads the reader's own, so the lexicon and the rules keep what they see.
 
 Pure and deterministic: the same corrections and line give the same probabilities. Bounded:
 a channel holds at most :data:`~streamer.corrections.files.MAX_ENTRIES` corrections; the
 vectors are built once per correction (a channel's new table reuses those of its previous
-one) and a line costs its own features and one gather over the
-corrected lines that share a feature with it (``kansei bench``-style figures on the
-corrections page).
+one), and a line costs its own features and one gather over the postings of the buckets it
+shares with corrected lines (``kansei bench pipeline``: ``corrected_line_us``).
 """
 
 from __future__ import annotations
@@ -31,7 +30,7 @@ from typing import Any, Final
 import numpy as np
 import numpy.typing as npt
 
-from streamer.corrections.table import CorrectionTable
+from streamer.corrections.table import CorrectionTable, normalised
 from streamer.meaning.reader import (
     READER_LABELS,
     SentenceReader,
@@ -97,13 +96,19 @@ class _Built:
 
     reader: SentenceReader
     vectors: tuple[_Vector, ...]
+    #: rows no newer correction of the same line (:func:`~.table.normalised`) replaced
+    live: npt.NDArray[np.bool_]
     keys: npt.NDArray[np.int64]
     starts: npt.NDArray[np.int64]
     owner: npt.NDArray[np.int64]
     values: npt.NDArray[np.float64]
 
     @classmethod
-    def of(cls, reader: SentenceReader, vectors: tuple[_Vector, ...]) -> _Built:
+    def of(cls, reader: SentenceReader, vectors: tuple[_Vector, ...],
+           texts: tuple[str, ...]) -> _Built:
+        newest = {normalised(text): row for row, text in enumerate(texts)}
+        live = np.zeros(len(texts), dtype=np.bool_)
+        live[list(newest.values())] = True
         if vectors:
             buckets = np.concatenate([v[0] for v in vectors])
             values = np.concatenate([v[1] for v in vectors]).astype(np.float64)
@@ -114,7 +119,8 @@ class _Built:
                 _EMPTY_INDEX
         order = np.argsort(buckets, kind="stable")
         keys, starts = np.unique(buckets[order], return_index=True)
-        return cls(reader, vectors, keys, np.append(starts, len(order)).astype(np.int64),
+        return cls(reader, vectors, live, keys,
+                   np.append(starts, len(order)).astype(np.int64),
                    owner[order], values[order])
 
 
@@ -163,7 +169,7 @@ class ReaderCorrections:
             known = dict(zip(previous._numbers, previous._built.vectors, strict=True))
         vectors = tuple(known.get(c.number) or reader_vector(reader, c.text)
                         for c in self.table.corrections)
-        return _Built.of(reader, vectors)
+        return _Built.of(reader, vectors, tuple(c.text for c in self.table.corrections))
 
     def __len__(self) -> int:
         return len(self._numbers)
@@ -194,6 +200,8 @@ class ReaderCorrections:
 
     def _nudge(self, text: str) -> Nudge | None:
         sims = self.similarities(text)
+        if self._built is not None:
+            sims[~self._built.live] = 0.0  # the newest correction of a line wins
         near = np.flatnonzero(sims >= THRESHOLD)
         if not near.size:
             return None

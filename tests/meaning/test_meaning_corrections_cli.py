@@ -75,3 +75,29 @@ def test_serve_keeps_corrections_in_the_config_folder_and_none_in_paper_mode(
     files = corrections_for("default")
     assert files is not None and files.folder == tmp_path / "corrections"
     assert corrections_for("paper") is None
+
+
+def test_au_with_a_channel_reads_with_its_corrections_and_names_the_one_that_moved_it(
+        kept: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    line = "please don't open the door"
+    assert main(["au", "--json", line]) == 0
+    plain = json.loads(capsys.readouterr().out)
+    assert "adjusted" not in plain["reader"] and "corrected" not in plain
+    assert main(["au", "--json", "--channel", "twitch:#aki", line]) == 0
+    record = json.loads(capsys.readouterr().out)
+    # the newest correction of "don't open that door" (2: surprise) moved the reader
+    assert record["reader"]["adjusted"]["label"] == "surprise"
+    assert record["reader"]["adjusted"]["number"] == 2
+    assert record["reader"]["model"]["surprise"] > plain["reader"]["model"]["surprise"]
+    assert record["em"]["surprise"] > plain["em"]["surprise"] + 10  # percent
+    assert main(["au", "--json", "--channel", "twitch:#other", line]) == 0
+    captured = capsys.readouterr()
+    assert json.loads(captured.out)["em"] == plain["em"]
+    assert "no corrections kept for twitch:#other" in captured.err
+    batch = kept / "lines.txt"
+    batch.write_text(f"{line}\nso happy to see you\n", encoding="utf-8")
+    assert main(["au", "--batch", str(batch), "--channel", "twitch:#aki"]) == 0
+    first, second = (json.loads(r) for r in capsys.readouterr().out.splitlines())
+    assert first["reader"]["adjusted"]["number"] == 2 and "adjusted" not in second["reader"]
+    assert main(["au", "--mode", "paper", "--channel", "local", "joy"]) != 0
+    assert "--mode paper takes no corrections" in capsys.readouterr().err

@@ -143,3 +143,10 @@ def test_an_analysis_names_the_correction_that_nudged_its_reader(pipeline: Pipel
     same = with_nudge(adjusted.analyse(UNRELATED), nearest)
     assert "adjusted" not in same.reader
     assert same.to_dict() == pipeline.analyse(UNRELATED).to_dict()
+
+
+def test_the_newest_correction_of_a_line_wins() -> None:
+    nearest = ReaderCorrections(_table((DOOR, "fear"), ("DON'T open that door!", "surprise")))
+    nudge = nearest.nudge(PLEASE)
+    assert nudge is not None and nudge.label == "surprise" and nudge.number == 2
+    assert nudge.toward["fear"] == 0.0
