@@ -20,6 +20,7 @@ shares with corrected lines (``kansei bench pipeline``: ``corrected_line_us``).
 
 from __future__ import annotations
 
+import logging
 import threading
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -31,6 +32,7 @@ import numpy as np
 import numpy.typing as npt
 
 from streamer.corrections.table import CorrectionTable, normalised
+from streamer.logs import RateLimitedLog
 from streamer.meaning.reader import (
     READER_LABELS,
     SentenceReader,
@@ -49,6 +51,9 @@ FULL: Final = 0.8
 CAP: Final = 0.9
 #: Lines whose nudge is remembered (the engine asks again for the trace of a line it read).
 REMEMBERED: Final = 256
+
+_failed: Final = RateLimitedLog(logging.getLogger(__name__),
+                               "corrections not applied to the sentence reader", first=3)
 
 _Vector = tuple[npt.NDArray[np.int64], npt.NDArray[np.float32]]
 _EMPTY_INDEX: Final = np.zeros(0, dtype=np.int64)
@@ -220,5 +225,9 @@ class ReaderCorrections:
     def __call__(self, text: str, probabilities: Mapping[str, float]) -> Mapping[str, float]:
         """The reader's ``probabilities`` of ``text`` moved by the corrections (the
         :data:`streamer.meaning.fusion.Adjust` hook)."""
-        nudge = self.nudge(text)
+        try:
+            nudge = self.nudge(text)
+        except Exception:  # the reader's own reading beats no reading of the line
+            _failed("reader nudge of %r", text[:40], exc_info=True)
+            return probabilities
         return probabilities if nudge is None else nudge.apply(probabilities)

@@ -150,3 +150,16 @@ def test_the_newest_correction_of_a_line_wins() -> None:
     nudge = nearest.nudge(PLEASE)
     assert nudge is not None and nudge.label == "surprise" and nudge.number == 2
     assert nudge.toward["fear"] == 0.0
+
+
+def test_a_nudge_that_fails_leaves_the_readers_own_reading(
+        monkeypatch: pytest.MonkeyPatch, caplog: pytest.LogCaptureFixture) -> None:
+    from streamer.corrections import nearest as module
+
+    def broken(*_: object) -> None:
+        raise ValueError("boom")
+
+    monkeypatch.setattr(module, "reader_vector", broken)
+    p = shipped_reader().read(PLEASE).scores
+    assert ReaderCorrections(_table((DOOR, "surprise")))(PLEASE, p) is p
+    assert "corrections not applied to the sentence reader" in caplog.text
