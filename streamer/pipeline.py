@@ -441,12 +441,18 @@ class ParamsOnly:
 
     params: SynthesisParams = field(default_factory=SynthesisParams)
     max_chars: int = DEFAULT_MAX_CHARS
+    #: what the child's sentence reader passes through (:meth:`Pipeline.with_adjust`; the
+    #: worker sends it with each text, so it must pickle)
+    adjust: Adjust | None = None
 
     def check(self, text: str) -> None:
         check_text(text, self.max_chars)
 
     def with_params(self, **changes: Any) -> ParamsOnly:
-        return ParamsOnly(self.params.with_changes(**changes), self.max_chars)
+        return ParamsOnly(self.params.with_changes(**changes), self.max_chars, self.adjust)
+
+    def with_adjust(self, adjust: Adjust | None) -> ParamsOnly:
+        return ParamsOnly(self.params, self.max_chars, adjust)
 
     def analyse(self, text: str) -> Expression:
         raise RuntimeError("ParamsOnly does not analyse: its process worker does")

@@ -84,8 +84,8 @@ def with_nudge(expr: Expression, nearest: ReaderCorrections | None) -> Expressio
     ``reader.adjusted`` naming the correction that moved it (``label``, ``weight``,
     ``number``, ``similarity``), or without it when none did."""
     reader = expr.reader
-    if not reader or "adjusted" not in reader:
-        return expr
+    if not reader or reader.get("adjusted") is not True:
+        return expr  # not adjusted, or named already (by a process worker's child)
     nudge = nearest.nudge(expr.text) if nearest is not None else None
     trace = {k: v for k, v in reader.items() if k != "adjusted"}
     if nudge is not None:

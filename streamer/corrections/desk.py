@@ -91,8 +91,9 @@ class CorrectionDesk:
     def analyser_for(self, event: TextEvent, base: Any) -> Any:
         """The analyser ``event`` is read with: ``base`` (a pipeline) with its sentence
         reader nudged by the channel's corrections; ``base`` itself when the channel has
-        none or ``base`` cannot be nudged (no sentence reader; a process worker's
-        stand-in, whose child reads without the nudge)."""
+        none or ``base`` cannot be nudged (no sentence reader). A process worker's child is
+        sent the channel and reads its file itself
+        (:func:`streamer.corrections.nearest.from_file`)."""
         channel = channel_of(event)
         table = self.files.table(channel)
         nudged = self._nudged.get(channel)
@@ -108,7 +109,8 @@ class CorrectionDesk:
         if nudged is not None and nudged.table is table:
             nearest = nudged.nearest  # the parameters changed, not the corrections
         else:
-            nearest = ReaderCorrections(table, previous=nudged.nearest if nudged else None)
+            nearest = ReaderCorrections(table, previous=nudged.nearest if nudged else None,
+                                        source=(str(self.files.folder), channel))
         made = _Nudged(table, base, nearest, with_adjust(nearest))
         self._nudged[channel] = made
         self._nudged.move_to_end(channel)

@@ -22,15 +22,18 @@ from __future__ import annotations
 
 import logging
 import threading
+from collections import OrderedDict
 from collections.abc import Mapping
 from dataclasses import dataclass
 from functools import lru_cache
+from pathlib import Path
 from types import MappingProxyType
 from typing import Any, Final
 
 import numpy as np
 import numpy.typing as npt
 
+from streamer.corrections.files import MAX_CHANNELS, CorrectionFiles
 from streamer.corrections.table import CorrectionTable, normalised
 from streamer.logs import RateLimitedLog
 from streamer.meaning.reader import (
@@ -41,7 +44,8 @@ from streamer.meaning.reader import (
     tfidf,
 )
 
-__all__ = ["CAP", "FULL", "THRESHOLD", "Nudge", "ReaderCorrections", "reader_vector"]
+__all__ = ["CAP", "FULL", "THRESHOLD", "Nudge", "ReaderCorrections", "from_file",
+           "reader_vector"]
 
 #: A corrected line less alike than this (the reader's cosine) moves nothing.
 THRESHOLD: Final = 0.45
@@ -137,8 +141,12 @@ class ReaderCorrections:
     earlier table) already made."""
 
     def __init__(self, table: CorrectionTable, reader: SentenceReader | None = None,
-                 previous: ReaderCorrections | None = None) -> None:
+                 previous: ReaderCorrections | None = None,
+                 source: tuple[str, str] | None = None) -> None:
         self.table = table
+        #: the corrections folder and channel the table is read from: what a pickle sends
+        #: (a child process reads the file itself, :func:`from_file`)
+        self.source = source
         self._given = reader
         self._previous: ReaderCorrections | None
         while previous is not None and previous._built is None:
@@ -150,6 +158,12 @@ class ReaderCorrections:
         self._built: _Built | None = None
         self._lock = threading.Lock()
         self.nudge = lru_cache(maxsize=REMEMBERED)(self._nudge)
+
+    def __reduce__(self) -> tuple[Any, tuple[str, str]]:
+        if self.source is None or self._given is not None:
+            raise TypeError("only the shipped reader's corrections of a file are sent to "
+                            "another process")
+        return from_file, self.source
 
     @property
     def reader(self) -> SentenceReader:
@@ -231,3 +245,31 @@ class ReaderCorrections:
             _failed("reader nudge of %r", text[:40], exc_info=True)
             return probabilities
         return probabilities if nudge is None else nudge.apply(probabilities)
+
+
+#: This process's corrections read by :func:`from_file`: folder -> its files, and
+#: (folder, channel) -> the channel's newest :class:`ReaderCorrections`.
+_FILES: Final[OrderedDict[str, CorrectionFiles]] = OrderedDict()
+_READ: Final[OrderedDict[tuple[str, str], ReaderCorrections]] = OrderedDict()
+_READ_LOCK: Final = threading.Lock()
+
+
+def from_file(folder: str, channel: str) -> ReaderCorrections:
+    """``channel``'s corrections as its file in ``folder`` holds them now, for the shipped
+    reader: how a :class:`ReaderCorrections` arrives in a process worker's child, which then
+    keeps the vectors it built while the file is unchanged."""
+    with _READ_LOCK:
+        files = _FILES.get(folder)
+        if files is None:
+            files = _FILES[folder] = CorrectionFiles(Path(folder))
+            while len(_FILES) > 4:
+                _FILES.popitem(last=False)
+        table = files.table(channel)
+        key = (folder, channel)
+        known = _READ.get(key)
+        if known is None or known.table is not table:
+            known = _READ[key] = ReaderCorrections(table, previous=known, source=key)
+        _READ.move_to_end(key)
+        while len(_READ) > MAX_CHANNELS:
+            _READ.popitem(last=False)
+        return known

@@ -333,7 +333,7 @@ def _child_start(load: Callable[[], Analyser]) -> None:
     _child["by_params"] = {}
 
 
-def _child_analyse(params: Mapping[str, Any], text: str) -> Expression:
+def _child_analyse(params: Mapping[str, Any], text: str, adjust: Any = None) -> Expression:
     key = tuple(sorted(params.items(), key=lambda item: item[0]))
     by_params: dict[tuple[Any, ...], Analyser] = _child["by_params"]
     analyser = by_params.get(key)
@@ -342,7 +342,21 @@ def _child_analyse(params: Mapping[str, Any], text: str) -> Expression:
             by_params.clear()
         base: Analyser = _child["base"]
         analyser = by_params[key] = base.with_params(**params) if params else base
-    return analyser.analyse(text)
+    with_adjust = getattr(analyser, "with_adjust", None)
+    if adjust is None or with_adjust is None:
+        return analyser.analyse(text)
+    # A channel's corrections (streamer.corrections.nearest.from_file: the same object
+    # while the channel's file is unchanged), and the reading says which one moved it.
+    from streamer.corrections.apply import with_nudge
+
+    adjusted: dict[tuple[int, int], tuple[Any, Any, Any]] = _child.setdefault("adjusted", {})
+    made = adjusted.get((id(analyser), id(adjust)))
+    if made is None or made[1] is not analyser or made[2] is not adjust:
+        if len(adjusted) >= 32:
+            adjusted.clear()
+        made = adjusted[(id(analyser), id(adjust))] = (with_adjust(adjust), analyser, adjust)
+    expr: Expression = with_nudge(made[0].analyse(text), adjust)
+    return expr
 
 
 def _child_ready() -> bool:
@@ -366,6 +380,8 @@ class ProcessWorker:
 
     Each job sends the text and the engine analyser's current parameters; the child applies
     them to its own copy (``with_params``), so params changes reach it with the next text.
+    An analyser's ``adjust`` (a channel's corrections, which pickle as their folder and
+    channel) goes too, and the child reads with it (``with_adjust``).
     The child loads while the engine already ticks: texts sent meanwhile wait in the queue.
     A child that dies (killed, out of memory) fails the text it held; the next text starts
     a new one, up to ``restarts`` times, then texts fail with the broken pool's error.
@@ -399,7 +415,8 @@ class ProcessWorker:
     def run(self, analyser: Analyser, text: str, done: Callable[[Outcome], None]) -> None:
         if self._pool is None or self._loop is None:
             raise RuntimeError("ProcessWorker.run before start")
-        job = functools.partial(_child_analyse, params_dict(analyser.params), text)
+        job = functools.partial(_child_analyse, params_dict(analyser.params), text,
+                                getattr(analyser, "adjust", None))
         try:
             future = self._pool.submit(job)
         except concurrent.futures.BrokenExecutor as exc:

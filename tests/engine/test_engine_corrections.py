@@ -180,12 +180,84 @@ def test_the_nudged_analyser_is_made_once_per_table_and_follows_a_params_change(
     assert desk.analyser_for(event, changed).fusion.adjust is not again.fusion.adjust
 
 
-def test_an_analyser_that_cannot_be_nudged_is_used_as_it_is(tmp_path: Path) -> None:
+def test_a_reader_less_analyser_is_used_as_it_is_a_process_stand_in_carries_the_file(
+        paper_pipeline: Pipeline, tmp_path: Path) -> None:
     from streamer.pipeline import ParamsOnly
 
-    engine = Engine(ParamsOnly(), clock=FakeClock(), worker=InlineWorker(),
+    engine = Engine(paper_pipeline, clock=FakeClock(), worker=InlineWorker(),
                     corrections=CorrectionFiles(tmp_path))
     desk = engine.corrections
     assert desk is not None
     desk.correct("surprise", text="don't open that door")
-    assert desk.analyser_for(TextEvent(PLEASE), engine.analyser) is engine.analyser
+    assert desk.analyser_for(TextEvent(PLEASE), paper_pipeline) is paper_pipeline
+    stand_in = desk.analyser_for(TextEvent(PLEASE), ParamsOnly())
+    assert isinstance(stand_in, ParamsOnly) and stand_in.adjust is not None
+    assert stand_in.adjust.source == (str(tmp_path), LOCAL)  # type: ignore[attr-defined]
+    assert stand_in.with_params(k=4.0).adjust is stand_in.adjust
+
+
+def test_a_channels_corrections_pickle_as_their_file_and_arrive_read_afresh(
+        tmp_path: Path) -> None:
+    import pickle
+
+    from streamer.corrections.nearest import ReaderCorrections, from_file
+
+    files = CorrectionFiles(tmp_path)
+    files.add("twitch:#aki", "don't open that door", "surprise")
+    source = (str(tmp_path), "twitch:#aki")
+    sent = pickle.dumps(ReaderCorrections(files.table("twitch:#aki"), source=source))
+    assert len(sent) < 500  # the folder and the channel, not the corrections
+    arrived = pickle.loads(sent)
+    assert arrived is from_file(*source) and arrived.source == source
+    nudge = arrived.nudge(PLEASE)
+    assert nudge is not None and nudge.label == "surprise"
+    assert pickle.loads(sent) is arrived  # the file unchanged: the vectors are kept
+    files.undo("twitch:#aki")
+    assert pickle.loads(sent).nudge(PLEASE) is None  # undone: read afresh
+    with pytest.raises(TypeError, match="another process"):
+        pickle.dumps(ReaderCorrections(files.table("twitch:#aki")))
+
+
+async def test_a_process_workers_child_reads_with_the_channels_corrections(
+        tmp_path: Path) -> None:
+    import asyncio
+    import functools
+
+    from streamer.engine.analysis import ProcessWorker
+    from streamer.pipeline import ParamsOnly, load_pipeline
+
+    worker = ProcessWorker(functools.partial(load_pipeline, "default", progress=False))
+    out = ListOutput()
+    engine = Engine(ParamsOnly(), clock=FakeClock(), fps=60, worker=worker, outputs=[out],
+                    animation=AnimationConfig(idle=False),
+                    corrections=CorrectionFiles(tmp_path))
+    task = asyncio.create_task(engine.run())
+    try:
+        await engine.clock.step()  # type: ignore[attr-defined]
+        assert worker.ready is not None and await asyncio.wrap_future(worker.ready)
+
+        async def read(text: str) -> dict[str, object]:
+            count = len(out.events)
+            engine.submit(_chat(text, "twitch:#aki"))
+            for _ in range(3000):
+                if len(out.events) > count:
+                    return dict(out.events[-1].analysis)
+                await asyncio.sleep(0.01)
+            raise AssertionError(f"{text!r} never came back")
+
+        before = await read(PLEASE)
+        assert engine.corrections is not None
+        engine.corrections.correct("surprise", text="don't open that door",
+                                   channel="twitch:#aki")
+        after = await read(PLEASE)
+        reader = after["reader"]
+        assert isinstance(reader, dict) and reader["adjusted"]["label"] == "surprise"
+        assert reader["adjusted"]["number"] == 1 and _top(after) == "surprise"
+        engine.corrections.undo("twitch:#aki")
+        undone = await read(PLEASE)
+        assert undone["em"] == before["em"] and "adjusted" not in undone["reader"]  # type: ignore[operator]
+    finally:
+        engine.stop()
+        await engine.clock.step()  # type: ignore[attr-defined]
+        await task
+        worker.close()
