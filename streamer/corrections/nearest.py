@@ -12,10 +12,12 @@ become ``(1 - weight) x p + weight x toward``, and the fusion (:mod:`streamer.me
 reads them as it reads the reader's own, so the lexicon and the rules keep what they see.
 
 Pure and deterministic: the same corrections and line give the same probabilities. Bounded:
-a channel holds at most :data:`~streamer.corrections.files.MAX_ENTRIES` corrections; the
-vectors are built once per correction (a channel's new table reuses those of its previous
-one), and a line costs its own features and one gather over the postings of the buckets it
-shares with corrected lines (``kansei bench pipeline``: ``corrected_line_us``).
+a channel holds at most :data:`~streamer.corrections.files.MAX_ENTRIES` corrections of at
+most :data:`MAX_FEATURES` features each (vectors and index at most 28 bytes a feature:
+under 4 MB for a full channel of long lines); the vectors are built once per correction
+(a channel's new table reuses those of its previous one), and a line costs its own features
+and one gather over the postings of the buckets it shares with corrected lines
+(``kansei bench pipeline``: ``corrected_line_us``).
 """
 
 from __future__ import annotations
@@ -44,8 +46,8 @@ from streamer.meaning.reader import (
     tfidf,
 )
 
-__all__ = ["CAP", "FULL", "THRESHOLD", "Nudge", "ReaderCorrections", "from_file",
-           "reader_vector"]
+__all__ = ["CAP", "FULL", "MAX_FEATURES", "THRESHOLD", "Nudge", "ReaderCorrections",
+           "from_file", "kept_vector", "reader_vector"]
 
 #: A corrected line less alike than this (the reader's cosine) moves nothing.
 THRESHOLD: Final = 0.45
@@ -53,14 +55,17 @@ THRESHOLD: Final = 0.45
 FULL: Final = 0.8
 #: The most the reader's probabilities are moved (the reader keeps a say).
 CAP: Final = 0.9
+#: Largest features kept of a corrected line (a chat line has fewer; a pasted paragraph's
+#: strongest): a channel's vectors stay within a few megabytes.
+MAX_FEATURES: Final = 256
 #: Lines whose nudge is remembered (the engine asks again for the trace of a line it read).
 REMEMBERED: Final = 256
 
 _failed: Final = RateLimitedLog(logging.getLogger(__name__),
                                "corrections not applied to the sentence reader", first=3)
 
-_Vector = tuple[npt.NDArray[np.int64], npt.NDArray[np.float32]]
-_EMPTY_INDEX: Final = np.zeros(0, dtype=np.int64)
+_Vector = tuple[npt.NDArray[np.int32], npt.NDArray[np.float32]]
+_EMPTY_INDEX: Final = np.zeros(0, dtype=np.int32)
 _EMPTY_VALUES: Final = np.zeros(0, dtype=np.float32)
 
 
@@ -71,7 +76,19 @@ def reader_vector(reader: SentenceReader, text: str) -> _Vector:
         return _EMPTY_INDEX, _EMPTY_VALUES
     index, values = tfidf(counts, reader.idf)
     order = np.argsort(index, kind="stable")
-    return index[order], values[order]
+    return index[order].astype(np.int32), values[order]
+
+
+def kept_vector(reader: SentenceReader, text: str) -> _Vector:
+    """A corrected line's vector as it is kept: :func:`reader_vector` cut to its
+    :data:`MAX_FEATURES` largest values (a long line's; ties by bucket), again of length 1."""
+    index, values = reader_vector(reader, text)
+    if len(index) <= MAX_FEATURES:
+        return index, values
+    keep = np.sort(np.argsort(-values, kind="stable")[:MAX_FEATURES])
+    index, values = index[keep], values[keep]
+    norm = float(np.sqrt(values @ values))
+    return index, (values / norm if norm > 0.0 else values).astype(np.float32)
 
 
 @dataclass(frozen=True, slots=True)
@@ -107,10 +124,10 @@ class _Built:
     vectors: tuple[_Vector, ...]
     #: rows no newer correction of the same line (:func:`~.table.normalised`) replaced
     live: npt.NDArray[np.bool_]
-    keys: npt.NDArray[np.int64]
+    keys: npt.NDArray[np.int32]
     starts: npt.NDArray[np.int64]
-    owner: npt.NDArray[np.int64]
-    values: npt.NDArray[np.float64]
+    owner: npt.NDArray[np.int32]
+    values: npt.NDArray[np.float32]
 
     @classmethod
     def of(cls, reader: SentenceReader, vectors: tuple[_Vector, ...],
@@ -120,12 +137,11 @@ class _Built:
         live[list(newest.values())] = True
         if vectors:
             buckets = np.concatenate([v[0] for v in vectors])
-            values = np.concatenate([v[1] for v in vectors]).astype(np.float64)
-            owner = np.repeat(np.arange(len(vectors), dtype=np.int64),
+            values = np.concatenate([v[1] for v in vectors])
+            owner = np.repeat(np.arange(len(vectors), dtype=np.int32),
                               [len(v[0]) for v in vectors])
         else:
-            buckets, values, owner = _EMPTY_INDEX, _EMPTY_VALUES.astype(np.float64), \
-                _EMPTY_INDEX
+            buckets, values, owner = _EMPTY_INDEX, _EMPTY_VALUES, _EMPTY_INDEX
         order = np.argsort(buckets, kind="stable")
         keys, starts = np.unique(buckets[order], return_index=True)
         return cls(reader, vectors, live, keys,
@@ -186,7 +202,7 @@ class ReaderCorrections:
         if previous is not None and previous._built is not None \
                 and previous._built.reader is reader:
             known = dict(zip(previous._numbers, previous._built.vectors, strict=True))
-        vectors = tuple(known.get(c.number) or reader_vector(reader, c.text)
+        vectors = tuple(known.get(c.number) or kept_vector(reader, c.text)
                         for c in self.table.corrections)
         return _Built.of(reader, vectors, tuple(c.text for c in self.table.corrections))
 
@@ -213,7 +229,7 @@ class ReaderCorrections:
         # every posting of every shared bucket, gathered in one go
         offsets = np.cumsum(lengths) - lengths
         entries = np.repeat(begin - offsets, lengths) + np.arange(total)
-        products = built.values[entries] * np.repeat(weights, lengths)
+        products = built.values[entries].astype(np.float64) * np.repeat(weights, lengths)
         out = np.bincount(built.owner[entries], weights=products, minlength=rows)
         return out.astype(np.float64, copy=False)
 

@@ -163,3 +163,19 @@ def test_a_nudge_that_fails_leaves_the_readers_own_reading(
     p = shipped_reader().read(PLEASE).scores
     assert ReaderCorrections(_table((DOOR, "surprise")))(PLEASE, p) is p
     assert "corrections not applied to the sentence reader" in caplog.text
+
+
+def test_a_long_corrected_line_keeps_its_strongest_features_only() -> None:
+    from streamer.corrections.nearest import MAX_FEATURES, kept_vector
+
+    reader = shipped_reader()
+    long = " ".join(f"word{i} thing{i} stuff{i}" for i in range(60))
+    full_index, _ = reader_vector(reader, long)
+    index, values = kept_vector(reader, long)
+    assert len(full_index) > MAX_FEATURES and len(index) == MAX_FEATURES
+    assert list(index) == sorted(index) and float(values @ values) == pytest.approx(1.0)
+    assert kept_vector(reader, DOOR)[0].tolist() == reader_vector(reader, DOOR)[0].tolist()
+    nearest = ReaderCorrections(_table((long, "anger")))
+    assert nearest.similarities(long)[0] > FULL  # still finds its own line
+    built = nearest._built
+    assert built is not None and len(built.values) == MAX_FEATURES
