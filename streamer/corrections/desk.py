@@ -10,9 +10,9 @@ itself with a channel. Corrections from everywhere together are rate-limited
 
 A channel's corrections act twice on its lines: :meth:`CorrectionDesk.analyser_for` gives
 the analyser its lines are read with, whose sentence reader is nudged toward what similar
-corrected lines were (:mod:`streamer.corrections.nearest`), and :meth:`CorrectionDesk.reading`
-moves the reading by the channel's table (:mod:`streamer.corrections.apply`) and names the
-correction that nudged the reader in ``reader.adjusted``.
+corrected lines were (:mod:`streamer.corrections.nearest`; its readings name the correction
+in ``reader.adjusted``), and :meth:`CorrectionDesk.reading` moves the reading by the
+channel's table (:mod:`streamer.corrections.apply`).
 """
 
 from __future__ import annotations
@@ -30,7 +30,6 @@ from streamer.corrections.files import MAX_CHANNELS, CorrectionFiles
 from streamer.corrections.nearest import ReaderCorrections
 from streamer.corrections.table import NEUTRAL, Correction, CorrectionTable, label_of
 from streamer.errors import ConfigError
-from streamer.pipeline import Expression
 
 __all__ = ["LISTED", "LOCAL", "RATE", "REMEMBERED", "CorrectionDesk", "channel_of"]
 
@@ -48,6 +47,37 @@ _NO_FUSION: Final = object()
 def channel_of(event: TextEvent) -> str:
     chat = event.meta.get("chat") if event.meta else None
     return chat if isinstance(chat, str) and chat else LOCAL
+
+
+class _Named:
+    """An analyser whose readings name the correction that nudged their sentence reader
+    (``reader.adjusted``), in the worker that reads them: the engine's loop does no more."""
+
+    def __init__(self, analyser: Any, nearest: ReaderCorrections) -> None:
+        self.analyser = analyser
+        self.nearest = nearest
+
+    @property
+    def params(self) -> Any:
+        return self.analyser.params
+
+    @property
+    def adjust(self) -> Any:
+        """What a process worker sends its child (:class:`~streamer.pipeline.ParamsOnly`)."""
+        return getattr(self.analyser, "adjust", None)
+
+    @property
+    def fusion(self) -> Any:
+        return getattr(self.analyser, "fusion", None)
+
+    def check(self, text: str) -> None:
+        self.analyser.check(text)
+
+    def analyse(self, text: str) -> Any:
+        return with_nudge(self.analyser.analyse(text), self.nearest)
+
+    def with_params(self, **changes: Any) -> _Named:
+        return _Named(self.analyser.with_params(**changes), self.nearest)
 
 
 @dataclass(frozen=True, slots=True)
@@ -111,7 +141,7 @@ class CorrectionDesk:
         else:
             nearest = ReaderCorrections(table, previous=nudged.nearest if nudged else None,
                                         source=(str(self.files.folder), channel))
-        made = _Nudged(table, base, nearest, with_adjust(nearest))
+        made = _Nudged(table, base, nearest, _Named(with_adjust(nearest), nearest))
         self._nudged[channel] = made
         self._nudged.move_to_end(channel)
         while len(self._nudged) > MAX_CHANNELS:
@@ -120,11 +150,7 @@ class CorrectionDesk:
 
     def reading(self, event: TextEvent, expr: Any) -> Any:
         """``expr`` (a pipeline expression) read with its channel's corrections."""
-        channel = channel_of(event)
-        if isinstance(expr, Expression):
-            nudged = self._nudged.get(channel)
-            expr = with_nudge(expr, nudged.nearest if nudged is not None else None)
-        return read_corrected(self.files.table(channel), expr)
+        return read_corrected(self.files.table(channel_of(event)), expr)
 
     def seen(self, accepted: AcceptedEvent, top: str | None) -> None:
         """Remember an analysed line, so a correction can name it by id."""

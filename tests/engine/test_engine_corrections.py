@@ -191,8 +191,8 @@ def test_a_reader_less_analyser_is_used_as_it_is_a_process_stand_in_carries_the_
     desk.correct("surprise", text="don't open that door")
     assert desk.analyser_for(TextEvent(PLEASE), paper_pipeline) is paper_pipeline
     stand_in = desk.analyser_for(TextEvent(PLEASE), ParamsOnly())
-    assert isinstance(stand_in, ParamsOnly) and stand_in.adjust is not None
-    assert stand_in.adjust.source == (str(tmp_path), LOCAL)  # type: ignore[attr-defined]
+    assert stand_in.adjust is not None and stand_in.params == ParamsOnly().params
+    assert stand_in.adjust.source == (str(tmp_path), LOCAL)
     assert stand_in.with_params(k=4.0).adjust is stand_in.adjust
 
 
