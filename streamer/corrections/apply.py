@@ -78,7 +78,6 @@ def read_corrected(table: CorrectionTable, expr: Expression) -> Expression:
     return corrected(expr, table.adjust(expr.text, scores_of(expr)))
 
 
-
 def with_nudge(expr: Expression, nearest: ReaderCorrections | None) -> Expression:
     """``expr``, read by a pipeline whose sentence reader ``nearest`` adjusted, with
     ``reader.adjusted`` naming the correction that moved it (``label``, ``weight``,
