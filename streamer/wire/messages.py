@@ -31,8 +31,11 @@ Server → client::
         (the answer to a "corrections" message, to that client only)
     {"type": "error", "error": "bad_json", "message": "..."}
 
-Every ``analysis`` says ``moved`` (whether the line moved the face), ``reason`` (why not:
-one of :data:`streamer.contract.controls.REASONS`, else null) and ``trigger`` (the trigger it
+An ``analysis`` carries at most :data:`MAX_ANALYSIS_TEXT_CHARS` of its line and
+:data:`MAX_ANALYSIS_WORDS` items of each per-word list; a cut one has ``"truncated": true``,
+``text_length``, ``word_count`` and ``unknown_count``. Every ``analysis`` says ``moved``
+(whether the line moved the face), ``reason`` (why not: one of
+:data:`streamer.contract.controls.REASONS`, else null) and ``trigger`` (the trigger it
 fired, else null); a line dropped before analysis (chat policy, flood rule) is an
 ``analysis`` with ``"id": 0`` and only ``text``, ``user``, ``source`` and those three.
 
@@ -94,6 +97,8 @@ from streamer.expression.paramspec import PARAM_KEYS, param_spec_json
 
 __all__ = [
     "ERROR_CODES",
+    "MAX_ANALYSIS_TEXT_CHARS",
+    "MAX_ANALYSIS_WORDS",
     "PROTOCOL_VERSION",
     "STATUS_TOPICS",
     "ClientMessage",
@@ -144,6 +149,15 @@ _SOURCE: Final = re.compile(r"[a-z0-9][a-z0-9_.-]{0,31}")
 #: Longest ``user`` name taken.
 MAX_USER_CHARS: Final = 100
 _DEGREE_DIGITS: Final = 3
+#: Most characters of a line an ``analysis`` message carries: every chat platform's line
+#: whole (Twitch allows 500, YouTube 200); a longer spoken text or caption is cut.
+MAX_ANALYSIS_TEXT_CHARS: Final = 500
+#: Most items of each per-word list (``words``, ``weights``, ``unknown``) it carries.
+MAX_ANALYSIS_WORDS: Final = 100
+#: The analysis' lists that grow with the line (``weights`` goes with ``words``), and the
+#: keys a cut message gives their whole length under.
+_WORD_LISTS: Final = ("words", "weights", "unknown")
+_COUNTS: Final = {"words": "word_count", "unknown": "unknown_count"}
 #: What a client may subscribe to.
 STATUS_TOPICS: Final = ("status",)
 #: The engine's parts of a status message (empty where the engine has none).
@@ -198,14 +212,42 @@ def encode_frame(frame: Frame, avatar: Mapping[str, float] | None = None) -> str
 
 
 def encode_analysis(event: AcceptedEvent) -> str:
+    """Every client gets this once per line, so a long line is cut to its first
+    :data:`MAX_ANALYSIS_TEXT_CHARS` characters and :data:`MAX_ANALYSIS_WORDS` words (see
+    :func:`_capped`); recordings keep the whole analysis (:mod:`streamer.wire.recording`)."""
     body = {k: v for k, v in event.analysis.items() if k not in ("type", "id")}
     source = event.event
     if not event.id:
         body["text"] = source.text  # dropped before analysis: what was said, at least
+    _capped(body)
     return to_json({"type": "analysis", "id": event.id, "t": round(event.t, 6),
                     "source": source.source, "user": source.user, "speak": source.speak,
                     **body, "moved": event.moved, "reason": event.reason,
                     "trigger": event.trigger})
+
+
+def _capped(body: dict[str, Any]) -> None:
+    """Cut ``body``'s text and per-word lists to the analysis limits, in place. A cut message
+    says ``"truncated": true`` with the whole line's ``text_length``, ``word_count`` and
+    ``unknown_count``.
+
+    A 10,000-character line's analysis is ~24 KB, sent to every client: with 50 speakers of
+    such lines the writes, not the analysis, cost the frame loop its rate (issue 19, row 12b).
+    """
+    text = body.get("text")
+    lists = {key: body[key] for key in _WORD_LISTS if isinstance(body.get(key), list | tuple)}
+    if not ((isinstance(text, str) and len(text) > MAX_ANALYSIS_TEXT_CHARS)
+            or any(len(v) > MAX_ANALYSIS_WORDS for v in lists.values())):
+        return
+    if isinstance(text, str):
+        body["text"] = text[:MAX_ANALYSIS_TEXT_CHARS]
+    for key, value in lists.items():
+        body[key] = list(value[:MAX_ANALYSIS_WORDS])
+    body["truncated"] = True
+    body["text_length"] = len(text) if isinstance(text, str) else 0
+    for key, count in _COUNTS.items():
+        if key in lists:
+            body[count] = len(lists[key])
 
 
 def encode_controls(event: ControlsEvent) -> str:

@@ -104,6 +104,24 @@ async def test_unknown_words_are_analysed_without_a_face_change(pipeline: Pipeli
     assert max(_of(msgs, "frame")[-1]["au"][a] for a in ("AU06", "AU12", "AU15")) <= 0.05
 
 
+async def test_a_long_lines_analysis_reaches_every_client_cut(pipeline: Pipeline) -> None:
+    # Each client gets every line's analysis: a 10,000-character line arrives as its first
+    # 500 characters and 100 words, not 24 KB (issue 19, row 12b).
+    text = ("so happy tonight, what a wonderful stream " * 250)[:10_000]
+    async with running(pipeline) as (_, server), connect(server.ws_url) as ws, \
+            connect(server.ws_url) as other:
+        await ws.recv()
+        await other.recv()
+        await ws.send(json.dumps({"type": "text", "text": text}))
+        analysis = ""
+        while '"type":"analysis"' not in analysis:  # after ~0.2 s of analysis
+            analysis = str(await asyncio.wait_for(other.recv(), 20))
+    assert len(analysis.encode()) <= 6_000
+    msg = json.loads(analysis)
+    assert msg["text"] == text[:500] and msg["text_length"] == 10_000 and msg["truncated"]
+    assert len(msg["words"]) == 100 and msg["word_count"] > 500 and msg["moved"]
+
+
 async def test_garbage_gets_errors_and_the_clock_keeps_ticking(
     pipeline: Pipeline, caplog: pytest.LogCaptureFixture
 ) -> None:

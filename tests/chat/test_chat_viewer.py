@@ -5,6 +5,7 @@ first, who said it, never as HTML)."""
 from __future__ import annotations
 
 import asyncio
+import json
 import os
 import sys
 
@@ -14,7 +15,9 @@ from conftest import ROOT
 from playwright.async_api import async_playwright
 
 from streamer.bench.chat_server import ReplayServer
+from streamer.contract.frame import AcceptedEvent, TextEvent
 from streamer.pipeline import Pipeline
+from streamer.wire import messages
 
 CHROMIUM = "/usr/bin/chromium"
 #: axe-core, a test dependency (.ci/install: npm ci --prefix tests).
@@ -116,3 +119,28 @@ async def test_the_chat_list_shows_every_platforms_and_bots_lines_with_their_sou
         await browser.close()
     assert shown == [["sammi", "SAMMI"], ["trovo", "Tro"], ["kick", "Kay"],
                      ["youtube", "Mika"], ["twitch", "Aki"]]
+
+
+async def test_the_chat_list_shows_a_long_line_its_analysis_message_cut() -> None:
+    # An analysis message carries a long line's first 500 characters (issue 19, row 12b):
+    # the list still shows the line, as far as it shows any line.
+    line = "what a wonderful happy stream tonight, thanks everyone! " * 180
+    msg = json.loads(messages.encode_analysis(AcceptedEvent(
+        4, 2.0, TextEvent(line, None, "twitch", user="Aki"),
+        {"text": line, "words": ["wonderful", "happy"] * 400, "gain": 0.9,
+         "mix": {"happiness": 90.0, "sadness": 10.0}})))
+    assert msg["truncated"] and len(json.dumps(msg)) < 2_000
+    async with async_playwright() as p:
+        browser = await p.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS)
+        page = await browser.new_page()
+        await page.set_content('<section id="chat" hidden><ol id="chatlog"></ol></section>')
+        await page.add_script_tag(path=str(ROOT / "web_viewer" / "chatlog.js"))
+        await page.evaluate("""(m) => window.dispatchEvent(new CustomEvent(
+            "kansei:message", {detail: m}))""", msg)
+        shown = await page.eval_on_selector_all(
+            "#chatlog li", "items => items.map(i => [i.children[1].textContent, "
+            "i.children[2].textContent, i.children[3].textContent])")
+        await browser.close()
+    [(user, text, emotion)] = shown
+    assert (user, emotion) == ("Aki", "happiness")
+    assert text == line[:200] + "…"

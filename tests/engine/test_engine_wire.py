@@ -13,6 +13,7 @@ import pytest
 from streamer.contract.frame import AcceptedEvent, Frame, TextEvent
 from streamer.contract.ports import EngineInfo
 from streamer.errors import ProtocolError, RecordingError
+from streamer.pipeline import Pipeline
 from streamer.vocab import AU_NAMES, EMOTIONS
 from streamer.wire import messages, osc, recording
 
@@ -96,6 +97,47 @@ def test_frame_message_shape() -> None:
     assert msg["t"] == pytest.approx(0.05)
     assert list(msg["au"]) == list(AU_NAMES) and msg["au"]["AU12"] == 0.5
     assert list(msg["emotions"]) == list(EMOTIONS)
+
+
+#: A 10,000-character spoken text (the longest a line may be), as the attack row sends it.
+_LONG = " ".join(("happy", "wonderful", "stream", "tonight", "amazing", "really", "thanks",
+                  "everyone", "for", "coming")[k % 10] for k in range(1700))[:10_000]
+
+
+def test_a_long_lines_analysis_message_is_bounded_and_its_recording_whole(
+        pipeline: Pipeline) -> None:
+    # Every client gets every analysis: 24 KB each for this line before the cap (issue 19,
+    # row 12b: 50 such lines a second to 51 clients cost the frame loop its rate).
+    analysis = pipeline.analyse(_LONG).to_dict()
+    assert len(analysis["words"]) > 500
+    event = AcceptedEvent(7, 1.5, TextEvent(_LONG, None, "twitch", user="Aki"), analysis)
+    sent = messages.encode_analysis(event)
+    assert len(sent.encode()) <= 6_000
+    msg = json.loads(sent)
+    assert msg["text"] == _LONG[:messages.MAX_ANALYSIS_TEXT_CHARS]
+    assert msg["truncated"] is True and msg["text_length"] == 10_000
+    assert msg["word_count"] == len(analysis["words"]) and msg["unknown_count"] == 0
+    cut = messages.MAX_ANALYSIS_WORDS
+    assert msg["words"] == analysis["words"][:cut] and msg["weights"] == analysis["weights"][:cut]
+    assert msg["em"] == analysis["em"] and msg["intensity"] == analysis["intensity"]
+    assert (msg["id"], msg["user"], msg["moved"]) == (7, "Aki", True)
+    # A line dropped before analysis carries its text: cut the same way.
+    dropped = messages.encode_analysis(
+        AcceptedEvent(0, 1.5, TextEvent(_LONG, None, "twitch"), {}, False, "rate"))
+    assert len(dropped.encode()) <= 1_000
+    assert json.loads(dropped)["text_length"] == 10_000
+    # Nothing recorded is lost: a recording is replayed and re-evaluated from its analysis.
+    kept = json.loads(recording.encode_event(event))
+    assert kept["text"] == _LONG and kept["analysis"]["words"] == analysis["words"]
+
+
+def test_a_chat_lines_analysis_message_is_whole(pipeline: Pipeline) -> None:
+    line = ("so happy " * 60)[:messages.MAX_ANALYSIS_TEXT_CHARS]
+    analysis = pipeline.analyse(line).to_dict()
+    msg = json.loads(messages.encode_analysis(
+        AcceptedEvent(3, 0.5, TextEvent(line, None, "twitch"), analysis)))
+    assert msg["text"] == line and msg["words"] == analysis["words"]
+    assert "truncated" not in msg and "text_length" not in msg
 
 
 @pytest.mark.parametrize(
