@@ -58,6 +58,7 @@ FORMATS: Final = ("auto", "words", "sentences", "goemotions")
 #: bundled chat line sets: name -> file in streamer/meaning/data (the test sets are not
 #: listed: they are looked at rarely, by path).
 CHAT_SETS: Final = {"chat-dev": "chat_dev.tsv", "chat-ja-dev": "chat_ja_dev.tsv",
+                    "chat-ja-styles-dev": "chat_ja_styles_dev.tsv",
                     "chat-es-dev": "chat_es_dev.tsv", "chat-pt-dev": "chat_pt_dev.tsv",
                     "chat-id-dev": "chat_id_dev.tsv"}
 
@@ -76,7 +77,9 @@ def register(subparsers: Any) -> None:
             "WordNet-derived word splits, bundled:affect-dev for the held-out part of Kansei "
             "Face's own affect lexicon (with --held-out-affect), bundled:chat-dev for the "
             "chat dev set, bundled:chat-ja-dev, chat-es-dev, chat-pt-dev and chat-id-dev for the "
-            "Japanese, Spanish, Portuguese and Indonesian chat dev sets. A GoEmotions "
+            "Japanese, Spanish, Portuguese and Indonesian chat dev sets, bundled:"
+            "chat-ja-styles-dev for Japanese chat in more styles (2ch, keigo, romaji, "
+            "dialect, half-width). A GoEmotions "
             "file ('text<TAB>label ids<TAB>id', plain or .gz) is read directly: its "
             "single-label lines, with 7-class macro-F1."
         ),

@@ -6,7 +6,8 @@ A line is Japanese when it holds kana or kanji (:func:`is_japanese`). Steps:
    elongation — a run of ``ー`` is cut to one, then to none (a single ``ー`` belongs to katakana
    words: ホラー), tildes ``～ 〜 ~`` are dropped, a kana written 3+ times in a row is
    cut to two (or one, when that reads), a clipped ``っ``/``ッ`` at the end of a run
-   (``こわっ``, ``えっ``) is tried without it; an elongated run counts x ``ELONGATION``;
+   (``こわっ``, ``えっ``) is tried without it, and a drawn-out small vowel at the end
+   (``おえぇ``) last of all; an elongated run counts x ``ELONGATION``;
 2. **laughter and clapping**: a run of ``w`` after Japanese text or standing alone
    (``草ｗｗｗ``, ``www``) reads as laughter, ``888`` (pachi-pachi) as applause;
 3. **segmentation** with fugashi + unidic-lite (MeCab's UniDic, loaded on the first Japanese
@@ -15,8 +16,9 @@ A line is Japanese when it holds kana or kanji (:func:`is_japanese`). Steps:
    ML-Ask emotive dictionary (``data/ja_mlask.tsv``) by surface + dictionary form
    (``怖かった`` -> 怖い), each ML-Ask class standing for English words the model reads
    (:data:`CLASS_WORDS`, docs/quality-japanese.md);
-4. **degree**: an intensifier before (:data:`INTENSIFIERS`: マジ, めっちゃ) or ``すぎる``
-   after (``怖すぎる``, x :data:`TOO`) multiplies the affect word;
+4. **degree**: an intensifier before (:data:`INTENSIFIERS`: マジ, めっちゃ; one that is an
+   affect word too, 大変, only before another: ``大変遺憾``) or ``すぎる`` after
+   (``怖すぎる``, x :data:`TOO`) multiplies the affect word;
 5. **negation**: ``ない`` / ``ず`` / ``ぬ`` / ``ん`` right after an affect word negates it
    (``怖くない``, ``楽しくなかった``: weight x the rules' ``negation_factor``, shown
    ``not …``), except in a confirmation question ``…くない？`` (``やばくない？``: "isn't it
@@ -93,7 +95,7 @@ INTENSIFIERS: Final[Mapping[str, float]] = {
     "マジ": 1.3, "まじ": 1.3, "めっちゃ": 1.4, "めちゃ": 1.3, "めちゃくちゃ": 1.4,
     "超": 1.4, "ちょう": 1.3, "すごく": 1.3, "本当に": 1.2, "ほんとに": 1.2, "とても": 1.3,
     "かなり": 1.2, "ガチ": 1.3, "ガチで": 1.3, "マジで": 1.3, "まじで": 1.3, "クソ": 1.3,
-    "鬼": 1.3, "激": 1.3, "ちょっと": 0.6, "少し": 0.6,
+    "鬼": 1.3, "激": 1.3, "ちょっと": 0.6, "少し": 0.6, "大変": 1.3, "非常に": 1.3,
 }
 
 #: ``すぎる`` after an affect word ("too ...") multiplies it.
@@ -128,6 +130,8 @@ _TILDE: Final = re.compile("[〜～~]+")
 _ELONGATED: Final = re.compile("ー{2,}|[〜～~]|(?<=[\u3041-\u3096])ー")
 _REPEAT: Final = re.compile(f"([{_KANA}])\\1{{2,}}")
 _TAIL_TSU: Final = re.compile("[っッ]+$")
+#: small vowels drawn out at the end of a run (おえぇ, かわいいぃ, うぁぁ)
+_TAIL_VOWEL: Final = re.compile("[ぁぃぅぇぉァィゥェォ]+$")
 
 
 #: A bracketed face with optional arms: ヽ(´▽`)ノ, (╯°□°)╯︵ ┻━┻, ((((；ﾟДﾟ)))), Σ(ﾟДﾟ).
@@ -374,6 +378,13 @@ class JapaneseReader:
                 if form not in seen:
                     seen.add(form)
                     yield form, elongated
+        # last, without a drawn-out small vowel: ひぇ and うぇ are words, so only when
+        # the forms above read nothing
+        for base in (kept, stripped):
+            form = _TAIL_VOWEL.sub("", base)
+            if form and form not in seen:
+                seen.add(form)
+                yield form, True
 
     def _run(self, read: _Read, run: str, question: bool) -> None:
         run = run[:CHARS_PER_RUN]
@@ -395,6 +406,9 @@ class JapaneseReader:
         while i < len(morphs):
             morph = morphs[i]
             found = _entry(morphs, i)
+            if (found is not None and found[0] == 1 and morph.surface in INTENSIFIERS
+                    and i + 1 < len(morphs) and _entry(morphs, i + 1) is not None):
+                found = None  # 大変 before an affect word is "very" (大変遺憾), not "awful"
             if found is None:
                 factor = INTENSIFIERS.get(morph.surface)
                 if factor is not None:

@@ -26,3 +26,21 @@ def test_bundled_japanese_chat_dev_set_stays_at_its_measured_level(
     emotional = [line for line in out["lines"] if line["label"] != "neutral"]
     refused = [line for line in emotional if not line["words"]]
     assert len(refused) <= 0.05 * len(emotional), refused
+
+
+def test_bundled_japanese_styles_dev_set_stays_at_its_measured_level(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    # streamer/meaning/data/chat_ja_styles_dev.tsv (2ch, Niconico, superchats, games,
+    # keigo, romaji, emoji, kaomoji, Kansai dialect, half-width), written before it was
+    # measured: 61.4 % top-1, 93.5 % calm and 47 of 127 emotional lines refused before the
+    # lexicon and rules were fixed on it; 96.1 / 96.1 / 93.5 / 96.1 %, 5 refused after.
+    assert main(["evaluate", "bundled:chat-ja-styles-dev", "--json", "--misses"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["n"] == 158
+    assert out["top1"] >= 0.92
+    assert out["balanced_accuracy"] >= 0.92
+    assert out["neutral_calm"] >= 0.9
+    emotional = [line for line in out["lines"] if line["label"] != "neutral"]
+    refused = [line for line in emotional if not line["words"]]
+    assert len(refused) <= 0.05 * len(emotional), refused

@@ -154,3 +154,51 @@ def test_a_bracketed_remark_is_no_face(pipeline: Pipeline) -> None:
     assert pipeline.analyse("(笑)").words == ("笑 (laugh)", "笑 (amused)")
     assert len(load_kaomoji()) > 20 and load_kaomoji()[0][0] == "╬"
     assert any(part == "#" for part, _ in load_kaomoji())
+
+
+@pytest.mark.parametrize(
+    ("line", "expected"),
+    [("許せない", "anger"), ("イラつく", "anger"), ("ブチギレ", "anger"),
+     ("堪忍袋の緒が切れた", "anger"), ("頭きた", "anger"), ("信じられない", "surprise"),
+     ("想定外", "surprise"), ("目を疑った", "surprise"), ("ガクブル", "fear"),
+     ("背筋が凍った", "fear"), ("おっかない", "fear"), ("きっしょ", "disgust"),
+     ("ドン引き", "disgust"), ("気色悪い", "disgust"), ("ぐろすぎる", "disgust"),
+     ("涙腺崩壊", "sadness"), ("立ち直れない", "sadness"), ("ガチャ爆死", "sadness"),
+     ("歌うますぎる", "happiness"), ("優勝！", "happiness"), ("神曲", "happiness")],
+)
+def test_net_slang_and_set_phrases(pipeline: Pipeline, line: str, expected: str) -> None:
+    # 許せない and 信じられない end in ない: set phrases, not a negation of their stem
+    assert top(pipeline, line) == expected, pipeline.analyse(line).words
+    assert not any("(not " in w for w in pipeline.analyse(line).words)
+
+
+def test_an_intensifier_that_is_an_affect_word_is_one_only_before_another(
+    pipeline: Pipeline,
+) -> None:
+    # 大変 alone is an ML-Ask word ("awful"); before one it is "very" (keigo: 大変遺憾です)
+    alone = pipeline.read("大変")
+    assert alone.words and all(w.startswith("大変 (") for w in alone.words)
+    formal = pipeline.analyse("大変遺憾です")
+    assert not any(w.startswith("大変 (") for w in formal.words), formal.words
+    assert top(pipeline, "大変遺憾です") == "anger"
+    plain = pipeline.read("遺憾です")
+    assert pipeline.read("大変遺憾です").terms[0].weight > plain.terms[0].weight
+    assert top(pipeline, "大変楽しく拝見しております") == "happiness"
+
+
+def test_a_drawn_out_small_vowel_is_elongation(pipeline: Pipeline) -> None:
+    assert top(pipeline, "おえぇ") == "disgust"
+    assert pipeline.read("おえぇ").strength > pipeline.read("おえ").strength
+    assert "ひぇ (afraid)" in pipeline.analyse("ひぇ").words  # a word of its own: kept
+
+
+@pytest.mark.parametrize(
+    ("line", "expected"),
+    [("kawaii", "happiness"), ("sugoi", "surprise"), ("kowai", "fear"),
+     ("kimoi", "disgust"), ("sabishii yo", "sadness"), ("orz", "sadness"),
+     ("負けたorz", "sadness"), ("wktk", "happiness")],
+)
+def test_romaji_and_the_japanese_nets_latin_words(pipeline: Pipeline, line: str,
+                                                  expected: str) -> None:
+    # kawaii was corrected to "hawaii" before it had an entry
+    assert top(pipeline, line) == expected, pipeline.analyse(line).words
