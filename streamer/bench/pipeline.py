@@ -27,9 +27,15 @@ Figures (measured, never asserted in tests), per line over a fixed set of chat l
 ``reader_load_ms``, ``reader_mb``
     Loading the reader's shipped arrays (once per process, with the model), and the memory
     they take.
-``langid_first_ms``
-    Loading the language identifier (py3langid's model; 0 when it was loaded already, as
-    after :meth:`~streamer.pipeline.Pipeline.warm`).
+``langid_first_ms``, ``langid_mb``
+    Loading the language identifier (py3langid's model cut to Latin-script text,
+    :mod:`streamer.text.langid_build`; 0 when it was loaded already), and how much the
+    process's RSS grew by it.
+``ja_mb``, ``ja_dictionary_mb``
+    After the Japanese lines: how much the process's anonymous memory grew by them (the
+    reader, its tables and caches), and the resident pages of the segmenter's memory-mapped
+    dictionary files (file-backed, clean and shared: the OS drops them under pressure; they
+    grow with the variety of the lines read). None where ``/proc`` does not tell.
 ``other_analyse_us``, ``other_analyse_p99_us``
     The same for lines of the other languages of the chat (:data:`OTHER_LINES`: Spanish,
     Portuguese, Indonesian, laughter marks, a French and a Korean line left calm).
@@ -47,6 +53,7 @@ from collections.abc import Callable
 from functools import partial
 from typing import Any
 
+from streamer.bench.proc import anonymous_mb, mapped_mb, rss_mb
 from streamer.expression.synthesis import synthesise
 from streamer.meaning.reader import load_reader_file
 from streamer.pipeline import Pipeline, load_pipeline
@@ -106,8 +113,14 @@ def _calls(pipeline: Pipeline, lines: tuple[str, ...], repeat: int, prefix: str
             f"{prefix}_analyse_p99_us": round(calls[int(0.99 * (len(calls) - 1))], 1)}
 
 
-def _japanese(pipeline: Pipeline, repeat: int) -> dict[str, float]:
-    return _calls(pipeline, JA_LINES, repeat, "ja")
+def _japanese(pipeline: Pipeline, repeat: int) -> dict[str, float | None]:
+    before = anonymous_mb()
+    figures: dict[str, float | None] = {**_calls(pipeline, JA_LINES, repeat, "ja")}
+    after = anonymous_mb()
+    figures["ja_mb"] = None if before is None or after is None else round(after - before, 1)
+    dictionary = mapped_mb("unidic")
+    figures["ja_dictionary_mb"] = None if dictionary is None else round(dictionary, 1)
+    return figures
 
 
 def _others(pipeline: Pipeline, repeat: int) -> dict[str, float]:
@@ -163,9 +176,11 @@ def _junk_lines(count: int, seed: int = 2003) -> list[str]:
 
 def measure(pipeline: Pipeline, quick: bool = False) -> dict[str, Any]:
     repeat = 50 if quick else 500
-    start = time.perf_counter()
+    start, rss = time.perf_counter(), rss_mb()
     shared_identifier().load()  # before any line of two words loads it
     langid_ms = (time.perf_counter() - start) * 1e3
+    loaded = rss_mb()
+    langid_mb = None if rss is None or loaded is None else round(loaded - rss, 1)
     for line in CHAT_LINES:  # warm the lemma cache
         pipeline.analyse(line)
     text = [_per_call_us(partial(pipeline.read, line), repeat) for line in CHAT_LINES]
@@ -194,6 +209,7 @@ def measure(pipeline: Pipeline, quick: bool = False) -> dict[str, Any]:
         **reader,
         **japanese,
         "langid_first_ms": round(langid_ms, 1),
+        "langid_mb": langid_mb,
         **others,
         "load_average": list(os.getloadavg()),
     }

@@ -12,7 +12,7 @@ import sys
 from pathlib import Path
 from typing import Final
 
-__all__ = ["cpu_seconds", "descendants", "raise_nofile", "rss_mb"]
+__all__ = ["anonymous_mb", "cpu_seconds", "descendants", "mapped_mb", "raise_nofile", "rss_mb"]
 
 _PROC: Final = Path("/proc")
 
@@ -34,6 +34,38 @@ def rss_mb(pid: int | None = None) -> float | None:
         return None
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
     return peak / (1024 * 1024) if sys.platform == "darwin" else peak / 1024
+
+
+def anonymous_mb() -> float | None:
+    """This process's anonymous memory (heap, arrays: what no file backs) in MiB, or None
+    where ``/proc`` has no ``smaps_rollup``."""
+    try:
+        for line in (_PROC / "self" / "smaps_rollup").read_text(encoding="ascii").splitlines():
+            if line.startswith("Anonymous:"):
+                return int(line.split()[1]) / 1024
+    except (OSError, ValueError):
+        pass
+    return None
+
+
+def mapped_mb(part: str) -> float | None:
+    """Resident pages of this process's file mappings whose path holds ``part`` (a
+    memory-mapped dictionary: clean, shared, dropped by the OS under pressure) in MiB, or
+    None where ``/proc`` has no ``smaps``."""
+    total, inside = 0, False
+    try:
+        with open(_PROC / "self" / "smaps", encoding="utf-8", errors="replace") as maps:
+            for line in maps:
+                fields = line.split()
+                if not fields:
+                    continue
+                if not fields[0].endswith(":"):  # a mapping's header: range perms ... path
+                    inside = len(fields) > 5 and part in fields[5]
+                elif inside and fields[0] == "Rss:":
+                    total += int(fields[1])
+    except (OSError, ValueError):
+        return None
+    return total / 1024
 
 
 def cpu_seconds(pid: int) -> float | None:

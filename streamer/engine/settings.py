@@ -132,10 +132,10 @@ TEXT: Final = Section("text", "reading text", (
                      "second sooner and holds 30 MB less"),
     Option("languages", checks.boolean, "tell the language of each Latin-script chat line: "
            "read Spanish, Portuguese and Indonesian, leave French, German, ... calm; false "
-           "reads every such line as English and holds 54 MB less", True,
+           "reads every such line as English and holds 11 MB less", True,
            flag="--no-languages", takes="negate", toml="boolean",
            flag_help="read every Latin-script line as English (no per-line language "
-                     "identification): holds 54 MB less"),
+                     "identification): holds 11 MB less"),
 ))
 
 

@@ -6,8 +6,10 @@ docs/research/languages.md):
 
 1. it has at least :data:`MIN_WORDS` words and :data:`MIN_LETTERS` letters (``gg``, ``pog``,
    ``KEKW``, ``hi chat`` stay English: short lines carry too little to tell);
-2. py3langid (langid.py's model, BSD-3, shipped in its wheel; no download), restricted to
-   :data:`LANGUAGES`, gives English at most :data:`MAX_ENGLISH`;
+2. the language model — py3langid's (langid.py's naive Bayes on byte n-grams, BSD-3), cut
+   to :data:`LANGUAGES` and to Latin-script text by :mod:`streamer.text.langid_build` and
+   shipped as ``data/langid_latin.npz`` (:func:`load_model`: the same scores on Latin-script
+   lines) — gives English at most :data:`MAX_ENGLISH`;
 3. the line holds at least one word of a candidate language's :data:`CONFIRM` table (its
    commonest function words that are not English words, and its affect words): ``jaw
    dropped`` or ``rotten eggs smell`` may score as Dutch, but have no Dutch word in them;
@@ -16,18 +18,22 @@ docs/research/languages.md):
 A line these rules leave English may still be *rescued* (:meth:`Identifier.rescue`) by the
 readers' affect phrases when most of its words are not English: ``que asco``, ``nojento``.
 
-The model is loaded on the first line that reaches rule 2 (about 0.7 s, +54 MB), or by
+The model is loaded on the first line that reaches rule 2 (about 0.1 s, +11 MB), or by
 :meth:`Identifier.load`.
 """
 
 from __future__ import annotations
 
+import io
+import math
 import re
 import threading
 import unicodedata
 from array import array
+from collections import Counter
 from collections.abc import Callable, Mapping
-from typing import Any, Final
+from importlib import resources
+from typing import Final
 
 __all__ = [
     "CONFIRM",
@@ -36,8 +42,10 @@ __all__ = [
     "MIN_CANDIDATE",
     "MIN_LETTERS",
     "MIN_WORDS",
+    "MODEL",
     "Identifier",
     "fold",
+    "load_model",
     "variants",
     "words_of",
 ]
@@ -123,21 +131,56 @@ def variants(word: str) -> list[tuple[str, bool]]:
     return out
 
 
-def _py3langid() -> Classifier:
-    """py3langid's model restricted to :data:`LANGUAGES`, the rest of it freed."""
-    import numpy as np
-    from py3langid.langid import MODEL_FILE, LanguageIdentifier
+#: The model: py3langid's, cut to :data:`LANGUAGES` and to the states Latin-script text
+#: visits (made by :mod:`streamer.text.langid_build`; same scores on Latin-script lines).
+MODEL: Final = "langid_latin.npz"
 
-    full: Any = LanguageIdentifier.from_model_file(MODEL_FILE, norm_probs=True)
-    full.set_languages(list(LANGUAGES))
-    model: Any = LanguageIdentifier(
-        np.ascontiguousarray(full.nb_ptc, dtype=np.float32), np.array(full.nb_pc),
-        list(full.nb_classes), full.tk_nextmove, array("i", full.tk_output), norm_probs=True,
-        tk_row=full.tk_row)  # the outputs as machine integers, not 100,000 int objects
-    del full  # the other 83 languages' columns
+
+def _encode(text: str) -> bytes:
+    """The bytes the model reads, as py3langid makes them: an all-capitals line in lower
+    case, NFC, UTF-8."""
+    if text.isupper():
+        text = text.lower()
+    return unicodedata.normalize("NFC", text).encode("utf-8", errors="surrogatepass")
+
+
+def load_model() -> Classifier:
+    """py3langid's naive Bayes over byte n-grams, on :data:`MODEL`: a walk of its byte
+    automaton counts the features, each language's score is its prior plus the features'
+    log-probabilities weighted by log(1 + count), over the square root of the length, and
+    a softmax makes them probabilities (py3langid's ``norm_probs``)."""
+    import numpy as np
+
+    data = np.load(io.BytesIO(resources.files("streamer.text.data").joinpath(MODEL)
+                              .read_bytes()))
+    languages = [str(lang) for lang in data["languages"]]
+    byte_class = bytes(data["byte_class"].tolist())
+    width = int(data["rows"].shape[1])
+    moves = array("H", data["rows"].tobytes())
+    rowbase = array("I", (data["row_of"].astype(np.uint32) * width).tobytes())
+    feature = array("i", data["feature"].astype(np.int32).tobytes())
+    ptc = data["ptc"].astype(np.float32)
+    pc = data["pc"].astype(np.float32)
 
     def classify(text: str) -> Mapping[str, float]:
-        return {lang: float(p) for lang, p in model.rank(text)}
+        encoded = _encode(text)
+        state, seen = 0, []
+        for symbol in encoded.translate(byte_class):
+            state = moves[rowbase[state] + symbol]
+            found = feature[state]
+            if found >= 0:
+                seen.append(found)
+        if seen:
+            counts = Counter(seen)
+            index = np.fromiter(counts.keys(), dtype=np.intp, count=len(counts))
+            weights = np.fromiter(counts.values(), dtype=np.float32, count=len(counts))
+            scores = np.log1p(weights) @ ptc[index] + pc
+        else:
+            scores = np.zeros(len(languages), dtype=np.float32)
+        scores *= 1.0 / math.sqrt(len(encoded) or 1)
+        np.exp(scores - scores.max(), out=scores)
+        scores /= scores.sum()
+        return dict(zip(languages, scores.tolist(), strict=True))
 
     return classify
 
@@ -165,7 +208,7 @@ class Identifier:
         if self._classifier is None:
             with self._lock:
                 if self._classifier is None:
-                    self._classifier = _py3langid()
+                    self._classifier = load_model()
         return self._classifier
 
     def identify(self, text: str, english: Callable[[str], bool] | None = None) -> str:

@@ -3,8 +3,12 @@
 from __future__ import annotations
 
 import json
+import mmap
+import sys
+from pathlib import Path
 
 from streamer.bench.pipeline import CHAT_LINES, measure
+from streamer.bench.proc import anonymous_mb, mapped_mb
 from streamer.pipeline import Pipeline
 
 
@@ -22,3 +26,31 @@ def test_bench_reports_japanese_figures(pipeline: Pipeline) -> None:
     for key in ("ja_analyse_us", "ja_analyse_p99_us"):
         assert figures[key] > 0, key
     assert figures["ja_analyse_p99_us"] >= figures["ja_analyse_us"]
+
+
+def test_bench_reports_the_memory_of_the_identifier_and_japanese(pipeline: Pipeline) -> None:
+    figures = measure(pipeline, quick=True)
+    json.dumps(figures)
+    for key in ("langid_mb", "ja_mb", "ja_dictionary_mb"):
+        assert key in figures, key
+    if sys.platform == "linux":  # /proc tells; elsewhere the figures are None
+        assert figures["ja_dictionary_mb"] > 0  # the Japanese lines read the dictionary
+        assert figures["langid_mb"] is not None and figures["ja_mb"] is not None
+
+
+def test_memory_figures_see_a_mapped_file_and_the_heap(tmp_path: Path) -> None:
+    if sys.platform != "linux":
+        assert mapped_mb("anything") is None or mapped_mb("anything") == 0.0
+        return
+    path = tmp_path / "kansei-mapped.bin"
+    path.write_bytes(b"\1" * (8 << 20))
+    assert mapped_mb("kansei-mapped.bin") == 0.0
+    with path.open("rb") as file, mmap.mmap(file.fileno(), 0, access=mmap.ACCESS_READ) as view:
+        assert sum(view[i] for i in range(0, len(view), 4096)) == len(view) // 4096
+        resident = mapped_mb("kansei-mapped.bin")
+        assert resident is not None and 7.5 <= resident <= 8.5
+    before = anonymous_mb()
+    block = bytearray(b"\1" * (32 << 20))
+    after = anonymous_mb()
+    assert before is not None and after is not None and after - before >= 30, (before, after)
+    del block

@@ -15,7 +15,15 @@ from streamer.cli import main
 from streamer.errors import ConfigError
 from streamer.meaning.data import __file__ as data_init
 from streamer.pipeline import Pipeline
-from streamer.text.language import CONFIRM, LANGUAGES, MAX_ENGLISH, Identifier, words_of
+from streamer.text.language import (
+    CONFIRM,
+    LANGUAGES,
+    MAX_ENGLISH,
+    MODEL,
+    Identifier,
+    load_model,
+    words_of,
+)
 from streamer.text.latin import (
     LEXICON_LANGUAGES,
     WORDS_PER_LINE,
@@ -70,6 +78,50 @@ def test_no_english_chat_dev_line_is_called_another_language(pipeline: Pipeline)
     flipped = [text for _, text in _rows(DATA / "chat_dev.tsv")
                if identifier.identify(text, pipeline._english_word) != "en"]
     assert flipped == []
+
+
+def _latin(text: str) -> bool:
+    return all(ord(ch) <= 0x36F or 0x1E00 <= ord(ch) <= 0x206F for ch in text)
+
+
+def test_the_shipped_model_scores_as_py3langid_on_latin_script_lines(
+    pipeline: Pipeline,
+) -> None:
+    # data/langid_latin.npz is py3langid's model cut to LANGUAGES and to the states Latin
+    # text visits (streamer/text/langid_build.py): the same probabilities on such lines, and
+    # the same language for every line of the language table and the chat dev sets.
+    from py3langid.langid import MODEL_FILE, LanguageIdentifier
+
+    full = LanguageIdentifier.from_model_file(MODEL_FILE, norm_probs=True)
+    full.set_languages(list(LANGUAGES))
+
+    def reference(text: str) -> Mapping[str, float]:
+        return dict(full.rank(text))
+
+    compact = load_model()
+    lines = [text for _, text in _rows(TABLE)]
+    for name in ("chat_dev.tsv", "chat_es_dev.tsv", "chat_pt_dev.tsv", "chat_id_dev.tsv"):
+        lines += [text for _, text in _rows(DATA / name)]
+    latin = [text for text in lines if _latin(text)]
+    assert len(latin) > 500
+    for text in latin:
+        got, want = compact(text), reference(text)
+        assert set(got) == set(LANGUAGES)
+        assert max(abs(got[lang] - want[lang]) for lang in LANGUAGES) < 1e-5, text
+    ours, theirs = Identifier(classifier=compact), Identifier(classifier=reference)
+    english = pipeline._english_word
+    assert [ours.identify(t, english) for t in lines] == [
+        theirs.identify(t, english) for t in lines]
+
+
+def test_the_shipped_model_is_built_for_these_languages() -> None:
+    from importlib import resources
+
+    import numpy as np
+
+    with resources.files("streamer.text.data").joinpath(MODEL).open("rb") as model:
+        languages = [str(lang) for lang in np.load(model)["languages"]]
+    assert languages == list(LANGUAGES)  # else: python3 -m streamer.text.langid_build
 
 
 @pytest.mark.parametrize("line", ["gg", "pog", "KEKW", "ok", "hi chat", "LUL LUL LUL",
