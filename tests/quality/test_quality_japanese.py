@@ -32,12 +32,13 @@ def test_bundled_japanese_styles_dev_set_stays_at_its_measured_level(
     capsys: pytest.CaptureFixture[str],
 ) -> None:
     # streamer/meaning/data/chat_ja_styles_dev.tsv (2ch, Niconico, superchats, games,
-    # keigo, romaji, emoji, kaomoji, Kansai dialect, half-width), written before it was
-    # measured: 61.4 % top-1, 93.5 % calm and 47 of 127 emotional lines refused before the
-    # lexicon and rules were fixed on it; 96.1 / 96.1 / 93.5 / 96.1 %, 5 refused after.
+    # keigo, romaji, emoji, kaomoji, Kansai dialect, half-width), each round written before
+    # it was measured: round 1, 158 lines, 61.4 % top-1 and 47 of 127 emotional lines refused
+    # before the fixes; round 2, 72 lines written after them, 75.0 %; both together now
+    # 95.7 / 95.8 / 95.3 / 95.7 %, 5 of 187 refused (docs/quality-japanese.md).
     assert main(["evaluate", "bundled:chat-ja-styles-dev", "--json", "--misses"]) == 0
     out = json.loads(capsys.readouterr().out)
-    assert out["n"] == 158
+    assert out["n"] == 230
     assert out["top1"] >= 0.92
     assert out["balanced_accuracy"] >= 0.92
     assert out["neutral_calm"] >= 0.9

@@ -164,7 +164,10 @@ def test_a_bracketed_remark_is_no_face(pipeline: Pipeline) -> None:
      ("背筋が凍った", "fear"), ("おっかない", "fear"), ("きっしょ", "disgust"),
      ("ドン引き", "disgust"), ("気色悪い", "disgust"), ("ぐろすぎる", "disgust"),
      ("涙腺崩壊", "sadness"), ("立ち直れない", "sadness"), ("ガチャ爆死", "sadness"),
-     ("歌うますぎる", "happiness"), ("優勝！", "happiness"), ("神曲", "happiness")],
+     ("歌うますぎる", "happiness"), ("優勝！", "happiness"), ("神曲", "happiness"),
+     ("ひぃぃぃ", "fear"), ("ゾワッとした", "fear"), ("お化け", "fear"), ("うるさい", "anger"),
+     ("胸が痛い", "sadness"), ("失恋", "sadness"), ("許せへん", "anger"),
+     ("めっちゃええやん", "happiness")],
 )
 def test_net_slang_and_set_phrases(pipeline: Pipeline, line: str, expected: str) -> None:
     # 許せない and 信じられない end in ない: set phrases, not a negation of their stem
@@ -196,7 +199,7 @@ def test_a_drawn_out_small_vowel_is_elongation(pipeline: Pipeline) -> None:
     ("line", "expected"),
     [("kawaii", "happiness"), ("sugoi", "surprise"), ("kowai", "fear"),
      ("kimoi", "disgust"), ("sabishii yo", "sadness"), ("orz", "sadness"),
-     ("負けたorz", "sadness"), ("wktk", "happiness")],
+     ("負けたorz", "sadness"), ("wktk", "happiness"), ("yatta!!", "happiness")],
 )
 def test_romaji_and_the_japanese_nets_latin_words(pipeline: Pipeline, line: str,
                                                   expected: str) -> None:
