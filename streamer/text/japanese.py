@@ -6,8 +6,9 @@ A line is Japanese when it holds kana or kanji (:func:`is_japanese`). Steps:
    elongation — a run of ``ー`` is cut to one, then to none (a single ``ー`` belongs to katakana
    words: ホラー), tildes ``～ 〜 ~`` are dropped, a kana written 3+ times in a row is
    cut to two (or one, when that reads), a clipped ``っ``/``ッ`` at the end of a run
-   (``こわっ``, ``えっ``) is tried without it, and a drawn-out small vowel at the end
-   (``おえぇ``) last of all; an elongated run counts x ``ELONGATION``;
+   (``こわっ``, ``えっ``) is tried without it; last of all, without a drawn-out small
+   vowel at the end (``おえぇ``), without a stressing ``っ`` inside (``きっも``), and a katakana
+   run in hiragana (``ｳｿﾀﾞﾛ`` -> うそだろ); an elongated run counts x ``ELONGATION``;
 2. **laughter and clapping**: a run of ``w`` after Japanese text or standing alone
    (``草ｗｗｗ``, ``www``) reads as laughter, ``888`` (pachi-pachi) as applause;
 3. **segmentation** with fugashi + unidic-lite (MeCab's UniDic, loaded on the first Japanese
@@ -132,6 +133,9 @@ _REPEAT: Final = re.compile(f"([{_KANA}])\\1{{2,}}")
 _TAIL_TSU: Final = re.compile("[っッ]+$")
 #: small vowels drawn out at the end of a run (おえぇ, かわいいぃ, うぁぁ)
 _TAIL_VOWEL: Final = re.compile("[ぁぃぅぇぉァィゥェォ]+$")
+#: a small っ doubling a consonant for stress inside a word (きっも, うっざ)
+_STRESS_TSU: Final = re.compile(f"(?<=[{_KANA}])[っッ](?=[{_KANA}])")
+_KATAKANA_RUN: Final = re.compile("[\u30a1-\u30faー]+")
 
 
 #: A bracketed face with optional arms: ヽ(´▽`)ノ, (╯°□°)╯︵ ┻━┻, ((((；ﾟДﾟ)))), Σ(ﾟДﾟ).
@@ -378,13 +382,23 @@ class JapaneseReader:
                 if form not in seen:
                     seen.add(form)
                     yield form, elongated
-        # last, without a drawn-out small vowel: ひぇ and うぇ are words, so only when
-        # the forms above read nothing
+        # last, only when the forms above read nothing: without a drawn-out small vowel
+        # (ひぇ and うぇ are words), without a stressing っ (きっも), and a katakana run in
+        # hiragana (ｳｿﾀﾞﾛ is うそだろ written for effect)
         for base in (kept, stripped):
             form = _TAIL_VOWEL.sub("", base)
             if form and form not in seen:
                 seen.add(form)
                 yield form, True
+        for base in (kept, stripped):
+            form = _STRESS_TSU.sub("", base)
+            if form and form not in seen:
+                seen.add(form)
+                yield form, True
+        if _KATAKANA_RUN.fullmatch(stripped):
+            form = _hiragana(stripped)
+            if form not in seen:
+                yield form, False
 
     def _run(self, read: _Read, run: str, question: bool) -> None:
         run = run[:CHARS_PER_RUN]

@@ -167,7 +167,8 @@ def test_a_bracketed_remark_is_no_face(pipeline: Pipeline) -> None:
      ("歌うますぎる", "happiness"), ("優勝！", "happiness"), ("神曲", "happiness"),
      ("ひぃぃぃ", "fear"), ("ゾワッとした", "fear"), ("お化け", "fear"), ("うるさい", "anger"),
      ("胸が痛い", "sadness"), ("失恋", "sadness"), ("許せへん", "anger"),
-     ("めっちゃええやん", "happiness")],
+     ("めっちゃええやん", "happiness"), ("ぞっとした", "fear"), ("いい加減にしてくれ", "anger"),
+     ("凹んだ", "sadness"), ("許さへん", "anger")],
 )
 def test_net_slang_and_set_phrases(pipeline: Pipeline, line: str, expected: str) -> None:
     # 許せない and 信じられない end in ない: set phrases, not a negation of their stem
@@ -187,6 +188,13 @@ def test_an_intensifier_that_is_an_affect_word_is_one_only_before_another(
     plain = pipeline.read("遺憾です")
     assert pipeline.read("大変遺憾です").terms[0].weight > plain.terms[0].weight
     assert top(pipeline, "大変楽しく拝見しております") == "happiness"
+
+
+def test_a_stressing_small_tsu_and_katakana_for_effect_are_read(pipeline: Pipeline) -> None:
+    assert top(pipeline, "きっも") == "disgust"  # きも with a stressing っ
+    assert top(pipeline, "ｳｿﾀﾞﾛ") == "surprise"  # うそだろ in half-width katakana
+    for line in ("ちょっと待って", "もっと見たい", "ホラーゲーム"):  # real っ, real katakana
+        assert not pipeline.analyse(line).words, line
 
 
 def test_a_drawn_out_small_vowel_is_elongation(pipeline: Pipeline) -> None:
