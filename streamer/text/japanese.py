@@ -177,7 +177,8 @@ def _data(name: str) -> str:
 
 @cache
 def load_slang() -> Mapping[str, JaEntry]:
-    """``data/ja_slang.tsv``: form -> entry (forms folded as lines are)."""
+    """``data/ja_slang.tsv``: form -> entry (forms folded as lines are, a katakana form also
+    in hiragana unless the table has that form)."""
     table: dict[str, JaEntry] = {}
     for number, line in enumerate(_data("ja_slang.tsv").splitlines(), 1):
         if not line.strip() or line.startswith("#"):
@@ -188,6 +189,8 @@ def load_slang() -> Mapping[str, JaEntry]:
         words = () if cells[1].strip() == "-" else tuple(cells[1].split())
         span = len(cells) > 3 and cells[3].strip() == "span"
         table[fold(cells[0].strip())] = JaEntry(words, float(cells[2]), span)
+    for form, entry in list(table.items()):  # chat writes イラつく and いらつく alike
+        table.setdefault(_hiragana(form), entry)
     return table
 
 

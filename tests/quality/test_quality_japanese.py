@@ -34,12 +34,12 @@ def test_bundled_japanese_styles_dev_set_stays_at_its_measured_level(
     # streamer/meaning/data/chat_ja_styles_dev.tsv (2ch, Niconico, superchats, games,
     # keigo, romaji, emoji, kaomoji, Kansai dialect, half-width), each round written before
     # it was measured: round 1, 158 lines, 61.4 % top-1 and 47 of 127 emotional lines refused
-    # before the fixes; rounds 2 (72 lines) and 3 (64), each written after the fixes before
-    # it, 75.0 and 85.2 %; all three now 96.3 / 96.3 / 96.2 / 96.3 %, 6 of 241 refused
+    # before the fixes; rounds 2 to 4 (72, 64, 64 lines), each written after the fixes before
+    # it, 75.0, 85.2 and 81.5 %; all four now 96.6 / 96.6 / 96.8 / 96.6 %, 7 of 295 refused
     # (docs/quality-japanese.md).
     assert main(["evaluate", "bundled:chat-ja-styles-dev", "--json", "--misses"]) == 0
     out = json.loads(capsys.readouterr().out)
-    assert out["n"] == 294
+    assert out["n"] == 358
     assert out["top1"] >= 0.92
     assert out["balanced_accuracy"] >= 0.92
     assert out["neutral_calm"] >= 0.9

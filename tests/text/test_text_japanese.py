@@ -168,7 +168,9 @@ def test_a_bracketed_remark_is_no_face(pipeline: Pipeline) -> None:
      ("ひぃぃぃ", "fear"), ("ゾワッとした", "fear"), ("お化け", "fear"), ("うるさい", "anger"),
      ("胸が痛い", "sadness"), ("失恋", "sadness"), ("許せへん", "anger"),
      ("めっちゃええやん", "happiness"), ("ぞっとした", "fear"), ("いい加減にしてくれ", "anger"),
-     ("凹んだ", "sadness"), ("許さへん", "anger")],
+     ("凹んだ", "sadness"), ("許さへん", "anger"), ("よっしゃあああ！", "happiness"),
+     ("心が折れた", "sadness"), ("ぐすっ", "sadness"), ("うそーん", "surprise"),
+     ("チッ", "anger"), ("ゲェ", "disgust")],
 )
 def test_net_slang_and_set_phrases(pipeline: Pipeline, line: str, expected: str) -> None:
     # 許せない and 信じられない end in ない: set phrases, not a negation of their stem
@@ -188,6 +190,12 @@ def test_an_intensifier_that_is_an_affect_word_is_one_only_before_another(
     plain = pipeline.read("遺憾です")
     assert pipeline.read("大変遺憾です").terms[0].weight > plain.terms[0].weight
     assert top(pipeline, "大変楽しく拝見しております") == "happiness"
+
+
+def test_a_katakana_entry_reads_in_hiragana_too(pipeline: Pipeline) -> None:
+    assert "イラつく" in load_slang() and "いらつく" in load_slang()
+    assert top(pipeline, "いらつく") == "anger"
+    assert load_slang()["きた"].span_only  # a form the table has is kept as written
 
 
 def test_a_stressing_small_tsu_and_katakana_for_effect_are_read(pipeline: Pipeline) -> None:
