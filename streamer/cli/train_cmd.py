@@ -77,7 +77,7 @@ def run(args: argparse.Namespace) -> int:
     print("the reader alone, top class, on dev sets:")
     dev = read_goemotions(args.goemotions, "dev", single_only=True)
     print(_figures(f"GoEmotions dev ({len(dev)} single-label lines)", reader_f1(reader, dev)))
-    for name in ("reader_chat_dev.tsv", "chat_dev.tsv"):
+    for name in ("reader_chat_dev.tsv", "reader_chat_styles_dev.tsv", "chat_dev.tsv"):
         lines = read_labelled(data.joinpath(name).read_text("utf-8"))
         print(_figures(f"{name} ({len(lines)} lines)", reader_f1(reader, lines)))
     shipped = data.joinpath(READER_FILE)

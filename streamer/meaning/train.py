@@ -2,9 +2,9 @@
 
 Data: the GoEmotions train split mapped to Ekman's six emotions + neutral (a directory with
 ``train.tsv``, ``dev.tsv`` and ``labels.txt``, as in GoEmotions' ``data/ekman``; plain or
-``.gz``) and the chat lines written for Kansei Face (``data/reader_chat_train.tsv`` in the
-package, ``label<TAB>text``). A comment with several labels counts once per label, each
-with weight ``1 / labels``; a chat line counts :data:`CHAT_WEIGHT` times.
+``.gz``) and the chat lines written for Kansei Face (the :data:`CHAT_TRAIN` files in the
+package's ``data``, ``label<TAB>text``). A comment with several labels counts once per
+label, each with weight ``1 / labels``; a chat line counts :data:`CHAT_WEIGHT` times.
 
 The model: :func:`~streamer.meaning.reader.line_features` hashed counts, sublinear TF-IDF
 (smoothed IDF of the training lines), L2-normalised, then a multinomial logistic regression
@@ -62,8 +62,8 @@ CHAT_WEIGHT: Final = 3.0
 CLASS_BALANCE: Final = 0.5
 MAX_ITER: Final = 300
 TOL: Final = 1e-4
-#: The chat lines the reader learns from (streamer/meaning/data).
-CHAT_TRAIN: Final = "reader_chat_train.tsv"
+#: The chat line files the reader learns from (streamer/meaning/data), in this order.
+CHAT_TRAIN: Final = ("reader_chat_train.tsv", "reader_chat_styles_train.tsv")
 _FIXED_TIME: Final = (1980, 1, 1, 0, 0, 0)
 
 
@@ -140,8 +140,9 @@ def read_labelled(text: str, weight: float = 1.0) -> list[Example]:
 
 
 def chat_train() -> list[Example]:
-    data = resources.files("streamer.meaning.data").joinpath(CHAT_TRAIN)
-    return read_labelled(data.read_text("utf-8"), CHAT_WEIGHT)
+    data = resources.files("streamer.meaning.data")
+    return [example for name in CHAT_TRAIN
+            for example in read_labelled(data.joinpath(name).read_text("utf-8"), CHAT_WEIGHT)]
 
 
 def _matrix(texts: Iterable[str]) -> Any:

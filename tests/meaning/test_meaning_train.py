@@ -11,10 +11,53 @@ import numpy as np
 import pytest
 
 from streamer.cli import main
-from streamer.meaning.reader import READER_FILE
-from streamer.meaning.train import Example, arrays_digest, train_arrays, write_arrays
+from streamer.meaning.reader import READER_FILE, READER_LABELS
+from streamer.meaning.train import (
+    CHAT_TRAIN,
+    CHAT_WEIGHT,
+    Example,
+    arrays_digest,
+    chat_train,
+    read_labelled,
+    train_arrays,
+    write_arrays,
+)
 
 ROOT = Path(__file__).resolve().parents[2]
+
+DATA = resources.files("streamer.meaning.data")
+#: The chat sets figures are measured on: no line of the newer training files may be in one.
+MEASURED = ("chat_dev.tsv", "chat_test.tsv", "reader_chat_dev.tsv", "reader_chat_styles_dev.tsv",
+            "reader_chat_test.tsv")
+
+
+def _lines(name: str) -> list[Example]:
+    return read_labelled(DATA.joinpath(name).read_text("utf-8"))
+
+
+def test_every_chat_training_file_is_read_with_the_chat_weight() -> None:
+    examples = chat_train()
+    per_file = [_lines(name) for name in CHAT_TRAIN]
+    assert "reader_chat_styles_train.tsv" in CHAT_TRAIN
+    assert all(len(lines) >= 250 for lines in per_file)
+    assert [e.text for e in examples] == [e.text for lines in per_file for e in lines]
+    assert {e.weight for e in examples} == {CHAT_WEIGHT}
+    assert {e.label for e in examples} == set(READER_LABELS)
+
+
+def test_the_styles_training_lines_are_balanced_and_never_measured_on() -> None:
+    lines = _lines("reader_chat_styles_train.tsv")
+    share = {label: sum(e.label == label for e in lines) / len(lines) for label in READER_LABELS}
+    assert 0.2 <= share["neutral"] <= 0.3
+    assert all(0.1 <= share[label] <= 0.15 for label in READER_LABELS if label != "neutral")
+    trained = {e.text.lower() for name in CHAT_TRAIN for e in _lines(name)}
+    styles = {e.text.lower() for e in lines}
+    assert len(styles) == len(lines)  # no line twice
+    for name in MEASURED:
+        measured = {e.text.lower() for e in _lines(name)}
+        assert not styles & measured, name
+    # the styles dev set measures generalisation: none of its lines is trained on
+    assert not trained & {e.text.lower() for e in _lines("reader_chat_styles_dev.tsv")}
 
 
 @pytest.mark.slow  # fits a 2^18-feature regression twice: seconds
