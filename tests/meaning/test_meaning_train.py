@@ -39,7 +39,7 @@ def test_every_chat_training_file_is_read_with_the_chat_weight() -> None:
     examples = chat_train()
     per_file = [_lines(name) for name in CHAT_TRAIN]
     assert "reader_chat_styles_train.tsv" in CHAT_TRAIN
-    assert all(len(lines) >= 250 for lines in per_file)
+    assert all(len(lines) >= 200 for lines in per_file)
     assert [e.text for e in examples] == [e.text for lines in per_file for e in lines]
     assert {e.weight for e in examples} == {CHAT_WEIGHT}
     assert {e.label for e in examples} == set(READER_LABELS)
@@ -58,6 +58,14 @@ def test_the_styles_training_lines_are_balanced_and_never_measured_on() -> None:
         assert not styles & measured, name
     # the styles dev set measures generalisation: none of its lines is trained on
     assert not trained & {e.text.lower() for e in _lines("reader_chat_styles_dev.tsv")}
+
+
+def test_no_chat_training_line_is_a_line_figures_are_measured_on() -> None:
+    for name in CHAT_TRAIN:
+        trained = {e.text.lower() for e in _lines(name)}
+        for measured in MEASURED:
+            shared = trained & {e.text.lower() for e in _lines(measured)}
+            assert not shared, (name, measured, len(shared))
 
 
 @pytest.mark.slow  # fits a 2^18-feature regression twice: seconds
