@@ -9,12 +9,12 @@ GoEmotions and on chat lines written for Kansei Face; its weights ship as numpy 
 
 :func:`line_features` is the one definition of the features, used by training and here, so a
 rebuilt model reads exactly as the shipped one. Scoring a chat line costs some tens of
-microseconds: a few hundred CRC-32 hashes and one small matrix product.
+microseconds: a few hundred CRC-32 hashes (a word's are remembered, :data:`TOKEN_CACHE`) and
+one small matrix product.
 """
 
 from __future__ import annotations
 
-import math
 import re
 import zlib
 from collections import Counter
@@ -70,6 +70,34 @@ def _tokens(text: str) -> list[str]:
     return _TOKEN.findall(folded)
 
 
+#: Words whose hashed features are remembered (chat repeats its words): at most this many
+#: entries of at most :data:`_CACHED_LENGTH` characters, a few MB in all.
+TOKEN_CACHE: Final = 4096
+_CACHED_LENGTH: Final = 24
+
+
+def _hash_token(token: str) -> tuple[int, ...]:
+    # the word feature and, for a letter word, its character n-grams padded with spaces
+    mask = BUCKETS - 1
+    crc32 = zlib.crc32
+    out = [crc32(("w" + token).encode("utf-8")) & mask]
+    if token[0].isalpha():
+        padded = f" {token} "
+        if padded.isascii():  # bytes slice as characters do, without a str per n-gram
+            raw = padded.encode()
+            for n in CHAR_NGRAMS:
+                out.extend([crc32(b"c" + raw[i : i + n]) & mask
+                            for i in range(len(raw) - n + 1)])
+        else:
+            for n in CHAR_NGRAMS:
+                out.extend([crc32(("c" + padded[i : i + n]).encode("utf-8")) & mask
+                            for i in range(len(padded) - n + 1)])
+    return tuple(out)
+
+
+_cached_token = lru_cache(maxsize=TOKEN_CACHE)(_hash_token)
+
+
 def line_features(text: str) -> dict[int, int]:
     """The hashed features of a line: bucket -> count (word unigrams ``w``, bigrams ``b``,
     character n-grams ``c`` of :data:`CHAR_NGRAMS` inside letter words)."""
@@ -78,29 +106,25 @@ def line_features(text: str) -> dict[int, int]:
         return {}
     mask = BUCKETS - 1
     crc32 = zlib.crc32
-    counts: Counter[int] = Counter()
+    buckets: list[int] = []
     previous = "<s>"
     for k, token in enumerate(tokens):
         if k % PIECE_TOKENS == PIECE_TOKENS - 1:
             checkpoint()  # a long text is hashed in pieces (streamer.pieces)
-        features = ["w" + token, "b" + previous + " " + token]
+        buckets.extend(_cached_token(token) if len(token) <= _CACHED_LENGTH
+                       else _hash_token(token))
+        buckets.append(crc32(("b" + previous + " " + token).encode("utf-8")) & mask)
         previous = token
-        if token[0].isalpha():
-            padded = f" {token} "
-            for n in CHAR_NGRAMS:
-                features.extend(["c" + padded[i : i + n] for i in range(len(padded) - n + 1)])
-        counts.update([crc32(f.encode("utf-8")) & mask for f in features])
-    counts.update([crc32(("b" + previous + " </s>").encode("utf-8")) & mask])
-    return dict(counts)
+    buckets.append(crc32(("b" + previous + " </s>").encode("utf-8")) & mask)
+    return dict(Counter(buckets))
 
 
 def tfidf(counts: Mapping[int, int], idf: npt.NDArray[np.floating]) -> tuple[
         npt.NDArray[np.int64], FloatArray]:
     """Buckets and their L2-normalised sublinear TF-IDF values (``(1 + ln tf) x idf``)."""
-    index = np.array(list(counts), dtype=np.int64)
-    tf = np.array([1.0 + math.log(c) if c > 1 else 1.0 for c in counts.values()],
-                  dtype=np.float32)
-    values = tf * idf[index].astype(np.float32)
+    index = np.fromiter(counts, dtype=np.int64, count=len(counts))
+    tf = 1.0 + np.log(np.fromiter(counts.values(), dtype=np.float64, count=len(counts)))
+    values = tf.astype(np.float32) * idf[index].astype(np.float32)
     norm = float(np.sqrt(values @ values))
     if norm > 0.0:
         values /= norm

@@ -47,6 +47,28 @@ def test_features_are_hashed_words_bigrams_and_character_ngrams() -> None:
     assert line_features("") == {}
 
 
+def test_non_ascii_words_are_hashed_by_characters_not_bytes() -> None:
+    counts = line_features("café")
+    assert counts[_bucket("cfé ")] == 1 and counts[_bucket("ccafé")] == 1
+    assert _bucket("cé") not in counts  # what slicing the UTF-8 bytes would give
+
+
+def test_the_word_cache_is_bounded_and_reads_as_uncached() -> None:
+    from streamer.meaning import reader as module
+
+    module._cached_token.cache_clear()
+    first = line_features("so scared so scared of the dark")
+    info = module._cached_token.cache_info()
+    assert info.maxsize == module.TOKEN_CACHE and info.currsize == 5  # one entry a word
+    assert line_features("so scared so scared of the dark") == first
+    long_word = "antidisestablishmentarianism"  # longer than a word worth remembering
+    assert line_features(long_word)[_bucket("w" + long_word)] == 1
+    assert module._cached_token.cache_info().currsize == 5
+    for n in range(module.TOKEN_CACHE + 100):
+        line_features(f"word{n}")
+    assert module._cached_token.cache_info().currsize == module.TOKEN_CACHE
+
+
 def _one_hot_reader(feature: str, label: str, strength: float = 40.0) -> SentenceReader:
     weights = np.zeros((BUCKETS, len(READER_LABELS)), np.float16)
     weights[_bucket(feature), READER_LABELS.index(label)] = strength
