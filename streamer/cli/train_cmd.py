@@ -1,8 +1,8 @@
 """``kansei train``: rebuild the sentence reader's weights (:mod:`streamer.meaning.train`).
 
-Needs scikit-learn (``pip install "kansei-face[train]"``) and GoEmotions' Ekman folder
-(``--goemotions DIR``: train.tsv, dev.tsv, labels.txt, plain or .gz; the source checkout
-has a copy in ``tests/data/goemotions``). Prints progress, the reader's own dev figures and the
+Needs GoEmotions' Ekman folder (``--goemotions DIR``: train.tsv, dev.tsv, labels.txt, plain
+or .gz; the source checkout has a copy in ``tests/data/goemotions``) and nothing beyond the
+run-time dependencies (numpy, scipy). Prints progress, the reader's own dev figures and the
 SHA-256 of the arrays, and says whether they are the shipped ones, bit for bit.
 """
 
@@ -29,7 +29,7 @@ def register(subparsers: Any) -> None:
             "from GoEmotions' train split and the chat lines shipped with Kansei Face, "
             "write its weights, print its dev figures (GoEmotions dev, the reader's chat dev "
             "set, the bundled chat dev set) and whether the weights equal the shipped ones "
-            "bit for bit. Needs scikit-learn: pip install \"kansei-face[train]\"."
+            "bit for bit."
         ),
         epilog="""examples:
   kansei train --goemotions tests/data/goemotions              writes reader.npz here

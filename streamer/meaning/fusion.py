@@ -47,13 +47,13 @@ Adjust = Callable[[str, Mapping[str, float]], Mapping[str, float]]
 class FusionParams:
     """The weights of the fusion formula (module docstring)."""
 
-    lexicon: float = 0.6
+    lexicon: float = 0.3
     model: float = 1.6
-    floor: float = 0.3
-    damping: float = 0.9
+    floor: float = 0.25
+    damping: float = 1.0
     strong: float = 0.6
     strength_damping: float = 0.9
-    lift: float = 0.8
+    lift: float = 1.0
     lift_floor: float = 0.7
 
 

@@ -8,10 +8,11 @@ with weight ``1 / labels``; a chat line counts :data:`CHAT_WEIGHT` times.
 
 The model: :func:`~streamer.meaning.reader.line_features` hashed counts, sublinear TF-IDF
 (smoothed IDF of the training lines), L2-normalised, then a multinomial logistic regression
-(scikit-learn, L-BFGS, fixed ``C``, no randomness). Everything is ordered and
-deterministic, and the arrays are written to a zip with fixed timestamps, so the same data
-gives the same file, byte for byte (:data:`ARRAYS_SHA256` of the shipped one is checked by
-the tests). scikit-learn is needed only here: ``pip install "kansei-face[train]"``.
+(:func:`fit_softmax`: L-BFGS from scipy for a fixed number of iterations from a fixed start,
+fixed ``C``, no randomness). Everything is ordered and deterministic, and the arrays are
+written to a zip with fixed timestamps, so the same data gives the same file, byte for byte
+on the same platform (the tests rebuild the shipped one). Training needs numpy and scipy
+only, as the run time does.
 """
 
 from __future__ import annotations
@@ -47,6 +48,7 @@ __all__ = [
     "C",
     "Example",
     "arrays_digest",
+    "fit_softmax",
     "read_goemotions",
     "read_labelled",
     "reader_f1",
@@ -60,8 +62,8 @@ C: Final = 4.0
 CHAT_WEIGHT: Final = 3.0
 #: Class weights are ``(n / (7 n_class)) ** CLASS_BALANCE``: 0 none, 1 fully balanced.
 CLASS_BALANCE: Final = 0.5
-MAX_ITER: Final = 300
-TOL: Final = 1e-4
+#: L-BFGS iterations (the dev figures stop moving by then: docs/model-card.md).
+MAX_ITER: Final = 150
 #: The chat lines the reader learns from (streamer/meaning/data).
 CHAT_TRAIN: Final = "reader_chat_train.tsv"
 _FIXED_TIME: Final = (1980, 1, 1, 0, 0, 0)
@@ -171,30 +173,66 @@ def _normalise_rows(matrix: Any) -> Any:
 
 def train_arrays(examples: Sequence[Example], c: float = C,
                  progress: Callable[[str], None] = lambda _: None,
-                 ) -> dict[str, npt.NDArray[Any]]:
+                 max_iter: int = MAX_ITER) -> dict[str, npt.NDArray[Any]]:
     """The reader's arrays (``weights`` float16, ``bias`` float32, ``idf`` float16)."""
-    try:
-        from sklearn.linear_model import LogisticRegression
-    except ImportError as exc:
-        raise ConfigError('training needs scikit-learn: pip install '
-                          '"kansei-face[train]"') from exc
+    from scipy.sparse import csr_matrix
+
     progress(f"features of {len(examples):,} examples")
     tf = _matrix(e.text for e in examples)
     df = np.bincount(tf.indices, minlength=BUCKETS)
     idf64 = np.where(df > 0, np.log((1 + len(examples)) / (1 + df)) + 1.0, 0.0)
     idf = idf64.astype(np.float16)
     x = _normalise_rows(tf @ _diag(idf.astype(np.float64)))
+    active = np.flatnonzero(df)  # a bucket no line has keeps a zero weight
+    x = csr_matrix(x)[:, active].astype(np.float32)
     y = np.asarray([READER_LABELS.index(e.label) for e in examples])
     weight = np.asarray([e.weight for e in examples])
     totals = np.bincount(y, weights=weight, minlength=len(READER_LABELS))
     balance = (totals.sum() / (len(READER_LABELS) * np.maximum(totals, 1e-9))) ** CLASS_BALANCE
-    progress(f"logistic regression (C={c}, {x.nnz:,} non-zeros)")
-    regression = LogisticRegression(C=c, solver="lbfgs", max_iter=MAX_ITER, tol=TOL)
-    regression.fit(x, y, sample_weight=weight * balance[y])
-    weights = regression.coef_.T.astype(np.float16)
-    weights[df == 0] = 0.0
-    return {"weights": np.ascontiguousarray(weights),
-            "bias": regression.intercept_.astype(np.float32), "idf": idf}
+    progress(f"logistic regression (C={c}, {x.nnz:,} non-zeros, {max_iter} iterations)")
+    coef, intercept = fit_softmax(x, y, weight * balance[y], c, max_iter)
+    weights = np.zeros((BUCKETS, len(READER_LABELS)), np.float16)
+    weights[active] = coef.astype(np.float16)
+    return {"weights": weights, "bias": intercept.astype(np.float32), "idf": idf}
+
+
+def fit_softmax(x: Any, y: npt.NDArray[np.int64], sample_weight: npt.NDArray[np.float64],
+                c: float, max_iter: int) -> tuple[npt.NDArray[np.float64],
+                                                  npt.NDArray[np.float64]]:
+    """Multinomial logistic regression: minimise ``sum_i w_i CE_i + |W|^2 / 2c`` (biases not
+    penalised; divided by ``sum w`` for scale) by L-BFGS (scipy) for ``max_iter`` iterations
+    from zero weights and the weighted log class priors as biases. The products with the
+    sparse ``x`` are float32 (half the memory traffic of float64: the bulk of the time)."""
+    from scipy.optimize import minimize
+
+    k = len(READER_LABELS)
+    n, features = x.shape
+    xt = x.T.tocsr()
+    share = sample_weight / sample_weight.sum()
+    reg = 1.0 / (c * sample_weight.sum())
+    rows = np.arange(n)
+    onehot = np.zeros((n, k))
+    onehot[rows, y] = 1.0
+
+    def loss_and_gradient(theta: npt.NDArray[np.float64]) -> tuple[
+            float, npt.NDArray[np.float64]]:
+        w = theta[: features * k].reshape(features, k)
+        z = np.asarray(x @ w.astype(np.float32), dtype=np.float64) + theta[features * k:]
+        z -= z.max(axis=1, keepdims=True)
+        e = np.exp(z)
+        total = e.sum(axis=1)
+        loss = float(share @ (np.log(total) - z[rows, y])) + 0.5 * reg * float(
+            np.sum(w * w))
+        g = (e / total[:, None] - onehot) * share[:, None]
+        gw = np.asarray(xt @ g.astype(np.float32), dtype=np.float64) + reg * w
+        return loss, np.concatenate([gw.ravel(), g.sum(axis=0)])
+
+    prior = np.log(np.maximum(np.bincount(y, weights=share, minlength=k), 1e-12))
+    start = np.concatenate([np.zeros(features * k), prior - prior.mean()])
+    result = minimize(loss_and_gradient, start, jac=True, method="L-BFGS-B",
+                      options={"maxiter": max_iter, "gtol": 0.0, "ftol": 0.0})
+    theta = result.x
+    return theta[: features * k].reshape(features, k), theta[features * k:]
 
 
 def _diag(values: npt.NDArray[np.float64]) -> Any:

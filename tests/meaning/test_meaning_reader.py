@@ -216,14 +216,16 @@ def test_evaluate_reads_a_goemotions_file_with_macro_f1(
     assert "dev.tsv.gz: cannot read" in capsys.readouterr().err
 
 
-def test_training_without_scikit_learn_names_the_extra(
+def test_training_needs_no_scikit_learn_and_learns_its_lines(
         monkeypatch: pytest.MonkeyPatch) -> None:
+    from streamer.meaning.reader import reader_from_arrays
     from streamer.meaning.train import Example, train_arrays
 
     monkeypatch.setitem(sys.modules, "sklearn", None)
-    monkeypatch.setitem(sys.modules, "sklearn.linear_model", None)
-    with pytest.raises(ConfigError, match=r'pip install "kansei-face\[train\]"'):
-        train_arrays([Example("hello", "neutral")])
+    lines = [Example("so scared of the dark", "fear"), Example("i love this", "happiness"),
+             Example("what game is this", "neutral"), Example("go away now", "anger")]
+    reader = reader_from_arrays(train_arrays(lines * 3, max_iter=60))
+    assert [reader.read(e.text).top for e in lines] == [e.label for e in lines]
 
 
 def test_a_clear_lexicon_reading_is_kept_and_a_sure_situation_lifts_the_calm_rules() -> None:
