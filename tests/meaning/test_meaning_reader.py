@@ -47,6 +47,28 @@ def test_features_are_hashed_words_bigrams_and_character_ngrams() -> None:
     assert line_features("") == {}
 
 
+def test_non_ascii_words_are_hashed_by_characters_not_bytes() -> None:
+    counts = line_features("café")
+    assert counts[_bucket("cfé ")] == 1 and counts[_bucket("ccafé")] == 1
+    assert _bucket("cé") not in counts  # what slicing the UTF-8 bytes would give
+
+
+def test_the_word_cache_is_bounded_and_reads_as_uncached() -> None:
+    from streamer.meaning import reader as module
+
+    module._cached_token.cache_clear()
+    first = line_features("so scared so scared of the dark")
+    info = module._cached_token.cache_info()
+    assert info.maxsize == module.TOKEN_CACHE and info.currsize == 5  # one entry a word
+    assert line_features("so scared so scared of the dark") == first
+    long_word = "antidisestablishmentarianism"  # longer than a word worth remembering
+    assert line_features(long_word)[_bucket("w" + long_word)] == 1
+    assert module._cached_token.cache_info().currsize == 5
+    for n in range(module.TOKEN_CACHE + 100):
+        line_features(f"word{n}")
+    assert module._cached_token.cache_info().currsize == module.TOKEN_CACHE
+
+
 def _one_hot_reader(feature: str, label: str, strength: float = 40.0) -> SentenceReader:
     weights = np.zeros((BUCKETS, len(READER_LABELS)), np.float16)
     weights[_bucket(feature), READER_LABELS.index(label)] = strength
@@ -194,14 +216,16 @@ def test_evaluate_reads_a_goemotions_file_with_macro_f1(
     assert "dev.tsv.gz: cannot read" in capsys.readouterr().err
 
 
-def test_training_without_scikit_learn_names_the_extra(
+def test_training_needs_no_scikit_learn_and_learns_its_lines(
         monkeypatch: pytest.MonkeyPatch) -> None:
+    from streamer.meaning.reader import reader_from_arrays
     from streamer.meaning.train import Example, train_arrays
 
     monkeypatch.setitem(sys.modules, "sklearn", None)
-    monkeypatch.setitem(sys.modules, "sklearn.linear_model", None)
-    with pytest.raises(ConfigError, match=r'pip install "kansei-face\[train\]"'):
-        train_arrays([Example("hello", "neutral")])
+    lines = [Example("so scared of the dark", "fear"), Example("i love this", "happiness"),
+             Example("what game is this", "neutral"), Example("go away now", "anger")]
+    reader = reader_from_arrays(train_arrays(lines * 3, max_iter=60))
+    assert [reader.read(e.text).top for e in lines] == [e.label for e in lines]
 
 
 def test_a_clear_lexicon_reading_is_kept_and_a_sure_situation_lifts_the_calm_rules() -> None:
