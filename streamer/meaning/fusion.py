@@ -48,12 +48,12 @@ class FusionParams:
     """The weights of the fusion formula (module docstring)."""
 
     lexicon: float = 0.3
-    model: float = 1.6
+    model: float = 2.0
     floor: float = 0.25
     damping: float = 1.0
     strong: float = 0.6
     strength_damping: float = 0.9
-    lift: float = 1.0
+    lift: float = 2.0
     lift_floor: float = 0.7
 
 
