@@ -21,9 +21,9 @@ os.environ.setdefault("KANSEI_CACHE_DIR", str(ROOT / ".pytest_cache" / "kansei-c
 # Session-wide fixtures, one module per area (meaning: the paper model and WordNet;
 # pipeline: the text -> Expression pipeline; default_model: the shipped model).
 # markers: the markers (browser, peers, docs, slow, timing), found and checked, and the
-# parallel run's grouping and order.
+# parallel run's grouping and order. timings: each test's wall and CPU time, when asked.
 pytest_plugins = ["fixtures.meaning", "fixtures.pipeline", "fixtures.default_model",
-                  "fixtures.markers", "pytester"]
+                  "fixtures.markers", "fixtures.timings", "pytester"]
 
 
 def pytest_sessionstart(session: pytest.Session) -> None:
