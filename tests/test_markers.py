@@ -160,3 +160,50 @@ def test_a_timing_test_runs_alone_under_xdist(
     # and the others did run two at a time
     ordered = sorted(spans.values())
     assert any(b[0] < a[1] for a, b in itertools.pairwise(ordered)), ordered
+
+
+RUN_OF_TIMING_TESTS = """
+import time
+from pathlib import Path
+
+import pytest
+
+LOG = Path({log!r})
+
+
+def _note(name):
+    start = time.monotonic()
+    time.sleep(1.5 if name == "timed0" else 0.3)  # the other worker is waiting by then
+    with LOG.open("a") as fh:
+        fh.write(f"{{name}} {{start}} {{time.monotonic()}}\\n")
+
+
+@pytest.mark.timing
+@pytest.mark.xdist_group("timed")  # as a module sharing a module-scoped fixture is
+@pytest.mark.parametrize("n", range(6))
+def test_timed(n):
+    _note(f"timed{{n}}")
+"""
+
+
+def test_timing_tests_in_a_row_on_one_worker_let_nothing_in_between(
+        pytester: pytest.Pytester, monkeypatch: pytest.MonkeyPatch) -> None:
+    """A module of timing tests (one group, one worker) holds the lock from its first to its
+    last: the other worker's tests wait, rather than cutting in before each one."""
+    log = pytester.path / "spans.txt"
+    pytester.makepyfile(test_timed=RUN_OF_TIMING_TESTS.format(log=str(log)),
+                        test_other=ALONE_TESTS.format(log=str(log)).replace(
+                            "@pytest.mark.timing", "").replace('_note("timed")', "pass"))
+    pytester.makeini("[pytest]\nmarkers =\n    timing: x\n")
+    monkeypatch.setenv("PYTHONPATH", os.pathsep.join([str(ROOT / "tests"), str(ROOT)]))
+    result = pytester.runpytest_subprocess("-p", "fixtures.markers", "-p", "no:cacheprovider",
+                                           "-n", "2", "--dist", "loadgroup")
+    result.assert_outcomes(passed=13)
+    spans = {name: (float(a), float(b)) for name, a, b in
+             (line.split() for line in log.read_text().splitlines())}
+    timed = [spans.pop(f"timed{n}") for n in range(6)]
+    first, last = min(s for s, _ in timed), max(e for _, e in timed)
+    assert len(spans) == 6
+    for start, end in spans.values():
+        assert end <= first or start >= last, (timed, spans)
+
