@@ -207,3 +207,51 @@ def test_timing_tests_in_a_row_on_one_worker_let_nothing_in_between(
     for start, end in spans.values():
         assert end <= first or start >= last, (timed, spans)
 
+
+
+
+ORDER_TESTS = """
+import time
+from pathlib import Path
+
+import pytest
+
+LOG = Path({log!r})
+
+
+def _note(name):
+    start = time.monotonic()
+    time.sleep(0.3)
+    with LOG.open("a") as fh:
+        fh.write(f"{{name}} {{start}} {{time.monotonic()}}\\n")
+
+
+{mark}
+@pytest.mark.parametrize("n", range({count}))
+def test_{name}(n):
+    _note(f"{name}{{n}}")
+"""
+
+
+def test_timing_tests_start_first_under_xdist(
+        pytester: pytest.Pytester, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Whatever the collection order and the groups' sizes, the timing tests are handed out
+    first: started late, each would wait for whatever long test the other worker is in."""
+    log = pytester.path / "spans.txt"
+    pytester.makepyfile(
+        test_a_single=ORDER_TESTS.format(log=str(log), mark="", name="single", count=6),
+        test_b_group=ORDER_TESTS.format(log=str(log), mark="@pytest.mark.xdist_group('g')",
+                                        name="group", count=6),
+        test_z_timed=ORDER_TESTS.format(log=str(log), mark="@pytest.mark.timing",
+                                        name="timed", count=1))
+    pytester.makeini("[pytest]\nmarkers =\n    timing: x\n")
+    monkeypatch.setenv("PYTHONPATH", os.pathsep.join([str(ROOT / "tests"), str(ROOT)]))
+    result = pytester.runpytest_subprocess("-p", "fixtures.markers", "-p", "no:cacheprovider",
+                                           "-n", "2", "--dist", "loadgroup")
+    result.assert_outcomes(passed=13)
+    spans = {name: (float(a), float(b)) for name, a, b in
+             (line.split() for line in log.read_text().splitlines())}
+    timed = spans.pop("timed0")
+    assert len(spans) == 12
+    before = sorted(name for name, (start, _) in spans.items() if start < timed[0])
+    assert len(before) <= 1, f"{before} ran before the timing test"

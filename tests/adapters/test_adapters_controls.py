@@ -12,8 +12,8 @@ from contextlib import asynccontextmanager
 from pathlib import Path
 from typing import Any
 
-import jsonschema
 from fixtures.doubles import KeywordAnalyser, ListOutput
+from fixtures.schemas import recording_validator
 from pythonosc.osc_message_builder import OscMessageBuilder
 from test_adapters_ws import _frames, _of
 from websockets.asyncio.client import connect
@@ -30,7 +30,7 @@ from streamer.engine.replay import Player
 from streamer.engine.settings import load_settings
 from streamer.pipeline import Pipeline
 from streamer.triggers import parse_triggers
-from streamer.wire.recording import SCHEMA_PATH, RecordingReader, read_recording
+from streamer.wire.recording import RecordingReader, read_recording
 
 HUG = parse_triggers(["!hug=happiness:0.8:3s"])
 
@@ -172,9 +172,8 @@ async def test_controls_and_triggers_are_recorded_and_replayed(tmp_path: Path) -
     engine.submit(TextEvent("calm", source="ws"))
     engine.reject(TextEvent("so happy", source="twitch", user="spam"), "rate")
     await recorder.close()
-    schema = json.loads(SCHEMA_PATH.read_text())
     for line in path.read_text().splitlines():
-        jsonschema.validate(json.loads(line), schema)
+        recording_validator().validate(json.loads(line))
     rec = read_recording(path)
     assert rec.header["version"] == 4 and rec.info.controls["caps"]["anger"] == 1.0
     assert [(c.controls["caps"]["anger"], c.source, c.user) for c in rec.controls] == [

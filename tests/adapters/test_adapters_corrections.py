@@ -11,8 +11,8 @@ from contextlib import asynccontextmanager
 from pathlib import Path
 from typing import Any
 
-import jsonschema
 from fixtures.doubles import ListOutput
+from fixtures.schemas import recording_validator
 from test_adapters_controls import _Instant, _osc
 from websockets.asyncio.client import ClientConnection, connect
 
@@ -27,7 +27,7 @@ from streamer.engine.analysis import InlineWorker
 from streamer.engine.replay import Player
 from streamer.pipeline import Pipeline
 from streamer.vocab import EMOTIONS
-from streamer.wire.recording import SCHEMA_PATH, RecordingReader, read_recording
+from streamer.wire.recording import RecordingReader, read_recording
 
 DOOR = "don't open that door don't open that door"
 
@@ -133,9 +133,8 @@ async def test_corrections_are_recorded_and_a_replay_tells_them(pipeline: Pipeli
     engine.submit(TextEvent(DOOR))
     engine.corrections.undo(source="cli")
     await recorder.close()
-    schema = json.loads(SCHEMA_PATH.read_text())
     for line in path.read_text().splitlines():
-        jsonschema.validate(json.loads(line), schema)
+        recording_validator().validate(json.loads(line))
     rec = read_recording(path)
     assert [(c.action, c.correction["label"], c.source) for c in rec.corrections] == [
         ("added", "surprise", "ws"), ("undone", "surprise", "cli")]

@@ -10,9 +10,9 @@ import signal
 import socket
 from pathlib import Path
 
-import jsonschema
 import pytest
 from conftest import ROOT
+from fixtures.schemas import recording_validator
 from fixtures.serve_process import KANSEI, kansei_serve, messages_for
 from pythonosc.osc_message_builder import OscMessageBuilder
 from websockets.asyncio.client import connect
@@ -22,7 +22,7 @@ from streamer.cli.serve_cmd import NEXT_STEPS
 from streamer.engine.settings import ServeSettings, load_settings
 from streamer.errors import ConfigError
 from streamer.pipeline import Pipeline
-from streamer.wire.recording import SCHEMA_PATH, read_recording
+from streamer.wire.recording import read_recording
 
 
 @pytest.fixture(scope="module")
@@ -105,9 +105,8 @@ async def test_recording_survives_sigkill(tmp_path: Path) -> None:
     # viewer saw, up to the last one written before the kill, is in the file.
     seen = {m["seq"] for m in frames if m["seq"] <= seqs[-1]}
     assert seen <= set(seqs), sorted(seen - set(seqs))[:10]
-    schema = json.loads(SCHEMA_PATH.read_text(encoding="utf-8"))
     for line in rec.lines:
-        jsonschema.validate(line, schema)
+        recording_validator().validate(line)
 
 
 @pytest.mark.usefixtures("_space_cached")

@@ -9,6 +9,7 @@ from types import MappingProxyType
 
 import jsonschema
 import pytest
+from fixtures.schemas import recording_validator
 
 from streamer.contract.frame import AcceptedEvent, Frame, TextEvent
 from streamer.contract.ports import EngineInfo
@@ -157,7 +158,7 @@ def test_recording_lines_validate_against_the_schema(tmp_path: Path) -> None:
     path = tmp_path / "r.jsonl"
     _write_recording(path, 10)
     for line in path.read_text(encoding="utf-8").splitlines():
-        jsonschema.validate(json.loads(line), schema)
+        recording_validator().validate(json.loads(line))
     with pytest.raises(jsonschema.ValidationError):
         jsonschema.validate({"type": "frame", "seq": 1, "t": 0, "event": 0, "au": [2.0],
                              "emotions": []}, schema)
@@ -240,9 +241,8 @@ def test_motion_channels_reach_every_wire_format(tmp_path: Path) -> None:
     path.write_text("\n".join([recording.encode_header(info), recording.encode_event(spoken),
                                recording.encode_frame(frame, info),
                                recording.encode_end(1, 0)]) + "\n", encoding="utf-8")
-    schema = json.loads(recording.SCHEMA_PATH.read_text(encoding="utf-8"))
     for line in path.read_text(encoding="utf-8").splitlines():
-        jsonschema.validate(json.loads(line), schema)
+        recording_validator().validate(json.loads(line))
     back = recording.read_recording(path)
     assert back.frames[0].head == frame.head
     assert back.frames[0].gaze == frame.gaze
