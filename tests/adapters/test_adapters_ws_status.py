@@ -14,7 +14,8 @@ from typing import Any
 
 import pytest
 from fixtures.doubles import KeywordAnalyser
-from websockets.asyncio.client import ClientConnection, connect
+from websockets.asyncio.client import ClientConnection
+from websockets.asyncio.client import connect as ws_connect
 
 from adapters.osc_out import OscOutput
 from adapters.ws_server import WebSocketServer, WsConfig
@@ -26,6 +27,13 @@ from streamer.vocab import AU_NAMES, EMOTIONS
 from streamer.wire import messages
 
 SUBSCRIBE = json.dumps({"type": "subscribe", "topic": "status"})
+
+
+def connect(url: str) -> ws_connect:
+    """A client that keeps every message it has not read yet: with the default bounded queue,
+    a client that reads only now and then (the frames come 30 times a second) stops reading
+    the socket, the server's closing frame too, and its close waits 10 s for it."""
+    return ws_connect(url, max_queue=None)
 
 
 class Link:
