@@ -39,6 +39,10 @@ def test_child_still_running(server):
 
 def test_waits():
     time.sleep(0.5)
+
+
+def test_fails():
+    assert False
 """
 
 
@@ -50,17 +54,19 @@ def test_each_test_gets_its_wall_and_cpu_with_its_childrens(
     monkeypatch.setenv("PYTHONPATH", os.pathsep.join([str(ROOT / "tests"), str(ROOT)]))
     monkeypatch.setenv("KANSEI_TEST_TIMES", str(out))
     result = pytester.runpytest_subprocess("-p", "fixtures.timings", "-p", "no:cacheprovider")
-    result.assert_outcomes(passed=3)
+    result.assert_outcomes(passed=3, failed=1)
     lines = [json.loads(line) for line in out.read_text().splitlines()]
     spent = {line["test"].split("::")[1]: line for line in lines}
-    assert set(spent) == {"test_child_reaped", "test_child_still_running", "test_waits"}
+    assert {name: line["outcome"] for name, line in spent.items()} == {
+        "test_child_reaped": "passed", "test_child_still_running": "passed",
+        "test_waits": "passed", "test_fails": "failed"}
     assert spent["test_child_reaped"]["children"] >= 0.35
     assert spent["test_child_still_running"]["children"] >= 0.35  # alive, read from /proc
     waits = spent["test_waits"]
     assert waits["wall"] >= 0.5 and waits["cpu"] + waits["children"] < 0.3
     assert set(waits["phases"]) == {"setup", "call", "teardown"}
     report = rank(lines)
-    assert report.startswith("3 tests:")
+    assert report.startswith("4 tests:")
     hogs, waiters = report.split("waiters")
     assert "test_child_" in hogs.split("CPU hogs")[1].splitlines()[1]  # the biggest first
     assert all(name in waiters for name in spent)
