@@ -117,6 +117,8 @@ def check_packages(_setup: Setup) -> tuple[Finding, ...]:
 def check_extras(_setup: Setup) -> tuple[Finding, ...]:
     out: list[Finding] = []
     for extra, requirements in declared().extras.items():
+        if not requirements:  # kept so old install commands work ([train]): nothing to check
+            continue
         states = [installed(r) for r in requirements]
         check, title = f"extra.{extra}", f"extra [{extra}]"
         if all(s.satisfied for s in states):
