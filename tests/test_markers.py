@@ -53,6 +53,16 @@ def test_drives_a_browser():
 
 def test_does_not():
     pass
+
+
+def browser():
+    from playwright import sync_api
+
+    return sync_api.sync_playwright()
+
+
+def test_uses_a_fixture_that_imports_playwright_in_its_body(browser):
+    pass
 '''
 
 
@@ -69,6 +79,7 @@ def test_peer_and_browser_uses_are_found_per_test(tmp_path: Path) -> None:
     browser = markers._Module(tmp_path / "browser_mod.py")
     assert browser.uses("test_drives_a_browser") == {"browser"}
     assert browser.uses("test_does_not") == frozenset()
+    assert browser.uses("browser") == {"browser"}  # playwright imported inside the function
     assert markers._Module(tmp_path / "importer.py").uses("test_imports_the_helper") == {"peers"}
 
 
@@ -76,6 +87,7 @@ def test_the_suites_browser_and_peer_fixtures_and_tests_are_found() -> None:
     found = {
         ("viewer/test_viewer_browser.py", "viewer"): {"browser"},  # a fixture
         ("viewer/test_viewer_browser.py", "Server"): set(),
+        ("viewer/test_viewer_cjk.py", "browser"): {"browser"},  # imports playwright in its body
         ("chat/test_chat_serve.py", "ngircd"): {"peers"},  # a fixture imported from chatpeers
         ("adapters/test_adapters_vmc.py", "test_vmcp_marionette_parses_our_stream"): {"peers"},
         ("adapters/test_adapters_vmc.py", "test_golden_datagram_of_a_small_frame"): set(),
