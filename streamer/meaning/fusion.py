@@ -19,7 +19,10 @@ an instruction, a naming line or a statement of fact (``calmed``: "don't open th
 the pipeline's ``LIFTED_REGISTERS``); a question and a line the rules softened ("slightly
 sad") stay as the rules made them. The constants were tuned on
 dev sets only (GoEmotions dev, the bundled chat dev set and the reader's chat dev set;
-docs/model-card.md).
+docs/model-card.md). A learned fusion (a logistic regression over these inputs and the rules'
+cues, trained on out-of-fold reader probabilities) was measured and not kept: it could not
+show more of the reader's situations without making neutral chat facts less calm, because
+the reader itself tells the two apart no better (docs/model-card.md, "A learned fusion").
 
 ``adjust`` is the hook for per-channel corrections: a callable given the line and the
 reader's seven probabilities (keyed by :data:`~streamer.meaning.reader.READER_LABELS`),
