@@ -16,7 +16,6 @@ import asyncio
 import contextlib
 import logging
 import random
-import time
 from collections.abc import Callable
 from typing import Final
 
@@ -168,10 +167,8 @@ class StreamerbotReader:
                     if pause > 0.0:
                         await asyncio.sleep(pause)
                     continue
-                started = time.thread_time()
-                events = self.core.receive(message, now)
-                self._handle(events)
-                self.inbound.spent(time.thread_time() - started)
+                with self.inbound.work():
+                    self._handle(self.core.receive(message, now))
                 if self.core.refused:
                     return "refused"
                 if self.core.has_outgoing:

@@ -17,7 +17,8 @@ them to real connections.
 * :class:`WaitBudget` tells a slow reader from one on a busy link: how much of its time a
   writer spends waiting for the peer to drain, beyond a fair share.
 * :class:`InboundBudget` bounds what one inbound stream (a peer we connected to) may cost
-  per second, in messages and in time spent handling them; the excess is dropped unparsed.
+  per second, in messages and in CPU time spent handling them; the excess is dropped
+  unparsed.
 * :func:`fd_cap` keeps caps under the process's open-file limit, so ``accept()`` never meets
   ``EMFILE``; :func:`quiet_accept_errors` rate-limits asyncio's report when it does anyway.
 """
@@ -31,9 +32,10 @@ import logging
 import math
 import socket
 import struct
+import time
 import weakref
 from collections import deque
-from collections.abc import Hashable
+from collections.abc import Callable, Hashable
 from dataclasses import dataclass, field
 from typing import Any, Final, Generic, TypeVar
 
@@ -241,51 +243,96 @@ class WaitBudget:
 
 
 class InboundBudget:
-    """At most ``messages`` messages and ``seconds`` of handling them per ``window`` of one
-    inbound stream. Over either, :meth:`admit` says no (the caller drops the message before
-    parsing it) and counts it; once as many have been dropped as were taken, :meth:`pause`
-    says how long to stop reading — dropping costs little, but reading a flood still costs
-    its framing, so a peer sending more than twice the budget is held back by TCP instead."""
+    """What one inbound stream (a peer we connected to) may make us do: at most ``messages``
+    messages per ``window``, and ``seconds`` of work per ``window`` on average. Over either,
+    :meth:`admit` says no (the caller drops the message before parsing it) and counts it;
+    once as many have been dropped in a window as were taken, :meth:`pause` says how long to
+    stop reading — dropping costs little, but reading a flood still costs its framing, so a
+    peer sending more than twice the budget is held back by TCP instead.
 
-    def __init__(self, messages: int, seconds: float, window: float = 1.0) -> None:
-        if messages < 1 or seconds <= 0.0 or window <= 0.0:
+    The work is measured by :meth:`work` with the thread's CPU clock, never more than the
+    wall time between its ends (Windows counts thread time in 15.6 ms ticks): time other
+    processes ran while a message was handled is not the peer's doing. It is kept as a
+    bucket that holds ``burst`` seconds (by default one second's allowance) and refills at
+    the budget's rate, and a message is taken while the bucket is not empty: one handling
+    that happens to be slow (a garbage collection, a cache-cold machine) goes into the
+    bucket's reserve instead of dropping the peer's next messages, while a peer whose
+    messages keep costing more than the rate is held to it."""
+
+    def __init__(self, messages: int, seconds: float, window: float = 1.0, *,
+                 burst: float | None = None,
+                 cpu: Callable[[], float] = time.thread_time,
+                 wall: Callable[[], float] = time.perf_counter) -> None:
+        if messages < 1 or seconds <= 0.0 or window <= 0.0 or (
+                burst is not None and not burst > 0.0):
             raise ValueError("an inbound budget needs messages >= 1 and positive seconds")
         self.messages = messages
         self.seconds = seconds
         self.window = window
+        self.rate = seconds / window  # seconds of work per second
+        self.burst = max(seconds, self.rate) if burst is None else burst
         self.dropped = 0
         self._start = -math.inf
         self._taken = 0
-        self._spent = 0.0
         self._dropped_now = 0
+        self._work = _Work(self, cpu, wall)
+        self._level = self.burst
+        self._refilled: float | None = None
 
     def _roll(self, now: float) -> None:
         if now - self._start >= self.window:
             self._start = now
             self._taken = 0
-            self._spent = 0.0
             self._dropped_now = 0
+        if self._refilled is not None and now > self._refilled:
+            self._level = min(self.burst, self._level + (now - self._refilled) * self.rate)
+        if self._refilled is None or now > self._refilled:
+            self._refilled = now
 
     def admit(self, now: float) -> bool:
         """Whether one more message may be handled now (if not, it was counted as dropped)."""
         self._roll(now)
-        if self._taken >= self.messages or self._spent >= self.seconds:
+        if self._taken >= self.messages or self._level <= 0.0:
             self.dropped += 1
             self._dropped_now += 1
             return False
         self._taken += 1
         return True
 
+    def work(self) -> _Work:
+        """``with budget.work(): handle(message)`` charges the handling's CPU time."""
+        return self._work
+
     def spent(self, seconds: float) -> None:
-        """Handling the last admitted message took ``seconds`` of work (the caller's CPU
-        time, not the wall time: a loaded machine must not make replies look like a flood)."""
-        self._spent += max(0.0, seconds)
+        """Handling the last admitted message took ``seconds`` of work."""
+        self._level -= max(0.0, seconds)
 
     def pause(self, now: float) -> float:
         """Seconds to stop reading now (0: read on)."""
         if self._dropped_now < self.messages:
             return 0.0
         return max(0.0, self._start + self.window - now)
+
+
+class _Work:
+    """The context manager of :meth:`InboundBudget.work` (one per budget: no allocation
+    per message)."""
+
+    __slots__ = ("_budget", "_cpu", "_cpu0", "_wall", "_wall0")
+
+    def __init__(self, budget: InboundBudget, cpu: Callable[[], float],
+                 wall: Callable[[], float]) -> None:
+        self._budget = budget
+        self._cpu = cpu
+        self._wall = wall
+        self._cpu0 = self._wall0 = 0.0
+
+    def __enter__(self) -> None:
+        self._wall0 = self._wall()
+        self._cpu0 = self._cpu()
+
+    def __exit__(self, *exc: object) -> None:
+        self._budget.spent(min(self._cpu() - self._cpu0, self._wall() - self._wall0))
 
 
 def cut(transport: asyncio.WriteTransport) -> None:

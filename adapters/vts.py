@@ -35,7 +35,6 @@ import contextlib
 import difflib
 import logging
 import random
-import time
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any, Final
@@ -451,18 +450,12 @@ class VtsOutput:
                     if pause > 0.0:
                         await asyncio.sleep(pause)  # TCP holds the rest back meanwhile
                     continue
-                started, started_cpu = time.perf_counter(), time.thread_time()
-                text = message if isinstance(message, str) else message.decode("utf-8",
-                                                                              "replace")
-                self._react(self.client.receive(text, now), conn)
-                reached = reached or self.client.ready
-                self._flush()
-                # The work is what this thread spent: not the time it was preempted (on a
-                # loaded machine a reply's handling can take 10 ms of wall time and would use
-                # up the window, dropping the replies to our own requests), nor more than the
-                # wall time (Windows counts thread time in 15.6 ms ticks).
-                self.inbound.spent(min(time.perf_counter() - started,
-                                       time.thread_time() - started_cpu))
+                with self.inbound.work():
+                    text = message if isinstance(message, str) else message.decode(
+                        "utf-8", "replace")
+                    self._react(self.client.receive(text, now), conn)
+                    reached = reached or self.client.ready
+                    self._flush()
         except ConnectionClosed as exc:
             if exc.sent is not None and exc.sent.code == CloseCode.MESSAGE_TOO_BIG:
                 self._oversize("%s sent a message over %d kB; reconnecting", self.url,

@@ -8,7 +8,7 @@ import struct
 import pytest
 from attack.battery import attacks as attack
 
-from adapters.limits import ConnectionGate, MessageBudget, SendQueue, SendVerdict
+from adapters.limits import ConnectionGate, InboundBudget, MessageBudget, SendQueue, SendVerdict
 from streamer import checks
 from streamer.contract.ratelimit import RateConfig, TokenBucket
 from streamer.errors import ConfigError, ProtocolError
@@ -241,5 +241,72 @@ def test_an_inbound_budget_drops_the_excess_then_pauses_reading() -> None:
         budget.admit(0.2)
     assert budget.pause(0.2) == pytest.approx(0.8)  # as many dropped as taken: stop reading
     assert budget.admit(1.0) and budget.pause(1.0) == 0.0  # a new second
-    budget.spent(0.06)  # one slow message spends the time budget
+    budget.spent(0.06)  # one slow message spends the time budget (and 0.01 s more)
     assert not budget.admit(1.1) and budget.dropped == 11
+    assert budget.admit(1.3)  # refilled at 0.05 s a second
+
+
+class _Clocks:
+    """A thread's CPU clock and the wall clock, moved by the test."""
+
+    def __init__(self) -> None:
+        self.cpu_now = 0.0
+        self.wall_now = 0.0
+
+    def cpu(self) -> float:
+        return self.cpu_now
+
+    def wall(self) -> float:
+        return self.wall_now
+
+
+def _handle(budget: InboundBudget, clocks: _Clocks, cpu: float, wall: float) -> bool:
+    """One message at the wall clock's time: admitted? If so it costs ``cpu`` seconds of
+    this thread's time over ``wall`` seconds."""
+    if not budget.admit(clocks.wall_now):
+        clocks.wall_now += 0.0001
+        return False
+    with budget.work():
+        clocks.cpu_now += cpu
+        clocks.wall_now += wall
+    return True
+
+
+def test_an_inbound_budget_charges_the_threads_cpu_not_the_time_others_ran() -> None:
+    # A loaded machine: every handling takes 30 ms of wall time (the thread was preempted)
+    # for 0.2 ms of its own work. The wall-clock budget (VTS's: 10 ms of work a tenth of a
+    # second) dropped the next reply after one such handling; the CPU clock charges 0.2 ms.
+    clocks = _Clocks()
+    budget = InboundBudget(100, 0.01, 0.1, cpu=clocks.cpu, wall=clocks.wall)
+    assert all(_handle(budget, clocks, cpu=0.0002, wall=0.03) for _ in range(1000))
+    assert budget.dropped == 0
+    # Wall time alone, no CPU at all: nothing is charged.
+    assert all(_handle(budget, clocks, cpu=0.0, wall=1.0) for _ in range(50))
+    # Windows counts thread time in 15.6 ms ticks: a handling is never charged more than
+    # the wall time it took.
+    clocks = _Clocks()
+    budget = InboundBudget(100, 0.01, 0.1, cpu=clocks.cpu, wall=clocks.wall)
+    assert all(_handle(budget, clocks, cpu=0.0156 if n % 50 == 0 else 0.0, wall=0.002)
+               for n in range(1000))
+
+
+def test_one_slow_handling_does_not_drop_the_next_messages_but_a_costly_stream_is_held(
+        ) -> None:
+    # A full garbage collection in the middle of VTS's answers to the token flow: 40 ms
+    # of CPU for one message, four times a tenth of a second's allowance. It is taken
+    # from the reserve (a second's allowance); the answers right after it are handled.
+    clocks = _Clocks()
+    budget = InboundBudget(100, 0.01, 0.1, cpu=clocks.cpu, wall=clocks.wall)
+    assert _handle(budget, clocks, cpu=0.0005, wall=0.0005)
+    assert _handle(budget, clocks, cpu=0.04, wall=0.04)
+    assert all(_handle(budget, clocks, cpu=0.0005, wall=0.0005) for _ in range(5))
+    # A peer whose every message costs 5 ms is held to 0.1 s of work a second: over 10 s,
+    # the rate's share plus the reserve plus the message that went over it.
+    clocks = _Clocks()
+    budget = InboundBudget(100, 0.01, 0.1, cpu=clocks.cpu, wall=clocks.wall)
+    while clocks.wall_now < 10.0:
+        _handle(budget, clocks, cpu=0.005, wall=0.005)
+        clocks.wall_now += 0.001  # the peer sends one every 6 ms
+    assert budget.dropped > 0
+    assert clocks.cpu_now <= 0.1 * 10.0 + budget.burst + 0.005
+    assert clocks.cpu_now >= 0.1 * 10.0  # and it gets all of it

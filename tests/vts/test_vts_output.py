@@ -526,29 +526,65 @@ def test_the_example_mapping_loads_with_its_custom_parameters_and_hotkeys() -> N
     assert "2 custom, 2 hotkeys" in out.describe()
 
 
+class _Loaded:
+    """The clocks of a loaded machine for the inbound budget: every handling of a VTS
+    message looks 30 ms long on the wall clock (the thread was preempted: a busy streaming
+    PC), and the ``spike``-th one also costs 40 ms of the thread's own CPU (a full garbage
+    collection) — four times the work a tenth of a second may take."""
+
+    def __init__(self, spike: int) -> None:
+        self.spike = spike
+        self.calls = 0
+        self.wall_offset = 0.0
+        self.cpu_offset = 0.0
+
+    def wall(self) -> float:
+        self.wall_offset += 0.015
+        return time.perf_counter() + self.wall_offset
+
+    def cpu(self) -> float:
+        self.calls += 1
+        if self.calls == 2 * self.spike:  # the end of the spike-th handling
+            self.cpu_offset += 0.04
+            self.wall_offset += 0.04
+        return time.thread_time() + self.cpu_offset
+
+    def install(self, monkeypatch: pytest.MonkeyPatch) -> None:
+        import functools
+
+        import adapters.vts as vts_module
+        from adapters.limits import InboundBudget
+
+        monkeypatch.setattr(vts_module, "InboundBudget",
+                            functools.partial(InboundBudget, cpu=self.cpu, wall=self.wall))
+
+
 async def test_a_loaded_machine_does_not_make_replies_look_like_a_flood(
         monkeypatch: pytest.MonkeyPatch) -> None:
-    # Preemption: every handling looks 30 ms long on the wall clock (a busy streaming PC),
-    # three times the work a tenth of a second may take. The budget charges the thread's own
-    # work, so VTS's answers to our own requests are all handled and the face is driven.
-    import adapters.vts as vts_module
-
-    class Preempted:
-        def __init__(self) -> None:
-            self.offset = 0.0
-
-        def perf_counter(self) -> float:
-            self.offset += 0.015
-            return time.perf_counter() + self.offset
-
-        def thread_time(self) -> float:
-            return time.thread_time()
-
-    monkeypatch.setattr(vts_module, "time", Preempted())
+    # The budget charges the thread's own work, and one slow handling is taken from the
+    # reserve, so VTS's answers to our own requests are all handled and the face is driven.
+    _Loaded(spike=3).install(monkeypatch)
     async with VtsPeer() as peer, running(peer.url) as out:
         async with Pump(out):
             await until(lambda: len(peer.injects()) >= 20)
         assert out.inbound.dropped == 0
+
+
+async def test_a_slow_handling_amid_the_token_flow_drops_none_of_the_answers(
+        _config_dir: Path, caplog: pytest.LogCaptureFixture,
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    # The flake this reproduces: a peer refusing every token answers within a tenth of a
+    # second; one handling costing more than the tenth's 10 ms dropped the next refusal,
+    # and the third never came. Every one of them must arrive.
+    loaded = _Loaded(spike=2)
+    loaded.install(monkeypatch)
+    (_config_dir).mkdir(parents=True)
+    (_config_dir / f"{TOKEN_SECRET}.secret").write_text("stored-token\n")
+    async with VtsPeer(fault="reject_tokens") as peer, running(peer.url) as out:
+        async with Pump(out):
+            await until(lambda: "tokens in a row" in caplog.text)
+        assert peer.auth_requests == 3 and peer.token_requests == 2
+        assert out.inbound.dropped == 0 and loaded.calls >= 2 * loaded.spike
 
 
 # -- the control page's view -----------------------------------------------------------------
