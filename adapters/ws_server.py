@@ -10,9 +10,10 @@ use on to a peer holding the token (403 / 401 otherwise). A client that sends
 ``{"type":"subscribe","topic":"status"}`` gets a ``status`` message at once and once a second
 after — the links of the outputs and sources ``serve`` hands over (``show_links()``) and the
 engine's ``control_status()`` — from one task that runs only while someone is subscribed.
+Only subscribers get the ``analysis`` of a line dropped before analysis (id 0).
 
-Frames: each frame is encoded once and written to every client. Two strategies, measured by
-``kansei bench engine``:
+Frames: each frame is encoded and framed once, and the same bytes are written to every
+client. Two strategies, measured by ``kansei bench engine``:
 
 ``broadcast`` (default)
     one write per client from inside the tick — no task switch per client;
@@ -83,6 +84,8 @@ from urllib.parse import parse_qs, unquote, urlsplit
 from websockets.asyncio.server import Server, ServerConnection, broadcast, serve
 from websockets.datastructures import Headers, MultipleValuesError
 from websockets.exceptions import ConnectionClosed
+from websockets.frames import Frame as WsFrame
+from websockets.frames import Opcode
 from websockets.http11 import Request, Response
 from websockets.protocol import State
 
@@ -422,6 +425,7 @@ class WebSocketServer:
         self._bad = RateLimitedLog(log, "WebSocket messages refused", first=5,
                                    level=logging.INFO)
         self._status_failed = RateLimitedLog(log, "control page status failed", first=3)
+        self._write_failed = RateLimitedLog(log, "WebSocket writes failed", first=1)
 
     # -- lifecycle -----------------------------------------------------------------------
     async def start(self, info: EngineInfo) -> None:
@@ -840,26 +844,55 @@ class WebSocketServer:
 
     # -- sending ---------------------------------------------------------------------------
     def _write(self, peer: _Peer, data: bytes) -> None:
-        broadcast([peer.ws], data, text=True)
+        self._broadcast([peer.ws], data)
         peer.queue.wrote(peer.ws.transport.get_write_buffer_size())
+
+    def _broadcast(self, connections: list[ServerConnection], data: bytes) -> None:
+        """One text message to every connection in ``connections`` (all open), framed once.
+
+        A server's frames are not masked and no extension is negotiated (compression is
+        off), so the frame's bytes are the same for every client: they are built here once
+        and the one bytes object goes to each transport — ``websockets.broadcast`` would
+        frame (copy) the message and walk its protocol once per client. A connection whose
+        protocol holds bytes of its own not yet written, is in the middle of a fragmented
+        message or has an extension goes through the library instead."""
+        wire = WsFrame(Opcode.TEXT, data).serialize(mask=False, extensions=[])
+        other = []
+        for ws in connections:
+            protocol = ws.protocol
+            if protocol.writes or protocol.expect_continuation_frame or protocol.extensions:
+                other.append(ws)
+                continue
+            try:
+                ws.transport.write(wire)
+            except RuntimeError as exc:  # the transport is closing under us: it goes anyway
+                self._write_failed("%s: %s", ws.id, exc)
+        if other:
+            broadcast(other, data, text=True)
 
     def _send_message(self, peers: Any, message: str) -> None:
         """A message every peer must get (hello, analysis, params, an error reply): written
         now, or kept in the peer's queue while it is behind. Never waits."""
         data = message.encode()  # one bytes object, shared by every queue holding it
         now = asyncio.get_running_loop().time()
+        skip = self.config.max_buffer_bytes
         ready = []
         for peer in peers:
             ws = peer.ws
             if ws.protocol.state is not State.OPEN:
                 continue  # closing (a slow client in its grace period among them)
-            verdict = peer.queue.message(data, ws.transport.get_write_buffer_size(), now)
+            queue = peer.queue
+            buffered = ws.transport.get_write_buffer_size()
+            if buffered <= skip and not queue.pending and queue.idle_since is None:
+                ready.append(ws)  # keeping up: what SendQueue.message says, without asking
+                continue
+            verdict = queue.message(data, buffered, now)
             if verdict is SendVerdict.SEND:
                 ready.append(ws)
             elif verdict is SendVerdict.CLOSE:
                 self._close_slow(peer, peer.queue.reason)
         if ready:
-            broadcast(ready, data, text=True)
+            self._broadcast(ready, data)
 
     def _send_frame(self, message: str) -> None:
         """A frame to every peer that keeps up; peers behind first get their queued
@@ -887,7 +920,7 @@ class WebSocketServer:
             else:
                 self._close_slow(peer, queue.reason)
         if ready:
-            broadcast(ready, data, text=True)
+            self._broadcast(ready, data)
         self.frames_sent += len(ready)
 
     def _catch_up(self, peer: _Peer, buffered: int, now: float) -> bool:
@@ -1028,7 +1061,11 @@ class WebSocketServer:
                 self._catch_up(peer, peer.ws.transport.get_write_buffer_size(), now)
 
     def send_event(self, event: AcceptedEvent) -> None:
-        self._send_message(list(self._peers.values()), messages.encode_analysis(event))
+        # A line dropped before analysis is for the control page, which lists it; a viewer
+        # ignores it, and in a flood there are as many of them as lines (issue 19, row 12b).
+        peers = [p for p in self._peers.values() if event.id or p.subscribed]
+        if peers:
+            self._send_message(peers, messages.encode_analysis(event))
 
     def send_controls(self, event: ControlsEvent) -> None:
         if self._info is not None:

@@ -37,7 +37,8 @@ An ``analysis`` carries at most :data:`MAX_ANALYSIS_TEXT_CHARS` of its line and
 (whether the line moved the face), ``reason`` (why not: one of
 :data:`streamer.contract.controls.REASONS`, else null) and ``trigger`` (the trigger it
 fired, else null); a line dropped before analysis (chat policy, flood rule) is an
-``analysis`` with ``"id": 0`` and only ``text``, ``user``, ``source`` and those three.
+``analysis`` with ``"id": 0`` and only ``text``, ``user``, ``source`` and those three, sent
+only to the clients subscribed to ``status`` (the control page).
 
 Client → server::
 

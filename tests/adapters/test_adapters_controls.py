@@ -83,6 +83,8 @@ async def test_a_test_line_fires_a_trigger_and_unknown_words_say_so(pipeline: Pi
     async with _serving(pipeline, triggers=HUG) as (_, server), \
             connect(server.ws_url) as ws:
         await ws.recv()
+        # The control page: subscribed, it is told of the lines dropped before analysis.
+        await ws.send(json.dumps({"type": "subscribe", "topic": "status"}))
         await ws.send(json.dumps({"type": "text", "text": "!hug"}))
         await ws.send(json.dumps({"type": "text", "text": "qwxz zzyzx"}))
         msgs = await _frames(ws, 0.8)

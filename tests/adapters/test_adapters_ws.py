@@ -182,9 +182,11 @@ async def test_oversized_and_invalid_utf8_messages_close_only_that_client(
 
 async def test_flood_is_coalesced_per_client(pipeline: Pipeline) -> None:
     # The connection's own message budget is opened wide: this is the engine's flood rule.
+    # The client is the control page (subscribed): it is told of the lines dropped.
     async with running(pipeline, message_rate=1000.0, message_burst=1000) as (engine, server), \
             connect(server.ws_url) as ws:
         await ws.recv()
+        await ws.send(json.dumps({"type": "subscribe", "topic": "status"}))
         for i in range(200):
             await ws.send(json.dumps({"type": "text", "text": f"happy {i}"}))
         told = _of(await _frames(ws, 0.7), "analysis")
@@ -198,6 +200,33 @@ async def test_flood_is_coalesced_per_client(pipeline: Pipeline) -> None:
     assert len(analyses) + counted == 200
     assert 10 <= len(replaced) <= 60 and len(replaced) <= counted  # burst 40 + 20/s
     assert {(m["reason"], m["moved"]) for m in replaced} == {("rate", False)}
+
+
+@pytest.mark.parametrize("strategy", ["broadcast", "tasks"])
+async def test_lines_dropped_before_analysis_go_to_the_control_page_only(
+        pipeline: Pipeline, strategy: str) -> None:
+    # A viewer ignores them; in a flood there are as many of them as lines, each written to
+    # every client (issue 19, row 12b). The control page, subscribed, lists them.
+    async with running(pipeline, strategy=strategy, message_rate=1000.0,
+                       message_burst=1000) as (_, server), \
+            connect(server.ws_url) as viewer, connect(server.ws_url) as page, \
+            connect(server.ws_url) as sender:
+        for ws in (viewer, page, sender):
+            await ws.recv()
+        await page.send(json.dumps({"type": "subscribe", "topic": "status"}))
+        while json.loads(await asyncio.wait_for(page.recv(), 5))["type"] != "status":
+            pass  # frames before it (the tasks strategy writes them from another task)
+        for i in range(100):
+            await sender.send(json.dumps({"type": "text", "text": f"happy {i}"}))
+        seen_by_viewer, seen_by_page = await asyncio.gather(_frames(viewer, 0.7),
+                                                            _frames(page, 0.7))
+    viewer_lines = _of(seen_by_viewer, "analysis")
+    page_lines = _of(seen_by_page, "analysis")
+    assert any(m["id"] == 0 and m["reason"] == "rate" for m in page_lines)
+    assert viewer_lines and all(m["id"] != 0 for m in viewer_lines)
+    # Everything analysed reaches both, in the same order.
+    assert [m["id"] for m in viewer_lines] == [m["id"] for m in page_lines if m["id"]]
+    assert len(_of(seen_by_viewer, "frame")) >= 20
 
 
 async def test_params_message_changes_later_analyses(pipeline: Pipeline) -> None:
@@ -348,3 +377,55 @@ async def test_two_origin_or_authorization_headers_are_a_400_without_a_traceback
             assert reply.startswith(b"HTTP/1.1 400"), extra
         assert await _handshake_status(s.ws_url, own) == 101  # and the server carries on
     assert not [r for r in caplog.records if r.exc_info or r.levelno >= logging.ERROR]
+
+
+async def test_one_framing_for_every_client_keeps_each_connections_own_bytes_in_order() -> None:
+    """A message is framed once and the same bytes go to every client; a connection whose
+    protocol holds bytes of its own not yet written (here a ping) gets them first."""
+    from websockets.client import ClientProtocol
+    from websockets.frames import Frame as WsFrame
+    from websockets.frames import Opcode
+    from websockets.protocol import State
+    from websockets.uri import parse_uri
+
+    from streamer.contract.frame import Frame, TriggerEvent
+    from streamer.contract.ports import EngineInfo
+    from streamer.vocab import AU_NAMES, EMOTIONS
+
+    server = WebSocketServer(WsConfig(port=0))
+    await server.start(EngineInfo(fps=60))
+    clients = []
+    try:
+        for _ in range(3):
+            reader, writer = await asyncio.open_connection("127.0.0.1", server.port)
+            protocol = ClientProtocol(parse_uri(server.ws_url))
+            protocol.send_request(protocol.connect())
+            writer.write(b"".join(protocol.data_to_send()))
+            while protocol.state is State.CONNECTING:
+                protocol.receive_data(await asyncio.wait_for(reader.read(65536), 5))
+            clients.append((reader, writer, protocol))
+        while server.clients < 3:
+            await asyncio.sleep(0.01)
+        first = next(iter(server._peers.values()))
+        first.ws.protocol.send_ping(b"own")  # queued in its protocol, not written yet
+        server.send_trigger(TriggerEvent(1.0, "hug", True, source="ws", user="u"))
+        server.send_frame(Frame(1, 1.0, dict.fromkeys(AU_NAMES, 0.0),
+                                dict.fromkeys(EMOTIONS, 0.0), 0))
+        seen: list[list[tuple[Opcode, bytes]]] = []
+        for reader, _, protocol in clients:
+            got: list[tuple[Opcode, bytes]] = []
+            while len([op for op, _ in got if op is Opcode.TEXT]) < 3:  # hello, trigger, frame
+                protocol.receive_data(await asyncio.wait_for(reader.read(65536), 5))
+                got += [(e.opcode, bytes(e.data)) for e in protocol.events_received()
+                        if isinstance(e, WsFrame)]
+            seen.append(got)
+    finally:
+        for _, writer, _ in clients:
+            writer.close()
+        await server.close()
+    kinds = [[json.loads(data)["type"] if op is Opcode.TEXT else op for op, data in got]
+             for got in seen]
+    assert kinds[0] == ["hello", Opcode.PING, "trigger", "frame"]
+    assert kinds[1] == kinds[2] == ["hello", "trigger", "frame"]
+    assert seen[1] == seen[2] and seen[0][2:] == seen[1][1:]
+    assert json.loads(seen[1][1][1])["name"] == "hug"
