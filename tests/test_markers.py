@@ -127,7 +127,7 @@ def test_a_test_that_launches_a_peer_unmarked_fails(
     result.stdout.fnmatch_lines(["*launches peers programs but is not marked peers*"])
 
 
-ALONE_TESTS = """
+NOTE = """
 import time
 from pathlib import Path
 
@@ -138,11 +138,20 @@ LOG = Path({log!r})
 
 def _note(name):
     start = time.monotonic()
-    time.sleep(0.6)
+    time.sleep({sleep})
     with LOG.open("a") as fh:
         fh.write(f"{{name}} {{start}} {{time.monotonic()}}\\n")
 
+"""
 
+
+def _noting(log: Path, sleep: float | str, tests: str) -> str:
+    """A test file whose tests call ``_note(name)``: it sleeps ``sleep`` seconds (a number, or
+    an expression of ``name``) and appends the name and its span to ``log``."""
+    return NOTE.format(log=str(log), sleep=sleep) + tests
+
+
+ALONE_TESTS = """
 @pytest.mark.timing
 def test_timed():
     _note("timed")
@@ -150,14 +159,14 @@ def test_timed():
 
 @pytest.mark.parametrize("n", range(6))
 def test_other(n):
-    _note(f"other{{n}}")
+    _note(f"other{n}")
 """
 
 
 def test_a_timing_test_runs_alone_under_xdist(
         pytester: pytest.Pytester, monkeypatch: pytest.MonkeyPatch) -> None:
     log = pytester.path / "spans.txt"
-    pytester.makepyfile(ALONE_TESTS.format(log=str(log)))
+    pytester.makepyfile(_noting(log, 0.6, ALONE_TESTS))
     pytester.makeini("[pytest]\nmarkers =\n    timing: x\n")
     monkeypatch.setenv("PYTHONPATH", os.pathsep.join([str(ROOT / "tests"), str(ROOT)]))
     result = pytester.runpytest_subprocess("-p", "fixtures.markers", "-p", "no:cacheprovider",
@@ -175,26 +184,11 @@ def test_a_timing_test_runs_alone_under_xdist(
 
 
 RUN_OF_TIMING_TESTS = """
-import time
-from pathlib import Path
-
-import pytest
-
-LOG = Path({log!r})
-
-
-def _note(name):
-    start = time.monotonic()
-    time.sleep(1.5 if name == "timed0" else 0.3)  # the other worker is waiting by then
-    with LOG.open("a") as fh:
-        fh.write(f"{{name}} {{start}} {{time.monotonic()}}\\n")
-
-
 @pytest.mark.timing
 @pytest.mark.xdist_group("timed")  # as a module sharing a module-scoped fixture is
 @pytest.mark.parametrize("n", range(6))
 def test_timed(n):
-    _note(f"timed{{n}}")
+    _note(f"timed{n}")
 """
 
 
@@ -203,9 +197,11 @@ def test_timing_tests_in_a_row_on_one_worker_let_nothing_in_between(
     """A module of timing tests (one group, one worker) holds the lock from its first to its
     last: the other worker's tests wait, rather than cutting in before each one."""
     log = pytester.path / "spans.txt"
-    pytester.makepyfile(test_timed=RUN_OF_TIMING_TESTS.format(log=str(log)),
-                        test_other=ALONE_TESTS.format(log=str(log)).replace(
-                            "@pytest.mark.timing", "").replace('_note("timed")', "pass"))
+    pytester.makepyfile(
+        # the first one long: the other worker is waiting by the time it ends
+        test_timed=_noting(log, '1.5 if name == "timed0" else 0.3', RUN_OF_TIMING_TESTS),
+        test_other=_noting(log, 0.6, ALONE_TESTS.replace("@pytest.mark.timing", "").replace(
+            '_note("timed")', "pass")))
     pytester.makeini("[pytest]\nmarkers =\n    timing: x\n")
     monkeypatch.setenv("PYTHONPATH", os.pathsep.join([str(ROOT / "tests"), str(ROOT)]))
     result = pytester.runpytest_subprocess("-p", "fixtures.markers", "-p", "no:cacheprovider",
@@ -223,21 +219,6 @@ def test_timing_tests_in_a_row_on_one_worker_let_nothing_in_between(
 
 
 ORDER_TESTS = """
-import time
-from pathlib import Path
-
-import pytest
-
-LOG = Path({log!r})
-
-
-def _note(name):
-    start = time.monotonic()
-    time.sleep(0.3)
-    with LOG.open("a") as fh:
-        fh.write(f"{{name}} {{start}} {{time.monotonic()}}\\n")
-
-
 {mark}
 @pytest.mark.parametrize("n", range({count}))
 def test_{name}(n):
@@ -251,11 +232,11 @@ def test_timing_tests_start_first_under_xdist(
     first: started late, each would wait for whatever long test the other worker is in."""
     log = pytester.path / "spans.txt"
     pytester.makepyfile(
-        test_a_single=ORDER_TESTS.format(log=str(log), mark="", name="single", count=6),
-        test_b_group=ORDER_TESTS.format(log=str(log), mark="@pytest.mark.xdist_group('g')",
-                                        name="group", count=6),
-        test_z_timed=ORDER_TESTS.format(log=str(log), mark="@pytest.mark.timing",
-                                        name="timed", count=1))
+        test_a_single=_noting(log, 0.3, ORDER_TESTS.format(mark="", name="single", count=6)),
+        test_b_group=_noting(log, 0.3, ORDER_TESTS.format(
+            mark="@pytest.mark.xdist_group('g')", name="group", count=6)),
+        test_z_timed=_noting(log, 0.3, ORDER_TESTS.format(
+            mark="@pytest.mark.timing", name="timed", count=1)))
     pytester.makeini("[pytest]\nmarkers =\n    timing: x\n")
     monkeypatch.setenv("PYTHONPATH", os.pathsep.join([str(ROOT / "tests"), str(ROOT)]))
     result = pytester.runpytest_subprocess("-p", "fixtures.markers", "-p", "no:cacheprovider",

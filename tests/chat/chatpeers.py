@@ -1,9 +1,11 @@
 """Chat test peers: a real IRC server (Debian's ngircd) started per module on loopback, with a
 TLS port whose certificate comes from a throwaway CA; and the Twitch-dialect replay server
-(streamer.bench.chat_server), which replays recorded Twitch lines."""
+(streamer.bench.chat_server), which replays recorded Twitch lines; and the reading of a
+``kansei serve`` child's stderr up to the line a test waits for."""
 
 from __future__ import annotations
 
+import asyncio
 import shutil
 import socket
 import subprocess
@@ -127,3 +129,18 @@ def twitch_chat() -> list[str]:
     lines = twitch_session()
     start = next(i for i, line in enumerate(lines) if " ROOMSTATE " in line) + 1
     return lines[start:]
+
+
+async def said_until(proc: asyncio.subprocess.Process, text: str, said: list[str],
+                     timeout: float = 90.0) -> str:
+    """Read ``proc``'s stderr line by line, each appended to ``said`` (what the test prints
+    when it fails), up to the first line holding ``text``: that line. A child that exits
+    first fails the test with all it said; one silent for ``timeout`` seconds, with a
+    TimeoutError."""
+    assert proc.stderr is not None
+    while True:
+        line = (await asyncio.wait_for(proc.stderr.readline(), timeout)).decode()
+        assert line, f"serve exited; it said: {''.join(said)}"
+        said.append(line)
+        if text in line:
+            return line

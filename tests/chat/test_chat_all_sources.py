@@ -9,10 +9,12 @@ from __future__ import annotations
 import asyncio
 import os
 import sys
+from collections.abc import Awaitable
 from pathlib import Path
 from typing import Any
 
 import pytest
+from chatpeers import said_until
 from fixtures.eventsub_peer import CLIENT_ID, running_peer, sample_event
 from fixtures.serve_process import ROOT, messages_for
 from fixtures.streamerbot_peer import StreamerbotPeer
@@ -65,14 +67,8 @@ hold = 2
                 env=env)
             said: list[str] = []
 
-            async def until(text: str) -> str:
-                assert proc.stderr is not None
-                while True:
-                    line = (await asyncio.wait_for(proc.stderr.readline(), 90)).decode()
-                    assert line, f"serve exited; it said: {''.join(said)}"
-                    said.append(line)
-                    if text in line:
-                        return line
+            def until(text: str) -> Awaitable[str]:
+                return said_until(proc, text, said)
 
             try:
                 url = (await until("listening:")).split()[2]

@@ -11,13 +11,14 @@ import logging
 import os
 import random
 import stat
-from collections.abc import AsyncIterator, Iterator
+from collections.abc import AsyncIterator, Awaitable, Iterator
 from contextlib import asynccontextmanager
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
 import pytest
+from chatpeers import said_until
 from fixtures.eventsub_peer import CLIENT_ID, EventSubPeer, running_peer, sample_event
 
 from adapters._eventsub import REFRESH_SECRET, TOKEN_SECRET
@@ -297,14 +298,8 @@ hold = 2
     env = {**os.environ, "PYTHONUNBUFFERED": "1", "KANSEI_CONFIG_DIR": str(config_dir)}
     seen: list[str] = []
 
-    async def until(proc: asyncio.subprocess.Process, text: str) -> str:
-        assert proc.stderr is not None
-        while True:
-            line = (await asyncio.wait_for(proc.stderr.readline(), 90)).decode()
-            assert line, f"serve exited; it said: {''.join(seen)}"
-            seen.append(line)
-            if text in line:
-                return line
+    def until(proc: asyncio.subprocess.Process, text: str) -> Awaitable[str]:
+        return said_until(proc, text, seen)
 
     for start in range(2):
         proc = await asyncio.create_subprocess_exec(
