@@ -248,3 +248,48 @@ def test_timing_tests_start_first_under_xdist(
     assert len(spans) == 12
     before = sorted(name for name, (start, _) in spans.items() if start < timed[0])
     assert len(before) <= 1, f"{before} ran before the timing test"
+
+
+BESIDE_TESTS = """
+import os
+
+{mark}
+@pytest.mark.parametrize("n", range({count}))
+def test_{name}(n):
+    _note(f"{name}{{n}}@" + os.environ["PYTEST_XDIST_WORKER"])
+"""
+
+
+def test_waits_tests_run_beside_the_timing_tests_which_run_on_one_worker(
+        pytester: pytest.Pytester, monkeypatch: pytest.MonkeyPatch) -> None:
+    """The timing tests of two modules run on one worker, one after another; the other worker
+    meanwhile runs the waits tests (they hardly load the machine), and nothing else."""
+    log = pytester.path / "spans.txt"
+    pytester.makepyfile(
+        test_a_timed=_noting(log, 1.0, BESIDE_TESTS.format(
+            mark="@pytest.mark.timing", name="timed", count=2)),
+        test_b_timed=_noting(log, 1.0, BESIDE_TESTS.format(
+            mark="@pytest.mark.timing", name="late", count=1)),
+        test_c_other=_noting(log, 0.3, BESIDE_TESTS.format(mark="", name="other", count=4)),
+        test_d_waits=_noting(log, 0.5, BESIDE_TESTS.format(
+            mark="@pytest.mark.waits", name="waits", count=1)))
+    pytester.makeini("[pytest]\nmarkers =\n    timing: x\n    waits: x\n")
+    monkeypatch.setenv("PYTHONPATH", os.pathsep.join([str(ROOT / "tests"), str(ROOT)]))
+    result = pytester.runpytest_subprocess("-p", "fixtures.markers", "-p", "no:cacheprovider",
+                                           "-n", "2", "--dist", "loadgroup")
+    result.assert_outcomes(passed=8)
+    spans: dict[str, tuple[float, float]] = {}
+    workers: dict[str, str] = {}
+    for line in log.read_text().splitlines():
+        tag, start, end = line.split()
+        name, worker = tag.split("@")
+        spans[name], workers[name] = (float(start), float(end)), worker
+    timed = ["timed0", "timed1", "late0"]
+    assert len({workers[name] for name in timed}) == 1, workers
+    first, last = min(spans[n][0] for n in timed), max(spans[n][1] for n in timed)
+    waits = spans["waits0"]
+    assert waits[0] < last and waits[1] > first, f"the waits test waited: {spans}"
+    assert workers["waits0"] != workers["timed0"]
+    for n in range(4):  # the others keep out of the timing tests' way
+        start, end = spans[f"other{n}"]
+        assert end <= first or start >= last, spans
