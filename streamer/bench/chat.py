@@ -51,7 +51,7 @@ RATE = 200.0
 USERS = 500
 #: Seconds of flood, then as many of silence, alternating: both measured under the same load.
 CYCLE = 5.0
-#: Seconds of silence after the join before the first flood.
+#: Seconds of silence after the join before the first flood (``report(..., idle=)``: less).
 IDLE = 2.0
 #: A YouTube-sized channel: 2,000 messages a minute, read in pages of 75.
 YOUTUBE_PAGE = 75
@@ -133,7 +133,8 @@ class _Probe:
         self._last = (wall, cpu)
 
 
-async def _phase(analyser: Any, port: int, policy: Any, seconds: float) -> dict[str, Any]:
+async def _phase(analyser: Any, port: int, policy: Any, seconds: float,
+                 idle: float) -> dict[str, Any]:
     from adapters.chat import ChatInput, ChatSettings
     from streamer.chat.targets import parse_target
 
@@ -142,13 +143,13 @@ async def _phase(analyser: Any, port: int, policy: Any, seconds: float) -> dict[
                          ChatSettings(policy=policy), engine,
                          report=lambda line: ready.set() if "joined" in line else None)
 
-    # The server waits IDLE s after the join, then alternates CYCLE s of flood and silence
+    # The server waits `idle` s after the join, then alternates CYCLE s of flood and silence
     # until `seconds` of flood are done; a little more for the last lines to drain.
     return await _measure(analyser, make, lambda chat: chat.connections[0],
-                          IDLE + 2 * seconds + 1.0)
+                          idle + 2 * seconds + 1.0)
 
 
-async def _eventsub_phase(analyser: Any, seconds: float) -> dict[str, Any]:
+async def _eventsub_phase(analyser: Any, seconds: float, idle: float) -> dict[str, Any]:
     """Bursts of EventSub notifications (:mod:`streamer.bench.eventsub_server`) through the
     shipped policy; the bench's token is kept in a temporary config folder, never the
     user's."""
@@ -160,7 +161,7 @@ async def _eventsub_phase(analyser: Any, seconds: float) -> dict[str, Any]:
     cycle = min(EVENTSUB_CYCLE, max(2.0, seconds))
     proc = await asyncio.create_subprocess_exec(
         sys.executable, "-m", "streamer.bench.eventsub_server", "--burst", str(BURST),
-        "--cycle", str(cycle), "--seconds", str(seconds), "--idle", str(IDLE),
+        "--cycle", str(cycle), "--seconds", str(seconds), "--idle", str(idle),
         stdout=asyncio.subprocess.PIPE)
     assert proc.stdout is not None
     previous = os.environ.get("KANSEI_CONFIG_DIR")
@@ -181,7 +182,7 @@ async def _eventsub_phase(analyser: Any, seconds: float) -> dict[str, Any]:
                                  if "listening for" in line else None)
 
             out = await _measure(analyser, make, lambda chat: chat.event_connections[0],
-                                 IDLE + seconds + 1.0)
+                                 idle + seconds + 1.0)
     finally:
         if previous is None:
             os.environ.pop("KANSEI_CONFIG_DIR", None)
@@ -259,14 +260,14 @@ def _fraction(spent: list[float]) -> float | None:
     return round(spent[0] / spent[1], 3) if spent[1] > 0 else None
 
 
-async def _report(seconds: float) -> dict[str, Any]:
+async def _report(seconds: float, idle: float) -> dict[str, Any]:
     from streamer.chat.policy import PolicyConfig, Rates
 
     analyser, mode = _analyser()
     analyser.analyse("hello")
     settle_heap()  # as kansei serve does
     cycle = min(CYCLE, seconds)
-    proc, port = await _server(IDLE, seconds, cycle)
+    proc, port = await _server(idle, seconds, cycle)
     out: dict[str, Any] = {"mode": mode, "rate_lines_per_s": RATE, "users": USERS,
                            "flood_seconds": seconds, "cycle_seconds": cycle,
                            "load_before": _load()}
@@ -277,13 +278,13 @@ async def _report(seconds: float) -> dict[str, Any]:
                              ("every_line", PolicyConfig(rates=wide))):
             _progress(f"{name}: {RATE:g} lines/s, {cycle:g} s on / {cycle:g} s off, "
                       f"{seconds:g} s of flood")
-            out[name] = await _phase(analyser, port, policy, seconds)
+            out[name] = await _phase(analyser, port, policy, seconds, idle)
     finally:
         proc.terminate()
         await proc.wait()
     _progress(f"eventsub: bursts of {BURST} events in a second, every {EVENTSUB_CYCLE:g} s, "
               f"for {seconds:g} s")
-    out["eventsub"] = await _eventsub_phase(analyser, seconds)
+    out["eventsub"] = await _eventsub_phase(analyser, seconds, idle)
     yt_cycle = max(YOUTUBE_PAGE_SECONDS, min(YOUTUBE_CYCLE, seconds))
     out["youtube"] = {"messages_per_minute": 2000, "page": YOUTUBE_PAGE,
                       "page_seconds": YOUTUBE_PAGE_SECONDS, "cycle_seconds": yt_cycle}
@@ -291,14 +292,14 @@ async def _report(seconds: float) -> dict[str, Any]:
                          ("youtube_every_line", PolicyConfig(rates=wide))):
         _progress(f"{name}: {YOUTUBE_PAGE} messages every {YOUTUBE_PAGE_SECONDS:g} s, "
                   f"{yt_cycle:g} s on / {yt_cycle:g} s off, {seconds:g} s of pages")
-        out[name] = await _youtube_phase(analyser, policy, seconds, yt_cycle)
+        out[name] = await _youtube_phase(analyser, policy, seconds, yt_cycle, idle)
     out["load_after"] = _load()
     out["target"] = {"flood_p99_within_ms_of_silent": 2.0}
     return out
 
 
-async def _youtube_phase(analyser: Any, policy: Any, seconds: float,
-                         cycle: float) -> dict[str, Any]:
+async def _youtube_phase(analyser: Any, policy: Any, seconds: float, cycle: float,
+                         idle: float) -> dict[str, Any]:
     from adapters.chat import ChatInput, ChatSettings
     from streamer.bench.youtube_peer import KEY, YouTubePeer, message
     from streamer.chat.targets import parse_target
@@ -310,7 +311,7 @@ async def _youtube_phase(analyser: Any, policy: Any, seconds: float,
 
     async def feed() -> None:
         nonlocal made
-        await asyncio.sleep(IDLE)
+        await asyncio.sleep(idle)
         fed = 0.0
         while fed < seconds:
             for _ in range(round(cycle / YOUTUBE_PAGE_SECONDS)):
@@ -331,9 +332,9 @@ async def _youtube_phase(analyser: Any, policy: Any, seconds: float,
                              report=lambda line: ready.set() if "reading youtube:" in line
                              else None)
 
-        # The feed waits IDLE s, then alternates `cycle` s of pages and as many without.
+        # The feed waits `idle` s, then alternates `cycle` s of pages and as many without.
         out = await _measure(analyser, make, lambda chat: chat.connections[0],
-                             IDLE + 2 * seconds + max(1.0, cycle / 2), feed, window=1.0)
+                             idle + 2 * seconds + max(1.0, cycle / 2), feed, window=1.0)
     finally:
         peer.stop()
     out["messages_served"] = made
@@ -347,8 +348,10 @@ _YOUTUBE_LINES = ("so happy to be here", "lol that was great", "hello from brazi
                   "that made me sad", "gg", "first time here!", "no way that happened")
 
 
-def report(args: argparse.Namespace) -> dict[str, Any]:
+def report(args: argparse.Namespace, *, idle: float = IDLE) -> dict[str, Any]:
+    """The figures of ``--seconds`` of flood per phase (``--quick``: 8), each phase after
+    ``idle`` seconds of silence (a test's shorter run: less)."""
     seconds = getattr(args, "seconds", None)
     if seconds is None:
         seconds = 8.0 if getattr(args, "quick", False) else 60.0
-    return asyncio.run(_report(float(seconds)))
+    return asyncio.run(_report(float(seconds), idle))

@@ -1,5 +1,6 @@
 """``kansei bench chat`` runs end to end, briefly (its figures are not asserted, only that
-they are there and add up)."""
+they are there and add up): a second of flood per phase after half a second of silence, each
+phase still a flood and a silence (the bench's own run: 60 s, 2 s)."""
 
 from __future__ import annotations
 
@@ -13,7 +14,7 @@ from streamer.bench import chat
 
 @pytest.mark.usefixtures("pipeline")  # the default model's space is cached
 def test_bench_chat_reports_every_phase() -> None:
-    figures = chat.report(argparse.Namespace(seconds=2.0, quick=True))
+    figures = chat.report(argparse.Namespace(seconds=1.0, quick=True), idle=0.5)
     json.dumps(figures)
     for phase in ("policy", "every_line"):
         result = figures[phase]
