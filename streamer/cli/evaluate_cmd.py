@@ -59,6 +59,7 @@ FORMATS: Final = ("auto", "words", "sentences", "goemotions")
 #: listed: they are looked at rarely, by path).
 CHAT_SETS: Final = {"chat-dev": "chat_dev.tsv", "chat-ja-dev": "chat_ja_dev.tsv",
                     "chat-ja-styles-dev": "chat_ja_styles_dev.tsv",
+                    "chat-ja-situations-dev": "chat_ja_situations_dev.tsv",
                     "chat-es-dev": "chat_es_dev.tsv", "chat-pt-dev": "chat_pt_dev.tsv",
                     "chat-id-dev": "chat_id_dev.tsv"}
 
@@ -79,7 +80,8 @@ def register(subparsers: Any) -> None:
             "chat dev set, bundled:chat-ja-dev, chat-es-dev, chat-pt-dev and chat-id-dev for the "
             "Japanese, Spanish, Portuguese and Indonesian chat dev sets, bundled:"
             "chat-ja-styles-dev for Japanese chat in more styles (2ch, keigo, romaji, "
-            "dialect, half-width). A GoEmotions "
+            "dialect, half-width), bundled:chat-ja-situations-dev for Japanese lines whose "
+            "emotion is in the situation (dialects, sports, cooking, alerts). A GoEmotions "
             "file ('text<TAB>label ids<TAB>id', plain or .gz) is read directly: its "
             "single-label lines, with 7-class macro-F1."
         ),
