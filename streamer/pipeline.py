@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 from functools import lru_cache
 from pathlib import Path
 from types import MappingProxyType
-from typing import Any, Final
+from typing import Any, Final, Literal
 
 from streamer.errors import InputError
 from streamer.expression.synthesis import (
@@ -25,7 +25,7 @@ from streamer.expression.synthesis import (
     synthesise,
 )
 from streamer.expression.table import AUTable, default_table
-from streamer.meaning.fusion import Adjust, Fusion, shipped_fusion
+from streamer.meaning.fusion import Adjust, Fusion, ReaderTrace, shipped_fusion
 from streamer.meaning.lexicon import data_lexicon
 from streamer.meaning.model import EmotionModel, load_model
 from streamer.meaning.term import Term
@@ -86,6 +86,13 @@ LIFTED_REGISTERS: Final = frozenset({"instruction", "naming", "fact"})
 
 #: Distinct tokens whose lemma is remembered per model (bounded: chat floods invent words).
 LEMMA_CACHE_SIZE: Final = 65_536
+
+#: Which reader read a line: the sentence reader is trained on English and Japanese chat, so
+#: only those lines are fused with it (Spanish, Portuguese, Indonesian: the lexicon alone).
+Route = Literal["english", "japanese", "other"]
+#: What :attr:`Expression.words` shows for a Japanese line only the sentence reader read (its
+#: words are in the segmenter's dictionary but not in the affect tables: 後ろ！, 逃げて).
+LINE_WORD: Final = "(the line as a whole)"
 
 _ZERO_EMOTIONS: Final = MappingProxyType(dict.fromkeys(EMOTIONS, 0.0))
 _ZERO_AUS: Final = MappingProxyType(dict.fromkeys(AU_NAMES, 0.0))
@@ -293,17 +300,16 @@ class Pipeline:
         ``paper`` model reads every line as English, as the paper did."""
         return self._read(text)[0]
 
-    def _read(self, text: str) -> tuple[TextAnalysis, bool]:
-        """:meth:`read`, and whether the English reader read the line (the sentence reader
-        is trained on English: only its lines are fused with it)."""
+    def _read(self, text: str) -> tuple[TextAnalysis, Route]:
+        """:meth:`read`, and which reader read the line (:data:`Route`)."""
         if self.model.name == "paper":
-            return self._analyzer.analyse(text), True
+            return self._analyzer.analyse(text), "english"
         check_text(text, self.max_chars)
         found, rest = find_marks(text)
-        reading, english = self._route(text, rest if found else text)
+        reading, route = self._route(text, rest if found else text)
         if not found:
-            return reading, english
-        return add_marks(reading, found, self._lemmatize), english
+            return reading, route
+        return add_marks(reading, found, self._lemmatize), route
 
     def _english_word(self, word: str) -> bool:
         """A word the English reader knows (the model's dictionary, or the chat tables),
@@ -312,7 +318,7 @@ class Pipeline:
         return any(form in rules.slang or form in rules.stopwords
                    or self._lemmatize(form) is not None for form, _ in variants(word))
 
-    def _route(self, text: str, rest: str) -> tuple[TextAnalysis, bool]:
+    def _route(self, text: str, rest: str) -> tuple[TextAnalysis, Route]:
         """The reading of ``rest`` (``text`` without its marks) by the reader of its
         language, told from the whole ``text``."""
         if is_japanese(rest):
@@ -322,25 +328,33 @@ class Pipeline:
             reading = self._japanese.analyse(rest)
             # a Chinese line the Japanese reader found nothing in says why it is calm
             if reading.empty and looks_chinese(rest):
-                return TextAnalysis(register="language", language="zh"), False
-            return reading, False
+                return TextAnalysis(register="language", language="zh"), "other"
+            return reading, "japanese"
         language = unread_language(rest)
         if language is None:
             language = (shared_identifier().identify(text, self._english_word)
                         if self.languages else "en")
             if language == "en":
-                return self._analyzer.analyse(rest), True
+                return self._analyzer.analyse(rest), "english"
             if language in LEXICON_LANGUAGES:
                 if self._latin is None:
                     self._latin = LatinReader(self._lemmatize, self._analyzer,
                                               self._analyzer.rules)
-                return self._latin.analyse(rest, language), False
-        return TextAnalysis(register="language", language=language), False
+                return self._latin.analyse(rest, language), "other"
+        return TextAnalysis(register="language", language=language), "other"
 
     def analyse(self, text: str) -> Expression:
         """The expression for ``text`` (see the module docstring for what raises)."""
-        reading, english = self._read(text)
-        if reading.empty:
+        reading, route = self._read(text)
+        fused: ReaderTrace | None = None
+        if reading.empty and route == "japanese" and self.fusion is not None:
+            # A Japanese word the tables do not hold reads as nothing, where an English one
+            # (door, open) reads as a neutral word the sentence reader then adds to: the
+            # reader reads such a line too, and shows it only when it finds an emotion.
+            fused = self.fusion.fuse(text, _ZERO_EMOTIONS, reading.strength, calmed=False)
+            if max(fused.fused.values()) <= 0.0:
+                fused = None
+        if reading.empty and fused is None:
             return Expression(
                 text=text,
                 words=(),
@@ -358,18 +372,20 @@ class Pipeline:
                 register=reading.register,
                 language=reading.language,
             )
-        correlations = self.model.correlations(reading.terms)
+        correlations = (self.model.correlations(reading.terms) if reading.terms
+                        else _ZERO_EMOTIONS)
         trace: Mapping[str, Any] = _EMPTY
         strength = reading.strength
-        if self.fusion is not None and english:
-            fused = self.fusion.fuse(text, correlations, strength,
-                                     calmed=reading.register in LIFTED_REGISTERS)
+        if self.fusion is not None and route != "other":
+            if fused is None:
+                fused = self.fusion.fuse(text, correlations, strength,
+                                         calmed=reading.register in LIFTED_REGISTERS)
             correlations, strength = fused.fused, fused.strength
             trace = MappingProxyType(fused.to_dict(_rules_applied(reading)))
         synthesis = synthesise(correlations, self.params, self.table or default_table())
         return Expression(
             text=text,
-            words=reading.words,
+            words=reading.words or (LINE_WORD,),
             unknown=reading.unknown,
             correlations=synthesis.correlations,
             mix=synthesis.mix,

@@ -4,8 +4,9 @@ The lexicon reads words; this reads the line as a whole, so feelings carried by 
 rather than a word ("don't open that door", "nobody asked for your opinion, leave") get a
 reading too. It is a hashed TF-IDF logistic regression (word 1-2-grams and character
 2-4-grams inside words), trained by ``kansei train`` (:mod:`streamer.meaning.train`) on
-GoEmotions and on chat lines written for Kansei Face; its weights ship as numpy arrays
-(``data/reader.npz``, sources and licences in ``data/reader.md``), read by numpy only.
+GoEmotions and on English and Japanese chat lines written for Kansei Face; its weights ship
+as numpy arrays (``data/reader.npz``, sources and licences in ``data/reader.md``), read by
+numpy only.
 
 :func:`line_features` is the one definition of the features, used by training and here, so a
 rebuilt model reads exactly as the shipped one. Scoring a chat line costs some tens of
@@ -16,6 +17,7 @@ one small matrix product.
 from __future__ import annotations
 
 import re
+import unicodedata
 import zlib
 from collections import Counter
 from collections.abc import Mapping
@@ -60,13 +62,31 @@ MAX_READ_CHARS: Final = 600
 
 _TOKEN: Final = re.compile(r"[^\W_]+(?:'[^\W_]+)*|[^\w\s]")
 _RUN: Final = re.compile(r"(.)\1{2,}")
+#: Half-width and full-width forms (ｺﾜｲ, ｗｗ, ！？): read as their usual width (NFKC), so
+#: Japanese chat typed either way gives the same features; other characters are kept.
+_WIDTH_FORMS: Final = re.compile("[\uff00-\uffef]+")
+
+
+def _width(match: re.Match[str]) -> str:
+    return unicodedata.normalize("NFKC", match.group())
+
+
+#: Japanese is written without spaces, so a line is one long token; its runs of one script
+#: (kanji, hiragana, katakana) stand in for words (このホラーゲーム怖すぎる: この, ホラーゲーム,
+#: 怖, すぎる), so 怖 is one feature in 怖い, 怖すぎ and 怖かった alike.
+_SCRIPT_PIECE: Final = re.compile(
+    "[\u3400-\u4dbf\u4e00-\u9fff\uf900-\ufaff\u3005\u3006]+|[\u3041-\u309f]+"
+    "|[\u30a0-\u30ff]+")
 
 FloatArray = npt.NDArray[np.float32]
 
 
 def _tokens(text: str) -> list[str]:
     # lower case, letter runs folded to two ("sooooo" -> "soo"), apostrophes kept in words
-    folded = _RUN.sub(r"\1\1", text[:MAX_READ_CHARS].lower().replace("\u2019", "'"))
+    text = text[:MAX_READ_CHARS]
+    if not text.isascii():
+        text = _WIDTH_FORMS.sub(_width, text)
+    folded = _RUN.sub(r"\1\1", text.lower().replace("\u2019", "'"))
     return _TOKEN.findall(folded)
 
 
@@ -92,6 +112,9 @@ def _hash_token(token: str) -> tuple[int, ...]:
             for n in CHAR_NGRAMS:
                 out.extend([crc32(("c" + padded[i : i + n]).encode("utf-8")) & mask
                             for i in range(len(padded) - n + 1)])
+            pieces = _SCRIPT_PIECE.findall(token)
+            if len(pieces) > 1:
+                out.extend([crc32(("w" + piece).encode("utf-8")) & mask for piece in pieces])
     return tuple(out)
 
 
@@ -100,7 +123,8 @@ _cached_token = lru_cache(maxsize=TOKEN_CACHE)(_hash_token)
 
 def line_features(text: str) -> dict[int, int]:
     """The hashed features of a line: bucket -> count (word unigrams ``w``, bigrams ``b``,
-    character n-grams ``c`` of :data:`CHAR_NGRAMS` inside letter words)."""
+    character n-grams ``c`` of :data:`CHAR_NGRAMS` inside letter words; a Japanese word's
+    runs of one script count as words too)."""
     tokens = _tokens(text)
     if not tokens:
         return {}

@@ -115,6 +115,9 @@ CHARS_PER_RUN: Final = 512
 LOOKUP_CACHE: Final = 8192
 #: Longest token sequence looked up as one entry.
 _SPAN: Final = 4
+#: UniDic conjugation types of ichidan verbs (上一段-カ行, 下一段-ラ行, ...), whose stem the
+#: tables list (:attr:`_Morph.stem`).
+_ICHIDAN: Final = ("上一段", "下一段")
 
 _KANA: Final = r"\u3041-\u309f\u30a0-\u30ff\u31f0-\u31ff"
 _KANJI: Final = r"\u3400-\u4dbf\u4e00-\u9fff\uf900-\ufaff\u3005\u3006"
@@ -269,6 +272,9 @@ class _Morph:
     pos: str
     #: not in the segmenter's dictionary either (reported in ``unknown``)
     unknown: bool = False
+    #: an ichidan verb's stem (ふざける -> ふざけ, キレる -> キレ), the form the tables list
+    #: such a verb by, so that every conjugation of it matches; "" for other words
+    stem: str = ""
 
     @property
     def content(self) -> bool:
@@ -297,8 +303,10 @@ def _fugashi() -> Segmenter:
             feature = word.feature
             base = getattr(feature, "orthBase", None) or word.surface
             lemma = getattr(feature, "lemma", None) or word.surface
+            ctype = getattr(feature, "cType", None) or ""
+            stem = base[:-1] if ctype.startswith(_ICHIDAN) and base.endswith("る") else ""
             out.append(_Morph(word.surface, base, lemma, word.pos.split(",")[0],
-                              bool(word.is_unk)))
+                              bool(word.is_unk), stem))
         return tuple(out)
 
     return segment
@@ -313,6 +321,8 @@ def _entry(morphs: tuple[_Morph, ...], i: int) -> tuple[int, JaEntry] | None:
         surface = "".join(m.surface for m in part)
         head = "".join(m.surface for m in part[:-1])
         forms = [surface, head + part[-1].base, head + part[-1].lemma]
+        if part[-1].stem:
+            forms.append(head + part[-1].stem)
         plain = _TAIL_TSU.sub("", surface)
         if plain != surface and plain:
             forms += [plain, plain + "い"]

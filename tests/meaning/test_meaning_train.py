@@ -28,7 +28,9 @@ ROOT = Path(__file__).resolve().parents[2]
 DATA = resources.files("streamer.meaning.data")
 #: The chat sets figures are measured on: no line of the newer training files may be in one.
 MEASURED = ("chat_dev.tsv", "chat_test.tsv", "reader_chat_dev.tsv", "reader_chat_styles_dev.tsv",
-            "reader_chat_test.tsv", "chat_holdout.tsv")
+            "reader_chat_test.tsv", "chat_holdout.tsv", "chat_ja_dev.tsv", "chat_ja_test.tsv",
+            "chat_ja_styles_dev.tsv", "chat_ja_styles_test.tsv", "chat_ja_holdout.tsv",
+            "chat_ja_situations_dev.tsv")
 
 
 def _lines(name: str) -> list[Example]:
@@ -60,12 +62,25 @@ def test_the_styles_training_lines_are_balanced_and_never_measured_on() -> None:
     assert not trained & {e.text.lower() for e in _lines("reader_chat_styles_dev.tsv")}
 
 
+def test_the_japanese_training_lines_are_balanced_and_japanese() -> None:
+    from streamer.text.japanese import is_japanese
+
+    lines = _lines("reader_chat_ja_train.tsv")
+    assert len(lines) >= 1200 and len({e.text.lower() for e in lines}) == len(lines)
+    count = {label: sum(e.label == label for e in lines) for label in READER_LABELS}
+    assert 0.2 <= count["neutral"] / len(lines) <= 0.3
+    assert all(count[label] >= 150 for label in READER_LABELS)
+    # romaji, kaomoji and English mixed in, but mostly lines the Japanese reader reads
+    assert sum(is_japanese(e.text) for e in lines) >= 0.9 * len(lines)
+
+
 def test_no_chat_training_line_is_a_line_figures_are_measured_on() -> None:
     for name in CHAT_TRAIN:
         trained = {e.text.lower() for e in _lines(name)}
         for measured in MEASURED:
-            shared = trained & {e.text.lower() for e in _lines(measured)}
-            assert not shared, (name, measured, len(shared))
+            # a count only: a failure must not print the held-out sets' lines
+            shared = len(trained & {e.text.lower() for e in _lines(measured)})
+            assert shared == 0, (name, measured, shared)
 
 
 @pytest.mark.slow  # fits a 2^18-feature regression twice: seconds

@@ -202,7 +202,20 @@ def test_a_stressing_small_tsu_and_katakana_for_effect_are_read(pipeline: Pipeli
     assert top(pipeline, "きっも") == "disgust"  # きも with a stressing っ
     assert top(pipeline, "ｳｿﾀﾞﾛ") == "surprise"  # うそだろ in half-width katakana
     for line in ("ちょっと待って", "もっと見たい", "ホラーゲーム"):  # real っ, real katakana
-        assert not pipeline.analyse(line).words, line
+        assert not pipeline.read(line).words, line  # (the sentence reader may read them)
+
+
+@pytest.mark.parametrize(
+    ("line", "expected"),
+    [("ふざけるな", "ふざける (angry)"), ("ふざけんな", "ふざけん (angry)"),
+     ("キレるわ", "キレる (angry)"), ("キレられた", "キレ (angry)"),
+     ("おめでと～！", "おめでと (happy)"), ("おめでとー", "おめでと (happy)")],
+)
+def test_an_ichidan_verb_matches_its_stem_in_every_form(
+        pipeline: Pipeline, line: str, expected: str) -> None:
+    # the tables list an ichidan verb by its stem (ふざけ, キレ); the segmenter's base form
+    # (ふざける) and conjugations (キレる, キレられ) match it; おめでと is おめでとう clipped
+    assert expected in pipeline.read(line).words, pipeline.read(line).words
 
 
 def test_a_drawn_out_small_vowel_is_elongation(pipeline: Pipeline) -> None:
