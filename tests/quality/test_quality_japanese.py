@@ -46,3 +46,23 @@ def test_bundled_japanese_styles_dev_set_stays_at_its_measured_level(
     emotional = [line for line in out["lines"] if line["label"] != "neutral"]
     refused = [line for line in emotional if not line["words"]]
     assert len(refused) <= 0.05 * len(emotional), refused
+
+
+def test_bundled_japanese_situations_dev_set_stays_at_its_measured_level(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    # streamer/meaning/data/chat_ja_situations_dev.tsv (dialects other than Kansai, sports,
+    # cooking, mahjong, alerts; the emotion mostly in the situation), written before it was
+    # first measured: 32.8 / 32.7 / 100 / 32.8 % with the tables alone, 76 of 125 emotional
+    # lines refused; 65.6 / 65.7 / 100 / 50.4 %, 28 refused, with the sentence reader
+    # trained on Japanese lines too (docs/quality-japanese.md).
+    assert main(["evaluate", "bundled:chat-ja-situations-dev", "--json", "--misses"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["n"] == 157
+    assert out["top1"] >= 0.6
+    assert out["balanced_accuracy"] >= 0.6
+    assert out["neutral_calm"] >= 0.95
+    assert out["visible"] >= 0.45
+    emotional = [line for line in out["lines"] if line["label"] != "neutral"]
+    refused = [line for line in emotional if not line["words"]]
+    assert len(refused) <= 0.3 * len(emotional), len(refused)
