@@ -60,7 +60,9 @@ FORMATS: Final = ("auto", "words", "sentences", "goemotions")
 CHAT_SETS: Final = {"chat-dev": "chat_dev.tsv", "chat-ja-dev": "chat_ja_dev.tsv",
                     "chat-ja-styles-dev": "chat_ja_styles_dev.tsv",
                     "chat-es-dev": "chat_es_dev.tsv", "chat-pt-dev": "chat_pt_dev.tsv",
-                    "chat-id-dev": "chat_id_dev.tsv"}
+                    "chat-id-dev": "chat_id_dev.tsv", "reader-chat-dev": "reader_chat_dev.tsv",
+                    "reader-chat-styles-dev": "reader_chat_styles_dev.tsv",
+                    "reader-chat-situations-dev": "reader_chat_situations_dev.tsv"}
 
 
 def register(subparsers: Any) -> None:
@@ -79,7 +81,8 @@ def register(subparsers: Any) -> None:
             "chat dev set, bundled:chat-ja-dev, chat-es-dev, chat-pt-dev and chat-id-dev for the "
             "Japanese, Spanish, Portuguese and Indonesian chat dev sets, bundled:"
             "chat-ja-styles-dev for Japanese chat in more styles (2ch, keigo, romaji, "
-            "dialect, half-width). A GoEmotions "
+            "dialect, half-width), bundled:reader-chat-dev, reader-chat-styles-dev and "
+            "reader-chat-situations-dev for the sentence reader's chat dev sets. A GoEmotions "
             "file ('text<TAB>label ids<TAB>id', plain or .gz) is read directly: its "
             "single-label lines, with 7-class macro-F1."
         ),

@@ -27,9 +27,9 @@ def register(subparsers: Any) -> None:
         description=(
             "Train the sentence reader that is fused with the lexicon (the default model) "
             "from GoEmotions' train split and the chat lines shipped with Kansei Face, "
-            "write its weights, print its dev figures (GoEmotions dev, the reader's chat dev "
-            "set, the bundled chat dev set) and whether the weights equal the shipped ones "
-            "bit for bit."
+            "write its weights, print its dev figures (GoEmotions dev, the reader's chat, "
+            "styles and situations dev sets, the bundled chat dev set) and whether the "
+            "weights equal the shipped ones bit for bit."
         ),
         epilog="""examples:
   kansei train --goemotions tests/data/goemotions              writes reader.npz here
@@ -77,7 +77,8 @@ def run(args: argparse.Namespace) -> int:
     print("the reader alone, top class, on dev sets:")
     dev = read_goemotions(args.goemotions, "dev", single_only=True)
     print(_figures(f"GoEmotions dev ({len(dev)} single-label lines)", reader_f1(reader, dev)))
-    for name in ("reader_chat_dev.tsv", "reader_chat_styles_dev.tsv", "chat_dev.tsv"):
+    for name in ("reader_chat_dev.tsv", "reader_chat_styles_dev.tsv",
+                 "reader_chat_situations_dev.tsv", "chat_dev.tsv"):
         lines = read_labelled(data.joinpath(name).read_text("utf-8"))
         print(_figures(f"{name} ({len(lines)} lines)", reader_f1(reader, lines)))
     shipped = data.joinpath(READER_FILE)

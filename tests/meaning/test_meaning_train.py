@@ -28,7 +28,7 @@ ROOT = Path(__file__).resolve().parents[2]
 DATA = resources.files("streamer.meaning.data")
 #: The chat sets figures are measured on: no line of the newer training files may be in one.
 MEASURED = ("chat_dev.tsv", "chat_test.tsv", "reader_chat_dev.tsv", "reader_chat_styles_dev.tsv",
-            "reader_chat_test.tsv", "chat_holdout.tsv")
+            "reader_chat_situations_dev.tsv", "reader_chat_test.tsv", "chat_holdout.tsv")
 
 
 def _lines(name: str) -> list[Example]:
