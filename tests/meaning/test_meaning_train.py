@@ -60,6 +60,21 @@ def test_the_styles_training_lines_are_balanced_and_never_measured_on() -> None:
     assert not trained & {e.text.lower() for e in _lines("reader_chat_styles_dev.tsv")}
 
 
+def test_the_situations_lines_are_many_and_lean_on_the_weakest_classes() -> None:
+    # issue 22: fear and anger were the weakest classes; calm chat must stay calm
+    lines = _lines("reader_chat_situations_train.tsv")
+    assert "reader_chat_situations_train.tsv" in CHAT_TRAIN
+    assert len(lines) >= 1500
+    assert len({e.text.lower() for e in lines}) == len(lines)  # no line twice
+    count = {label: sum(e.label == label for e in lines) for label in READER_LABELS}
+    assert count["fear"] >= 250 and count["anger"] >= 250
+    assert 0.25 <= count["neutral"] / len(lines) <= 0.3
+    assert all(count[label] >= 150 for label in READER_LABELS)
+    # the situations dev set is in other styles and never trained on
+    trained = {e.text.lower() for name in CHAT_TRAIN for e in _lines(name)}
+    assert not trained & {e.text.lower() for e in _lines("reader_chat_situations_dev.tsv")}
+
+
 def test_no_chat_training_line_is_a_line_figures_are_measured_on() -> None:
     for name in CHAT_TRAIN:
         trained = {e.text.lower() for e in _lines(name)}
