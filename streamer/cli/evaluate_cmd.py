@@ -61,7 +61,9 @@ CHAT_SETS: Final = {"chat-dev": "chat_dev.tsv", "chat-ja-dev": "chat_ja_dev.tsv"
                     "chat-ja-styles-dev": "chat_ja_styles_dev.tsv",
                     "chat-ja-situations-dev": "chat_ja_situations_dev.tsv",
                     "chat-es-dev": "chat_es_dev.tsv", "chat-pt-dev": "chat_pt_dev.tsv",
-                    "chat-id-dev": "chat_id_dev.tsv"}
+                    "chat-id-dev": "chat_id_dev.tsv", "reader-chat-dev": "reader_chat_dev.tsv",
+                    "reader-chat-styles-dev": "reader_chat_styles_dev.tsv",
+                    "reader-chat-situations-dev": "reader_chat_situations_dev.tsv"}
 
 
 def register(subparsers: Any) -> None:
@@ -81,7 +83,9 @@ def register(subparsers: Any) -> None:
             "Japanese, Spanish, Portuguese and Indonesian chat dev sets, bundled:"
             "chat-ja-styles-dev for Japanese chat in more styles (2ch, keigo, romaji, "
             "dialect, half-width), bundled:chat-ja-situations-dev for Japanese lines whose "
-            "emotion is in the situation (dialects, sports, cooking, alerts). A GoEmotions "
+            "emotion is in the situation (dialects, sports, cooking, alerts), bundled:"
+            "reader-chat-dev, reader-chat-styles-dev and reader-chat-situations-dev for the "
+            "sentence reader's chat dev sets. A GoEmotions "
             "file ('text<TAB>label ids<TAB>id', plain or .gz) is read directly: its "
             "single-label lines, with 7-class macro-F1."
         ),

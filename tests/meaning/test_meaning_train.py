@@ -28,9 +28,9 @@ ROOT = Path(__file__).resolve().parents[2]
 DATA = resources.files("streamer.meaning.data")
 #: The chat sets figures are measured on: no line of the newer training files may be in one.
 MEASURED = ("chat_dev.tsv", "chat_test.tsv", "reader_chat_dev.tsv", "reader_chat_styles_dev.tsv",
-            "reader_chat_test.tsv", "chat_holdout.tsv", "chat_ja_dev.tsv", "chat_ja_test.tsv",
-            "chat_ja_styles_dev.tsv", "chat_ja_styles_test.tsv", "chat_ja_holdout.tsv",
-            "chat_ja_situations_dev.tsv")
+            "reader_chat_situations_dev.tsv", "reader_chat_test.tsv", "chat_holdout.tsv",
+            "chat_ja_dev.tsv", "chat_ja_test.tsv", "chat_ja_styles_dev.tsv",
+            "chat_ja_styles_test.tsv", "chat_ja_holdout.tsv", "chat_ja_situations_dev.tsv")
 
 
 def _lines(name: str) -> list[Example]:
@@ -72,6 +72,21 @@ def test_the_japanese_training_lines_are_balanced_and_japanese() -> None:
     assert all(count[label] >= 150 for label in READER_LABELS)
     # romaji, kaomoji and English mixed in, but mostly lines the Japanese reader reads
     assert sum(is_japanese(e.text) for e in lines) >= 0.9 * len(lines)
+
+
+def test_the_situations_lines_are_many_and_lean_on_the_weakest_classes() -> None:
+    # issue 22: fear and anger were the weakest classes; calm chat must stay calm
+    lines = _lines("reader_chat_situations_train.tsv")
+    assert "reader_chat_situations_train.tsv" in CHAT_TRAIN
+    assert len(lines) >= 1500
+    assert len({e.text.lower() for e in lines}) == len(lines)  # no line twice
+    count = {label: sum(e.label == label for e in lines) for label in READER_LABELS}
+    assert count["fear"] >= 250 and count["anger"] >= 250
+    assert 0.25 <= count["neutral"] / len(lines) <= 0.3
+    assert all(count[label] >= 150 for label in READER_LABELS)
+    # the situations dev set is in other styles and never trained on
+    trained = {e.text.lower() for name in CHAT_TRAIN for e in _lines(name)}
+    assert not trained & {e.text.lower() for e in _lines("reader_chat_situations_dev.tsv")}
 
 
 def test_no_chat_training_line_is_a_line_figures_are_measured_on() -> None:
