@@ -50,6 +50,7 @@ __all__ = [
     "AFFECT_FILES",
     "AFFECT_SALIENCE",
     "AFFECT_VOCABULARY_FILES",
+    "CACHED_WORD_CHARS",
     "LEMMA_CACHE_SIZE",
     "LIFTED_REGISTERS",
     "Expression",
@@ -86,6 +87,8 @@ LIFTED_REGISTERS: Final = frozenset({"instruction", "naming", "fact"})
 
 #: Distinct tokens whose lemma is remembered per model (bounded: chat floods invent words).
 LEMMA_CACHE_SIZE: Final = 65_536
+#: Words longer than this are looked up each time, not remembered (a pasted run of letters).
+CACHED_WORD_CHARS: Final = 40
 
 _ZERO_EMOTIONS: Final = MappingProxyType(dict.fromkeys(EMOTIONS, 0.0))
 _ZERO_AUS: Final = MappingProxyType(dict.fromkeys(AU_NAMES, 0.0))
@@ -211,6 +214,7 @@ class Pipeline:
         languages: bool = True,
         _lemmatize: Lemmatizer | None = None,
         _affect: Callable[[str], bool] | None = None,
+        _english: Callable[[str], bool] | None = None,
     ) -> None:
         self.model = model
         #: the sentence reader fused with the lexicon (None: the lexicon alone, as ``paper``)
@@ -226,6 +230,7 @@ class Pipeline:
         )
         self.speller = speller
         self._affect = _affect or lru_cache(maxsize=LEMMA_CACHE_SIZE)(self._is_affect)
+        self._english = _english or lru_cache(maxsize=LEMMA_CACHE_SIZE)(self._english_word)
         self._analyzer = TextAnalyzer(self._lemmatize, rules, max_chars, speller=speller,
                                       affect=self._affect)
         # The Japanese reader (and its segmenter) is made on the first Japanese line.
@@ -257,6 +262,7 @@ class Pipeline:
             languages=self.languages,
             _lemmatize=self._lemmatize,
             _affect=self._affect,
+            _english=self._english,
         )
 
     def with_adjust(self, adjust: Adjust | None) -> Pipeline:
@@ -312,6 +318,12 @@ class Pipeline:
         return any(form in rules.slang or form in rules.stopwords
                    or self._lemmatize(form) is not None for form, _ in variants(word))
 
+    def _known_english(self, word: str) -> bool:
+        """:meth:`_english_word`, remembered for words of chat length (bounded, shared by
+        copies like the lemma cache)."""
+        return self._english(word) if len(word) <= CACHED_WORD_CHARS else (
+            self._english_word(word))
+
     def _route(self, text: str, rest: str) -> tuple[TextAnalysis, bool]:
         """The reading of ``rest`` (``text`` without its marks) by the reader of its
         language, told from the whole ``text``."""
@@ -326,7 +338,7 @@ class Pipeline:
             return reading, False
         language = unread_language(rest)
         if language is None:
-            language = (shared_identifier().identify(text, self._english_word)
+            language = (shared_identifier().identify(text, self._known_english)
                         if self.languages else "en")
             if language == "en":
                 return self._analyzer.analyse(rest), True

@@ -44,6 +44,7 @@ import dataclasses
 import hashlib
 import json
 import logging
+import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -513,6 +514,14 @@ class DefaultModel:
         unit_features = self._items_in_features / safe[None, :]
         self._pull_dots: FloatArray = unit_features.T @ self._items_in_features  # 6 × 6
         self._pull_gram: FloatArray = unit_features.T @ unit_features  # 6 × 6
+        self._safe_norms: FloatArray = safe
+        self._valid = self._item_norms > 0
+        # The steered rows' pulls by row index: one dict look-up per word of a line instead
+        # of a binary search over the tens of thousands of steered rows.
+        self._pull_of: dict[int, FloatArray] = dict(
+            zip(self._pull.indices.tolist(), self._pull.targets, strict=True))
+        self._no_pull = np.zeros(len(EMOTIONS))
+        self._distinct_rows = _distinct_rows(space.matrix)
 
     @property
     def name(self) -> str:
@@ -576,24 +585,53 @@ class DefaultModel:
             parts.append(weight * matrix.data[a:b].astype(np.float64))
         checkpoint()
         # The context's summed feature vector over the union of its rows' basic words
-        # (rows hold up to 256 entries, so this is done in numpy, not per entry).
-        columns, where = np.unique(np.concatenate(rows), return_inverse=True)
-        weighted = np.concatenate(parts)
-        values = np.bincount(where, weights=weighted, minlength=len(columns))
+        # (rows hold up to 256 entries, so this is done in numpy, not per entry). Summed
+        # into a dense vector over the basic words in the words' order, then read at the
+        # sorted union: the same sums, in the same order, as a sort-based union would give,
+        # without the sort (tests/meaning/test_default_fast.py holds it to the literal form).
+        columns = rows[0] if len(rows) == 1 else np.concatenate(rows)
+        weighted = parts[0] if len(parts) == 1 else np.concatenate(parts)
+        width = matrix.shape[1]
+        if len(rows) > 1 or not self._distinct_rows:
+            touched = np.zeros(width, dtype=bool)
+            touched[columns] = True
+            dense = np.bincount(columns, weights=weighted, minlength=width)
+            columns = np.flatnonzero(touched)
+            values = dense[columns]
+        else:  # one row: its columns are sorted and distinct already
+            values = weighted + 0.0  # as a sum into zeros: -0.0 entries become 0.0
         dots = values @ self._items_in_features[columns]
         squared = float(values @ values)
-        pull = np.asarray(weights, dtype=np.float64) @ self._pull.lookup(indices)
+        pulls = [self._pull_of.get(i) for i in indices]
+        if any(p is not None for p in pulls):
+            table = np.array([self._no_pull if p is None else p for p in pulls])
+            pull = np.asarray(weights, dtype=np.float64) @ table
+        else:
+            pull = self._no_pull
         if np.any(pull):
-            along = dots / np.where(self._item_norms > 0, self._item_norms, 1.0)
+            along = dots / self._safe_norms
             squared += 2.0 * float(pull @ along) + float(pull @ self._pull_gram @ pull)
             dots = dots + pull @ self._pull_dots
-        norm = float(np.sqrt(max(squared, 0.0)))
+        norm = math.sqrt(max(squared, 0.0))
         out = np.zeros(len(EMOTIONS))
         if norm <= 1e-12:
             return out, 0
-        valid = self._item_norms > 0
+        valid = self._valid
         out[valid] = dots[valid] / (norm * self._item_norms[valid])
         return out, self.space.rank
+
+
+def _distinct_rows(matrix: SparseRows) -> bool:
+    """Whether every row's columns are strictly increasing (scipy's canonical CSR form):
+    a one-word context's columns are then its union already."""
+    indices, indptr = matrix.indices, matrix.indptr
+    if len(indices) < 2:
+        return True
+    increasing = np.diff(indices) > 0
+    starts = indptr[1:-1]
+    starts = starts[(starts > 0) & (starts < len(indices))]
+    increasing[starts - 1] = True  # a row may start below where the last one ended
+    return bool(increasing.all())
 
 
 def _row_norms(matrix: SparseRows, rows: np.ndarray) -> FloatArray:

@@ -61,7 +61,7 @@ from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from enum import StrEnum
 from functools import cache, lru_cache
-from typing import Final, TypeVar
+from typing import Final, Generic, TypeVar
 
 from streamer.errors import InputError
 from streamer.meaning.term import Term
@@ -223,14 +223,33 @@ def _loose_form(word: str) -> str:
 
 
 V = TypeVar("V")
+
+
+@dataclass(frozen=True, slots=True)
+class _Table(Generic[V]):
+    """Phrase keys (word forms) -> values, and the most words of a key beginning with each
+    first word: most words begin no key, and are then passed over with one look-up."""
+
+    keys: dict[tuple[str, ...], V]
+    longest: dict[str, int]
+
+    @classmethod
+    def of(cls, keys: dict[tuple[str, ...], V]) -> _Table[V]:
+        longest: dict[str, int] = {}
+        for key in keys:
+            if key:
+                longest[key[0]] = max(longest.get(key[0], 0), len(key))
+        return cls(keys, longest)
+
+
 #: A phrase table indexed twice: by :func:`_phrase_form`, then by :func:`_loose_form` (tried
 #: when the first finds nothing, so "good morning" is matched as written before "god").
-_Tables = tuple[dict[tuple[str, ...], V], dict[tuple[str, ...], V]]
+_Tables = tuple[_Table[V], _Table[V]]
 
 
 def _tables(table: Mapping[tuple[str, ...], V]) -> _Tables[V]:
-    return ({tuple(_phrase_form(w) for w in key): v for key, v in table.items()},
-            {tuple(_loose_form(w) for w in key): v for key, v in table.items()})
+    return (_Table.of({tuple(_phrase_form(w) for w in key): v for key, v in table.items()}),
+            _Table.of({tuple(_loose_form(w) for w in key): v for key, v in table.items()}))
 
 
 @cache
@@ -490,19 +509,24 @@ class TextAnalyzer:
 
     def _match(
         self, tokens: Sequence[Token], index: int,
-        tables: tuple[Mapping[tuple[str, ...], V], Mapping[tuple[str, ...], V]],
+        tables: _Tables[V],
     ) -> tuple[int, V | None]:
         """The longest key of ``tables`` at ``index`` (consecutive words): its length and
         value, or (0, None)."""
-        words = []
-        for token in tokens[index : index + MAX_PHRASE_WORDS]:
-            if token.kind != TokenKind.WORD:
-                break
-            words.append(token.text)
+        first = tokens[index]
+        if first.kind != TokenKind.WORD:
+            return 0, None
         for table, form in zip(tables, (_phrase_form, _loose_form), strict=True):
-            forms = [form(w) for w in words]
+            longest = table.longest.get(form(first.text))
+            if longest is None:  # no key begins with this word
+                continue
+            forms = []
+            for token in tokens[index : index + min(longest, MAX_PHRASE_WORDS)]:
+                if token.kind != TokenKind.WORD:
+                    break
+                forms.append(form(token.text))
             for size in range(len(forms), 0, -1):
-                value = table.get(tuple(forms[:size]))
+                value = table.keys.get(tuple(forms[:size]))
                 if value is not None:
                     return size, value
         return 0, None
@@ -762,8 +786,11 @@ class TextAnalyzer:
             if token.kind != TokenKind.WORD or lower in self.rules.slang or (
                     lower in self.rules.names.tokens):
                 continue
-            letters += sum(ch.isalpha() for ch in token.text)
-            upper += sum(ch.isupper() for ch in token.text)
+            text = token.text
+            counts = (_case_counts(text) if len(text) <= _CACHED_WORD
+                      else _case_counts.__wrapped__(text))
+            letters += counts[0]
+            upper += counts[1]
         if letters >= shouting.min_letters and upper >= shouting.min_share * letters:
             return shouting.line_factor
         return 1.0
@@ -857,6 +884,18 @@ class TextAnalyzer:
             if not any(w in calm.linking for w in words[i + 1 :]):
                 return True
         return False
+
+
+#: Words at most this long have their letter counts remembered (a pasted run of letters
+#: thousands long is counted, not kept).
+_CACHED_WORD: Final = 40
+
+
+@lru_cache(maxsize=FALLBACK_CACHE)
+def _case_counts(word: str) -> tuple[int, int]:
+    """A word's letters and capitals (remembered, :data:`_CACHED_WORD`: chat repeats its
+    words)."""
+    return sum(ch.isalpha() for ch in word), sum(ch.isupper() for ch in word)
 
 
 def _letters(text: str) -> int:

@@ -6,6 +6,7 @@ from __future__ import annotations
 import random
 from collections.abc import Mapping
 
+import numpy as np
 import pytest
 
 from streamer.meaning.default import DefaultModel
@@ -126,3 +127,49 @@ def test_fast_path_equals_the_literal_mmm(default_model: EmotionModel) -> None:
         fast = score(terms).signed
         literal = score(terms, fast=False).signed
         assert fast == pytest.approx(literal, abs=1e-9)
+
+
+def _sorted_union_signed(model: DefaultModel, terms: list[Term]) -> list[float]:
+    """The fast path as a sort-based union of the rows' columns (``np.unique``) and a
+    binary search of the steering table: the form the dense-sum fast path must equal bit
+    for bit."""
+    matrix = model.space.matrix
+    indices = [model.space.index_of(t.lemma) for t in terms]
+    weights = [t.weight for t in terms]
+    rows, parts = [], []
+    for i, weight in zip(indices, weights, strict=True):
+        a, b = matrix.span(i)
+        rows.append(matrix.indices[a:b])
+        parts.append(weight * matrix.data[a:b].astype(np.float64))
+    columns, where = np.unique(np.concatenate(rows), return_inverse=True)
+    values = np.bincount(where, weights=np.concatenate(parts), minlength=len(columns))
+    dots = values @ model._items_in_features[columns]
+    squared = float(values @ values)
+    pull = np.asarray(weights, dtype=np.float64) @ model._pull.lookup(indices)
+    norms = model._item_norms
+    if np.any(pull):
+        along = dots / np.where(norms > 0, norms, 1.0)
+        squared += 2.0 * float(pull @ along) + float(pull @ model._pull_gram @ pull)
+        dots = dots + pull @ model._pull_dots
+    norm = float(np.sqrt(max(squared, 0.0)))
+    out = np.zeros(len(EMOTIONS))
+    if norm > 1e-12:
+        out[norms > 0] = dots[norms > 0] / (norm * norms[norms > 0])
+    return [float(v) for v in out]
+
+
+def test_fast_path_sums_exactly_as_a_sorted_union(default_model: EmotionModel) -> None:
+    # Readings must not move by a bit when the fast path changes how it finds the union of
+    # a context's columns: one word, repeated words, negated ones, steered and not.
+    assert isinstance(default_model, DefaultModel)
+    words = ["joy", "merry", "sorrow", "dark", "table", "terrifying", "kitchen", "laugh",
+             "happy", "coffee", "monday", "like", "great", "cry", "insane", "fire"]
+    steered = {w for w in words
+               if default_model.space.index_of(w) in default_model._pull_of}
+    assert steered and steered != set(words)  # both kinds are exercised
+    rng = random.Random(22)
+    for _ in range(300):
+        chosen = rng.choices(words, k=rng.randint(1, 6))
+        terms = [Term(w, rng.choice([1.0, -1.0, 1.5, 0.5, 0.33, -0.2])) for w in chosen]
+        signed = default_model.score(terms).signed
+        assert [signed[e] for e in EMOTIONS] == _sorted_union_signed(default_model, terms)
