@@ -351,6 +351,7 @@ class TextAnalyzer:
             derivation or _default_derivation(), self._base
         )
         self._fallback = lru_cache(maxsize=FALLBACK_CACHE)(self._fallback_uncached)
+        self._classified = lru_cache(maxsize=FALLBACK_CACHE)(self._classify_once)
 
     @property
     def rules(self) -> TextRules:
@@ -382,6 +383,22 @@ class TextAnalyzer:
         return slang
 
     def _classify(self, form: str, unknown: list[str], caps: bool = False) -> _Lookup | None:
+        """What ``form`` is (None: not a known word or item as written); the words of a chat
+        item the model does not know are added to ``unknown``. Remembered per form (a pure
+        function of the form and the analyser's tables)."""
+        if len(form) > _CACHED_WORD:
+            return self._classify_uncached(form, unknown, caps)
+        found, missing = self._classified(form, caps)
+        unknown.extend(missing)
+        return found
+
+    def _classify_once(self, form: str, caps: bool) -> tuple[_Lookup | None, tuple[str, ...]]:
+        missing: list[str] = []
+        found = self._classify_uncached(form, missing, caps)
+        return found, tuple(missing)
+
+    def _classify_uncached(self, form: str, unknown: list[str], caps: bool = False
+                           ) -> _Lookup | None:
         rules = self.rules
         if form in rules.negators:
             return _Lookup(_Kind.NEGATOR)

@@ -32,6 +32,7 @@ import unicodedata
 from array import array
 from collections import Counter
 from collections.abc import Callable, Mapping
+from functools import lru_cache
 from importlib import resources
 from typing import Final
 
@@ -116,9 +117,16 @@ def fold(word: str) -> str:
     return "".join(ch for ch in decomposed if not unicodedata.combining(ch))
 
 
+#: Words whose folded form is remembered: at most this many, of at most
+#: :data:`_CACHED_WORD` characters (chat repeats its words).
+FOLD_CACHE: Final = 16_384
+_CACHED_WORD: Final = 40
+_folded = lru_cache(maxsize=FOLD_CACHE)(fold)
+
+
 def words_of(text: str) -> list[str]:
     """The folded words of ``text`` (letters, with an inner apostrophe: ``c'est``)."""
-    return [fold(w) for w in _WORD.findall(text)]
+    return [_folded(w) if len(w) <= _CACHED_WORD else fold(w) for w in _WORD.findall(text)]
 
 
 def variants(word: str) -> list[tuple[str, bool]]:

@@ -23,6 +23,7 @@ import unicodedata
 from dataclasses import dataclass
 from enum import StrEnum
 from functools import lru_cache
+from typing import Final
 
 import emoji
 
@@ -72,10 +73,37 @@ def _scanner(rules: TextRules) -> tuple[re.Pattern[str], tuple[str, ...]]:
     return pattern, faces
 
 
+_SPACES = re.compile(r"(\s+)")
+#: Pieces between spaces whose emoji names are remembered: at most this many, of at most
+#: :data:`_CACHED_PIECE` characters (chat repeats its emoji and emotes).
+PIECE_CACHE: Final = 4096
+_CACHED_PIECE: Final = 40
+
+
+def _demojize_piece(piece: str) -> str:
+    return emoji.demojize(piece, delimiters=(f" {_OPEN}", f"{_CLOSE} "))
+
+
+_demojized = lru_cache(maxsize=PIECE_CACHE)(_demojize_piece)
+
+
+def demojize(text: str) -> str:
+    """``emoji.demojize`` of ``text`` with this module's delimiters, a piece between spaces
+    at a time: no emoji holds a space, so each piece reads as it does in the whole text,
+    and an ASCII piece (no emoji has only ASCII characters) is left as it is. The package
+    walks a text character by character in Python; a chat line's pieces repeat."""
+    return "".join(
+        piece if piece.isascii()
+        else _demojized(piece) if len(piece) <= _CACHED_PIECE
+        else _demojize_piece(piece)
+        for piece in _SPACES.split(text)
+    )
+
+
 def _prepare(text: str) -> str:
     text = text.replace(_OPEN, " ").replace(_CLOSE, " ")
     if not text.isascii():
-        text = emoji.demojize(text, delimiters=(f" {_OPEN}", f"{_CLOSE} "))
+        text = demojize(text)
         text = unicodedata.normalize("NFKC", text)
     return text.translate(_APOSTROPHES)
 
