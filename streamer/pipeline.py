@@ -10,6 +10,7 @@ unknown words (the Expression then has no words and all-zero intensity) and rais
 
 from __future__ import annotations
 
+import gc
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from functools import lru_cache
@@ -44,6 +45,7 @@ from streamer.text.marks import add_marks, find_marks
 from streamer.text.rules import TextRules, rules_with
 from streamer.text.scripts import looks_chinese, unread_language
 from streamer.text.spelling import DeferredSpeller, Speller, Spelling
+from streamer.text.tokens import warm as warm_emoji
 from streamer.vocab import AU_NAMES, EMOTIONS
 
 __all__ = [
@@ -275,13 +277,23 @@ class Pipeline:
         return copy
 
     def warm(self) -> None:
-        """Read a line once and build a deferred speller now, so that the first real line
-        (or the first typo) does not pay for cold caches. The language identifier is not
+        """Read a line once, build the emoji names' search tree and a deferred speller now,
+        so that the first real line (its first emoji, or the first typo) does not pay for
+        cold caches. The language identifier is not
         loaded here (``kansei serve`` loads it with the model, in the background; elsewhere
-        the first line that needs it does)."""
+        the first line that needs it does).
+
+        Then everything the process holds so far (the model's tables, the speller's index)
+        is moved out of the garbage collector's reach (:func:`gc.freeze`): it lives as long
+        as the process, and a full collection walking it stopped the process for 40 ms of
+        CPU (hundreds of ms on a loaded machine) every few thousand lines, frame clock
+        included."""
         self.analyse("hello")
+        warm_emoji()
         if isinstance(self.speller, DeferredSpeller):
             self.speller.built()
+        gc.collect()  # what is garbage now is not kept forever
+        gc.freeze()
 
     def check(self, text: str) -> None:
         """:class:`~streamer.errors.InputError` for text :meth:`analyse` refuses (over the

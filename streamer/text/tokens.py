@@ -30,7 +30,7 @@ import emoji
 from streamer.pieces import PIECE_TOKENS, checkpoint
 from streamer.text.rules import TextRules
 
-__all__ = ["Token", "TokenKind", "tokenize"]
+__all__ = ["Token", "TokenKind", "demojize", "tokenize", "warm"]
 
 
 class TokenKind(StrEnum):
@@ -98,6 +98,12 @@ def demojize(text: str) -> str:
         else _demojize_piece(piece)
         for piece in _SPACES.split(text)
     )
+
+
+def warm() -> None:
+    """Build the emoji package's search tree now (~10 ms, on its first emoji otherwise),
+    so that the first line with an emoji or other non-ASCII text does not pay for it."""
+    _demojize_piece("\U0001f642")
 
 
 def _prepare(text: str) -> str:

@@ -8,6 +8,7 @@ import random
 import emoji
 import pytest
 
+from streamer.pipeline import Pipeline
 from streamer.text import tokens
 from streamer.text.tokens import demojize
 
@@ -44,3 +45,14 @@ def test_long_pieces_are_read_but_not_remembered() -> None:
     piece = "😂" * 100
     assert demojize(f"{piece} ok 😂") == _whole(f"{piece} ok 😂")
     assert tokens._demojized.cache_info().currsize == 1  # only the short piece
+
+
+def test_warm_builds_the_emoji_search_tree(monkeypatch: pytest.MonkeyPatch,
+                                           pipeline: Pipeline) -> None:
+    # The package builds its tree on its first emoji (~10 ms): the first emoji line after
+    # start-up paid for it, in the middle of a stream.
+    import emoji.tokenizer
+
+    monkeypatch.setattr(emoji.tokenizer, "_SEARCH_TREE", {})
+    pipeline.warm()
+    assert emoji.tokenizer._SEARCH_TREE  # built (it starts empty)
