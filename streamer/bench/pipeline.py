@@ -45,11 +45,26 @@ Figures (measured, never asserted in tests), per line over a fixed set of chat l
 ``other_analyse_us``, ``other_analyse_p99_us``
     The same for lines of the other languages of the chat (:data:`OTHER_LINES`: Spanish,
     Portuguese, Indonesian, laughter marks, a French and a Korean line left calm).
+``varied_line_us``, ``varied_line_p90_us``, ``varied_line_p99_us``, ``varied_line_max_us``
+    :meth:`~streamer.pipeline.Pipeline.analyse` of :data:`VARIED_LINES` English chat lines
+    that are not repeated (:func:`varied_lines`: halves of the bundled chat training lines
+    joined, so the words recur as in a live chat and the lines do not), single calls:
+    median, 90th, 99th percentile and the slowest. The eight lines above, read over and
+    over, keep every per-line cost warm; these do not.
+``varied_cpu_p99_us``
+    The 99th percentile of the same calls' CPU time (this thread's): what the code itself
+    costs, without the time the system gave other processes during a call.
+``varied_gc_slowest``
+    How many of the slowest 1 % of those calls had a garbage collection inside them
+    (:data:`gc.callbacks`); ``varied_lines`` says how many lines were read.
+``ja_varied_*``
+    The same figures for Japanese lines (halves of the bundled Japanese chat lines joined).
 """
 
 from __future__ import annotations
 
 import argparse
+import gc
 import os
 import random
 import statistics
@@ -57,6 +72,7 @@ import string
 import time
 from collections.abc import Callable
 from functools import partial
+from importlib import resources
 from typing import Any, Final
 
 from streamer.bench.proc import anonymous_mb, mapped_mb, rss_mb
@@ -67,10 +83,21 @@ from streamer.meaning.reader import load_reader_file
 from streamer.pipeline import Pipeline, load_pipeline
 from streamer.text.latin import shared_identifier
 
-__all__ = ["BENCH_CORRECTIONS", "CHAT_LINES", "JA_LINES", "OTHER_LINES", "report"]
+__all__ = [
+    "BENCH_CORRECTIONS",
+    "CHAT_LINES",
+    "JA_LINES",
+    "OTHER_LINES",
+    "VARIED_LINES",
+    "report",
+    "varied_lines",
+]
 
 #: Corrections of the channel ``corrected_line_us`` reads with.
 BENCH_CORRECTIONS: Final = 200
+
+#: Distinct lines the ``varied_*`` figures read per language (1,000 with ``--quick``).
+VARIED_LINES: Final = 20_000
 
 CHAT_LINES: tuple[str, ...] = (
     "sooo happyyy 😂",
@@ -206,6 +233,74 @@ def _junk_lines(count: int, seed: int = 2003) -> list[str]:
     return [" ".join(word() for _ in range(12)) for _ in range(count)]
 
 
+def _bundled_texts(*names: str) -> list[str]:
+    """The texts of bundled ``label<TAB>text`` files (streamer/meaning/data)."""
+    data = resources.files("streamer.meaning.data")
+    out = []
+    for name in names:
+        for line in data.joinpath(name).read_text(encoding="utf-8").splitlines():
+            if line and not line.startswith("#") and "\t" in line:
+                out.append(line.split("\t", 1)[1])
+    return out
+
+
+def varied_lines(language: str, count: int, seed: int = 22) -> list[str]:
+    """``count`` distinct chat lines (seeded): the first half of one bundled line joined to
+    the second half of another, by words in English, by characters in Japanese."""
+    if language == "ja":
+        texts = _bundled_texts("chat_ja_dev.tsv", "chat_ja_styles_dev.tsv")
+        halves = [(t[: len(t) // 2], t[len(t) // 2 :]) for t in texts if len(t) > 1]
+        glue = ""
+    else:
+        texts = _bundled_texts("reader_chat_train.tsv", "reader_chat_styles_train.tsv")
+        words = [t.split() for t in texts if len(t.split()) > 1]
+        halves = [(" ".join(w[: len(w) // 2]), " ".join(w[len(w) // 2 :])) for w in words]
+        glue = " "
+    rng = random.Random(seed)
+    out: dict[str, None] = {}
+    while len(out) < count:
+        out[rng.choice(halves)[0] + glue + rng.choice(halves)[1]] = None
+    return list(out)
+
+
+def _varied(pipeline: Pipeline, lines: list[str], prefix: str) -> dict[str, float | int]:
+    collections: list[tuple[float, float]] = []  # (start, end) of each garbage collection
+    started = [0.0]
+
+    def watch(phase: str, info: dict[str, Any]) -> None:
+        if phase == "start":
+            started[0] = time.perf_counter()
+        else:
+            collections.append((started[0], time.perf_counter()))
+
+    calls: list[tuple[float, float, float]] = []  # (wall, start, end)
+    cpu: list[float] = []
+    clock, thread = time.perf_counter, time.thread_time
+    gc.callbacks.append(watch)
+    try:
+        for line in lines:
+            used = thread()
+            begin = clock()
+            pipeline.analyse(line)
+            end = clock()
+            cpu.append((thread() - used) * 1e6)
+            calls.append(((end - begin) * 1e6, begin, end))
+    finally:
+        gc.callbacks.remove(watch)
+    walls = sorted(c[0] for c in calls)
+    cpu.sort()
+    slowest = sorted(calls, reverse=True)[: max(1, len(calls) // 100)]
+    inside = sum(any(begin <= a and b <= end for a, b in collections)
+                 for _, begin, end in slowest)
+    return {f"{prefix}_lines": len(lines),
+            f"{prefix}_line_us": round(statistics.median(walls), 1),
+            f"{prefix}_line_p90_us": round(walls[int(0.90 * (len(walls) - 1))], 1),
+            f"{prefix}_line_p99_us": round(walls[int(0.99 * (len(walls) - 1))], 1),
+            f"{prefix}_line_max_us": round(walls[-1], 1),
+            f"{prefix}_cpu_p99_us": round(cpu[int(0.99 * (len(cpu) - 1))], 1),
+            f"{prefix}_gc_slowest": inside}
+
+
 def measure(pipeline: Pipeline, quick: bool = False) -> dict[str, Any]:
     repeat = 50 if quick else 500
     start, rss = time.perf_counter(), rss_mb()
@@ -223,6 +318,9 @@ def measure(pipeline: Pipeline, quick: bool = False) -> dict[str, Any]:
     corrected = _corrected(pipeline, repeat // 5) if pipeline.fusion is not None else {}
     others = _others(pipeline, repeat // 5)
     japanese = _japanese(pipeline, repeat // 5)
+    count = 1_000 if quick else VARIED_LINES
+    varied = {**_varied(pipeline, varied_lines("en", count), "varied"),
+              **_varied(pipeline, varied_lines("ja", count), "ja_varied")}
     junk = _junk_lines(20 if quick else 200)
     start = time.perf_counter()
     for line in junk:
@@ -245,10 +343,13 @@ def measure(pipeline: Pipeline, quick: bool = False) -> dict[str, Any]:
         "langid_first_ms": round(langid_ms, 1),
         "langid_mb": langid_mb,
         **others,
+        **varied,
         "load_average": list(os.getloadavg()),
     }
 
 
 def report(args: argparse.Namespace) -> dict[str, Any]:
-    """The JSON-ready figures for the default model."""
-    return measure(load_pipeline("default", progress=False), quick=bool(args.quick))
+    """The JSON-ready figures for the default model, warmed as ``kansei serve`` warms it."""
+    pipeline = load_pipeline("default", progress=False)
+    pipeline.warm()
+    return measure(pipeline, quick=bool(args.quick))

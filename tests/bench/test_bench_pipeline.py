@@ -7,9 +7,10 @@ import mmap
 import sys
 from pathlib import Path
 
-from streamer.bench.pipeline import CHAT_LINES, measure
+from streamer.bench.pipeline import CHAT_LINES, measure, varied_lines
 from streamer.bench.proc import anonymous_mb, mapped_mb
 from streamer.pipeline import Pipeline
+from streamer.text.japanese import is_japanese
 
 
 def test_bench_reports_positive_figures(paper_pipeline: Pipeline) -> None:
@@ -57,3 +58,22 @@ def test_memory_figures_see_a_mapped_file_and_the_heap(tmp_path: Path) -> None:
     after = anonymous_mb()
     assert before is not None and after is not None and after - before >= 30, (before, after)
     del block
+
+
+def test_varied_lines_are_distinct_chat_lines_of_their_language() -> None:
+    english, japanese = varied_lines("en", 500), varied_lines("ja", 500)
+    assert len(set(english)) == len(english) == 500
+    assert len(set(japanese)) == len(japanese) == 500
+    assert varied_lines("en", 500) == english  # seeded
+    assert all(line.isascii() or not is_japanese(line) for line in english)
+    assert sum(is_japanese(line) for line in japanese) > 450
+
+
+def test_bench_reports_the_spread_of_varied_lines(pipeline: Pipeline) -> None:
+    figures = measure(pipeline, quick=True)
+    for prefix in ("varied", "ja_varied"):
+        spread = [figures[f"{prefix}_line{k}_us"] for k in ("", "_p90", "_p99", "_max")]
+        assert 0 < spread[0] <= spread[1] <= spread[2] <= spread[3], (prefix, spread)
+        assert figures[f"{prefix}_lines"] == 1_000
+        assert figures[f"{prefix}_cpu_p99_us"] > 0
+        assert 0 <= figures[f"{prefix}_gc_slowest"] <= 10
