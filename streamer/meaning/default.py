@@ -516,6 +516,7 @@ class DefaultModel:
         self._pull_gram: FloatArray = unit_features.T @ unit_features  # 6 × 6
         self._safe_norms: FloatArray = safe
         self._valid = self._item_norms > 0
+        self._all_valid = bool(self._valid.all())
         # The steered rows' pulls by row index: one dict look-up per word of a line instead
         # of a binary search over the tens of thousands of steered rows.
         self._pull_of: dict[int, FloatArray] = dict(
@@ -557,8 +558,8 @@ class DefaultModel:
             signed, size = signed_correlation(self.items, centre, self.epsilon)
         values = softplus(signed, self.temperature)
         return DefaultScore(
-            signed=dict(zip(EMOTIONS, (float(v) for v in signed), strict=True)),
-            correlations=dict(zip(EMOTIONS, (float(v) for v in values), strict=True)),
+            signed=dict(zip(EMOTIONS, signed.tolist(), strict=True)),
+            correlations=dict(zip(EMOTIONS, values.tolist(), strict=True)),
             subspace=size,
         )
 
@@ -569,7 +570,7 @@ class DefaultModel:
         """See :data:`SALIENCE_FLOOR`."""
         top = max(correlations.values(), default=0.0)
         level = (top - SALIENCE_FLOOR) / SALIENCE_SPAN
-        return float(np.sqrt(min(1.0, max(0.0, level))))
+        return math.sqrt(min(1.0, max(0.0, level)))  # correctly rounded, as np.sqrt
 
     def _fast_signed(
         self, indices: Sequence[int], weights: Sequence[float]
@@ -597,10 +598,11 @@ class DefaultModel:
             touched[columns] = True
             dense = np.bincount(columns, weights=weighted, minlength=width)
             columns = np.flatnonzero(touched)
-            values = dense[columns]
+            values = dense.take(columns)
         else:  # one row: its columns are sorted and distinct already
             values = weighted + 0.0  # as a sum into zeros: -0.0 entries become 0.0
-        dots = values @ self._items_in_features[columns]
+        # take: the rows fancy indexing gives, in a fifth of the time
+        dots = values @ self._items_in_features.take(columns, axis=0)
         squared = float(values @ values)
         pulls = [self._pull_of.get(i) for i in indices]
         if any(p is not None for p in pulls):
@@ -608,7 +610,7 @@ class DefaultModel:
             pull = np.asarray(weights, dtype=np.float64) @ table
         else:
             pull = self._no_pull
-        if np.any(pull):
+        if pull.any():
             along = dots / self._safe_norms
             squared += 2.0 * float(pull @ along) + float(pull @ self._pull_gram @ pull)
             dots = dots + pull @ self._pull_dots
@@ -616,8 +618,11 @@ class DefaultModel:
         out = np.zeros(len(EMOTIONS))
         if norm <= 1e-12:
             return out, 0
-        valid = self._valid
-        out[valid] = dots[valid] / (norm * self._item_norms[valid])
+        if self._all_valid:  # every item has a direction: the same quotients, no masks
+            out = dots / (norm * self._item_norms)
+        else:
+            valid = self._valid
+            out[valid] = dots[valid] / (norm * self._item_norms[valid])
         return out, self.space.rank
 
 

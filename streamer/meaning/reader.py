@@ -124,7 +124,7 @@ def tfidf(counts: Mapping[int, int], idf: npt.NDArray[np.floating]) -> tuple[
     """Buckets and their L2-normalised sublinear TF-IDF values (``(1 + ln tf) x idf``)."""
     index = np.fromiter(counts, dtype=np.int64, count=len(counts))
     tf = 1.0 + np.log(np.fromiter(counts.values(), dtype=np.float64, count=len(counts)))
-    values = tf.astype(np.float32) * idf[index].astype(np.float32)
+    values = tf.astype(np.float32) * idf.take(index).astype(np.float32)
     norm = float(np.sqrt(values @ values))
     if norm > 0.0:
         values /= norm
@@ -170,7 +170,8 @@ class SentenceReader:
         if not counts:
             return self.bias.copy()
         index, values = tfidf(counts, self.idf)
-        out: FloatArray = values @ self.weights[index].astype(np.float32) + self.bias
+        # take: the rows fancy indexing gives, in a fraction of the time
+        out: FloatArray = values @ self.weights.take(index, axis=0).astype(np.float32) + self.bias
         return out
 
     def read(self, text: str) -> ReaderScores:
@@ -178,8 +179,7 @@ class SentenceReader:
         logits = self.logits(text).astype(np.float64)
         exp = np.exp(logits - logits.max())
         probs = exp / exp.sum()
-        return ReaderScores(MappingProxyType(
-            {label: float(p) for label, p in zip(READER_LABELS, probs, strict=True)}))
+        return ReaderScores(MappingProxyType(dict(zip(READER_LABELS, probs.tolist(), strict=True))))
 
 
 def reader_from_arrays(arrays: Mapping[str, npt.NDArray[np.floating]]) -> SentenceReader:
