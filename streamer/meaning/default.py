@@ -48,9 +48,10 @@ import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Final
+from typing import Any, Final, cast
 
 import numpy as np
+import numpy.typing as npt
 
 from streamer.errors import ConfigError, InputError, SpaceCacheError
 from streamer.meaning.cache import BuiltSpace, LoadedSpace, load_or_build, read_rows
@@ -576,27 +577,35 @@ class DefaultModel:
         self, indices: Sequence[int], weights: Sequence[float]
     ) -> tuple[FloatArray, int]:
         matrix = self.space.matrix
-        rows: list[Any] = []
-        parts: list[Any] = []
-        for n, (i, weight) in enumerate(zip(indices, weights, strict=True)):
+        spans: list[tuple[int, int]] = []
+        for n, i in enumerate(indices):
             if n % PIECE_TOKENS == 0:
                 checkpoint()  # a long text's context is hundreds of rows
-            a, b = matrix.span(i)
-            rows.append(matrix.indices[a:b])
-            parts.append(weight * matrix.data[a:b].astype(np.float64))
+            spans.append(matrix.span(i))
         checkpoint()
+        # The rows' entries one after the other, each times its word's weight (one product
+        # per entry, as row by row, in three numpy calls instead of two per row).
+        columns: npt.NDArray[np.signedinteger[Any]]
+        values: FloatArray
+        if len(spans) == 1:
+            a, b = spans[0]
+            columns = matrix.indices[a:b]
+            weighted = weights[0] * matrix.data[a:b].astype(np.float64)
+        else:
+            columns = np.concatenate([matrix.indices[a:b] for a, b in spans])
+            data = np.concatenate([matrix.data[a:b] for a, b in spans]).astype(np.float64)
+            weighted = data * np.repeat(np.asarray(weights, dtype=np.float64),
+                                        [b - a for a, b in spans])
         # The context's summed feature vector over the union of its rows' basic words
         # (rows hold up to 256 entries, so this is done in numpy, not per entry). Summed
         # into a dense vector over the basic words in the words' order, then read at the
         # sorted union: the same sums, in the same order, as a sort-based union would give,
-        # without the sort (tests/meaning/test_default_fast.py holds it to the literal form).
-        columns = rows[0] if len(rows) == 1 else np.concatenate(rows)
-        weighted = parts[0] if len(parts) == 1 else np.concatenate(parts)
+        # without the sort (tests/quality/test_quality_default.py holds it to that form).
         width = matrix.shape[1]
-        if len(rows) > 1 or not self._distinct_rows:
+        if len(spans) > 1 or not self._distinct_rows:
             touched = np.zeros(width, dtype=bool)
             touched[columns] = True
-            dense = np.bincount(columns, weights=weighted, minlength=width)
+            dense = cast(FloatArray, np.bincount(columns, weights=weighted, minlength=width))
             columns = np.flatnonzero(touched)
             values = dense.take(columns)
         else:  # one row: its columns are sorted and distinct already

@@ -352,6 +352,17 @@ class TextAnalyzer:
         )
         self._fallback = lru_cache(maxsize=FALLBACK_CACHE)(self._fallback_uncached)
         self._classified = lru_cache(maxsize=FALLBACK_CACHE)(self._classify_once)
+        # Each token goes through these in order until one reads it (the last reads any).
+        self._steps: tuple[Callable[[_Scan, Token], bool], ...] = (
+            self._read_break,
+            self._read_symbol,
+            self._read_chat_phrase,
+            self._read_post_modifier,
+            self._read_modifier_phrase,
+            self._read_shouted_cue,
+            self._read_contraction,
+            self._read_word,
+        )
 
     @property
     def rules(self) -> TextRules:
@@ -605,17 +616,7 @@ class TextAnalyzer:
             return TextAnalysis(register="command")
         rules = self.rules
         scan = _Scan(tokenize(text, rules), _Line(), _phrase_index(rules), _post_index(rules))
-        # Each token goes through these in order until one reads it (the last reads any).
-        steps = (
-            self._read_break,
-            self._read_symbol,
-            self._read_chat_phrase,
-            self._read_post_modifier,
-            self._read_modifier_phrase,
-            self._read_shouted_cue,
-            self._read_contraction,
-            self._read_word,
-        )
+        steps = self._steps
         while (token := scan.next()) is not None:
             if scan.at % PIECE_TOKENS == 0:
                 checkpoint()  # a long line is read in pieces (streamer.pieces)
