@@ -518,10 +518,13 @@ class DefaultModel:
         self._safe_norms: FloatArray = safe
         self._valid = self._item_norms > 0
         self._all_valid = bool(self._valid.all())
-        # The steered rows' pulls by row index: one dict look-up per word of a line instead
-        # of a binary search over the tens of thousands of steered rows.
-        self._pull_of: dict[int, FloatArray] = dict(
-            zip(self._pull.indices.tolist(), self._pull.targets, strict=True))
+        # Each headword's row of pulls (the last, all zero, for one not steered): one gather
+        # per line instead of a binary search over the tens of thousands of steered rows.
+        steered = len(self._pull.indices)
+        self._pull_rows = np.full(space.matrix.shape[0], steered, dtype=np.int32)
+        self._pull_rows[self._pull.indices] = np.arange(steered, dtype=np.int32)
+        self._pull_table: FloatArray = np.vstack(
+            [self._pull.targets, np.zeros((1, len(EMOTIONS)))])
         self._no_pull = np.zeros(len(EMOTIONS))
         self._distinct_rows = _distinct_rows(space.matrix)
 
@@ -613,10 +616,9 @@ class DefaultModel:
         # take: the rows fancy indexing gives, in a fifth of the time
         dots = values @ self._items_in_features.take(columns, axis=0)
         squared = float(values @ values)
-        pulls = [self._pull_of.get(i) for i in indices]
-        if any(p is not None for p in pulls):
-            table = np.array([self._no_pull if p is None else p for p in pulls])
-            pull = np.asarray(weights, dtype=np.float64) @ table
+        rows = self._pull_rows.take(indices)
+        if (rows < len(self._pull.indices)).any():  # a steered word
+            pull = np.asarray(weights, dtype=np.float64) @ self._pull_table.take(rows, axis=0)
         else:
             pull = self._no_pull
         if pull.any():

@@ -165,7 +165,7 @@ def test_fast_path_sums_exactly_as_a_sorted_union(default_model: EmotionModel) -
     words = ["joy", "merry", "sorrow", "dark", "table", "terrifying", "kitchen", "laugh",
              "happy", "coffee", "monday", "like", "great", "cry", "insane", "fire"]
     steered = {w for w in words
-               if default_model.space.index_of(w) in default_model._pull_of}
+               if default_model._pull.lookup([default_model.space.index_of(w)]).any()}
     assert steered and steered != set(words)  # both kinds are exercised
     rng = random.Random(22)
     for _ in range(300):
