@@ -10,6 +10,7 @@ unknown words (the Expression then has no words and all-zero intensity) and rais
 
 from __future__ import annotations
 
+import gc
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from functools import lru_cache
@@ -44,12 +45,14 @@ from streamer.text.marks import add_marks, find_marks
 from streamer.text.rules import TextRules, rules_with
 from streamer.text.scripts import looks_chinese, unread_language
 from streamer.text.spelling import DeferredSpeller, Speller, Spelling
+from streamer.text.tokens import warm as warm_emoji
 from streamer.vocab import AU_NAMES, EMOTIONS
 
 __all__ = [
     "AFFECT_FILES",
     "AFFECT_SALIENCE",
     "AFFECT_VOCABULARY_FILES",
+    "CACHED_WORD_CHARS",
     "LEMMA_CACHE_SIZE",
     "LIFTED_REGISTERS",
     "Expression",
@@ -86,6 +89,8 @@ LIFTED_REGISTERS: Final = frozenset({"instruction", "naming", "fact"})
 
 #: Distinct tokens whose lemma is remembered per model (bounded: chat floods invent words).
 LEMMA_CACHE_SIZE: Final = 65_536
+#: Words longer than this are looked up each time, not remembered (a pasted run of letters).
+CACHED_WORD_CHARS: Final = 40
 
 #: Which reader read a line: the sentence reader is trained on English and Japanese chat, so
 #: only those lines are fused with it (Spanish, Portuguese, Indonesian: the lexicon alone).
@@ -218,6 +223,7 @@ class Pipeline:
         languages: bool = True,
         _lemmatize: Lemmatizer | None = None,
         _affect: Callable[[str], bool] | None = None,
+        _english: Callable[[str], bool] | None = None,
     ) -> None:
         self.model = model
         #: the sentence reader fused with the lexicon (None: the lexicon alone, as ``paper``)
@@ -233,6 +239,7 @@ class Pipeline:
         )
         self.speller = speller
         self._affect = _affect or lru_cache(maxsize=LEMMA_CACHE_SIZE)(self._is_affect)
+        self._english = _english or lru_cache(maxsize=LEMMA_CACHE_SIZE)(self._english_word)
         self._analyzer = TextAnalyzer(self._lemmatize, rules, max_chars, speller=speller,
                                       affect=self._affect)
         # The Japanese reader (and its segmenter) is made on the first Japanese line.
@@ -264,6 +271,7 @@ class Pipeline:
             languages=self.languages,
             _lemmatize=self._lemmatize,
             _affect=self._affect,
+            _english=self._english,
         )
 
     def with_adjust(self, adjust: Adjust | None) -> Pipeline:
@@ -276,13 +284,23 @@ class Pipeline:
         return copy
 
     def warm(self) -> None:
-        """Read a line once and build a deferred speller now, so that the first real line
-        (or the first typo) does not pay for cold caches. The language identifier is not
+        """Read a line once, build the emoji names' search tree and a deferred speller now,
+        so that the first real line (its first emoji, or the first typo) does not pay for
+        cold caches. The language identifier is not
         loaded here (``kansei serve`` loads it with the model, in the background; elsewhere
-        the first line that needs it does)."""
+        the first line that needs it does).
+
+        Then everything the process holds so far (the model's tables, the speller's index)
+        is moved out of the garbage collector's reach (:func:`gc.freeze`): it lives as long
+        as the process, and a full collection walking it stopped the process for 40 ms of
+        CPU (hundreds of ms on a loaded machine) every few thousand lines, frame clock
+        included."""
         self.analyse("hello")
+        warm_emoji()
         if isinstance(self.speller, DeferredSpeller):
             self.speller.built()
+        gc.collect()  # what is garbage now is not kept forever
+        gc.freeze()
 
     def check(self, text: str) -> None:
         """:class:`~streamer.errors.InputError` for text :meth:`analyse` refuses (over the
@@ -318,6 +336,12 @@ class Pipeline:
         return any(form in rules.slang or form in rules.stopwords
                    or self._lemmatize(form) is not None for form, _ in variants(word))
 
+    def _known_english(self, word: str) -> bool:
+        """:meth:`_english_word`, remembered for words of chat length (bounded, shared by
+        copies like the lemma cache)."""
+        return self._english(word) if len(word) <= CACHED_WORD_CHARS else (
+            self._english_word(word))
+
     def _route(self, text: str, rest: str) -> tuple[TextAnalysis, Route]:
         """The reading of ``rest`` (``text`` without its marks) by the reader of its
         language, told from the whole ``text``."""
@@ -332,7 +356,7 @@ class Pipeline:
             return reading, "japanese"
         language = unread_language(rest)
         if language is None:
-            language = (shared_identifier().identify(text, self._english_word)
+            language = (shared_identifier().identify(text, self._known_english)
                         if self.languages else "en")
             if language == "en":
                 return self._analyzer.analyse(rest), "english"

@@ -44,12 +44,14 @@ import dataclasses
 import hashlib
 import json
 import logging
+import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Final
+from typing import Any, Final, cast
 
 import numpy as np
+import numpy.typing as npt
 
 from streamer.errors import ConfigError, InputError, SpaceCacheError
 from streamer.meaning.cache import BuiltSpace, LoadedSpace, load_or_build, read_rows
@@ -513,6 +515,18 @@ class DefaultModel:
         unit_features = self._items_in_features / safe[None, :]
         self._pull_dots: FloatArray = unit_features.T @ self._items_in_features  # 6 × 6
         self._pull_gram: FloatArray = unit_features.T @ unit_features  # 6 × 6
+        self._safe_norms: FloatArray = safe
+        self._valid = self._item_norms > 0
+        self._all_valid = bool(self._valid.all())
+        # Each headword's row of pulls (the last, all zero, for one not steered): one gather
+        # per line instead of a binary search over the tens of thousands of steered rows.
+        steered = len(self._pull.indices)
+        self._pull_rows = np.full(space.matrix.shape[0], steered, dtype=np.int32)
+        self._pull_rows[self._pull.indices] = np.arange(steered, dtype=np.int32)
+        self._pull_table: FloatArray = np.vstack(
+            [self._pull.targets, np.zeros((1, len(EMOTIONS)))])
+        self._no_pull = np.zeros(len(EMOTIONS))
+        self._distinct_rows = _distinct_rows(space.matrix)
 
     @property
     def name(self) -> str:
@@ -548,8 +562,8 @@ class DefaultModel:
             signed, size = signed_correlation(self.items, centre, self.epsilon)
         values = softplus(signed, self.temperature)
         return DefaultScore(
-            signed=dict(zip(EMOTIONS, (float(v) for v in signed), strict=True)),
-            correlations=dict(zip(EMOTIONS, (float(v) for v in values), strict=True)),
+            signed=dict(zip(EMOTIONS, signed.tolist(), strict=True)),
+            correlations=dict(zip(EMOTIONS, values.tolist(), strict=True)),
             subspace=size,
         )
 
@@ -560,40 +574,80 @@ class DefaultModel:
         """See :data:`SALIENCE_FLOOR`."""
         top = max(correlations.values(), default=0.0)
         level = (top - SALIENCE_FLOOR) / SALIENCE_SPAN
-        return float(np.sqrt(min(1.0, max(0.0, level))))
+        return math.sqrt(min(1.0, max(0.0, level)))  # correctly rounded, as np.sqrt
 
     def _fast_signed(
         self, indices: Sequence[int], weights: Sequence[float]
     ) -> tuple[FloatArray, int]:
         matrix = self.space.matrix
-        rows: list[Any] = []
-        parts: list[Any] = []
-        for n, (i, weight) in enumerate(zip(indices, weights, strict=True)):
+        spans: list[tuple[int, int]] = []
+        for n, i in enumerate(indices):
             if n % PIECE_TOKENS == 0:
                 checkpoint()  # a long text's context is hundreds of rows
-            a, b = matrix.span(i)
-            rows.append(matrix.indices[a:b])
-            parts.append(weight * matrix.data[a:b].astype(np.float64))
+            spans.append(matrix.span(i))
         checkpoint()
+        # The rows' entries one after the other, each times its word's weight (one product
+        # per entry, as row by row, in three numpy calls instead of two per row).
+        columns: npt.NDArray[np.signedinteger[Any]]
+        values: FloatArray
+        if len(spans) == 1:
+            a, b = spans[0]
+            columns = matrix.indices[a:b]
+            weighted = weights[0] * matrix.data[a:b].astype(np.float64)
+        else:
+            columns = np.concatenate([matrix.indices[a:b] for a, b in spans])
+            data = np.concatenate([matrix.data[a:b] for a, b in spans]).astype(np.float64)
+            weighted = data * np.repeat(np.asarray(weights, dtype=np.float64),
+                                        [b - a for a, b in spans])
         # The context's summed feature vector over the union of its rows' basic words
-        # (rows hold up to 256 entries, so this is done in numpy, not per entry).
-        columns, where = np.unique(np.concatenate(rows), return_inverse=True)
-        weighted = np.concatenate(parts)
-        values = np.bincount(where, weights=weighted, minlength=len(columns))
-        dots = values @ self._items_in_features[columns]
+        # (rows hold up to 256 entries, so this is done in numpy, not per entry). Summed
+        # into a dense vector over the basic words in the words' order, then read at the
+        # sorted union: the same sums, in the same order, as a sort-based union would give,
+        # without the sort (tests/quality/test_quality_default.py holds it to that form).
+        width = matrix.shape[1]
+        if len(spans) > 1 or not self._distinct_rows:
+            touched = np.zeros(width, dtype=bool)
+            touched[columns] = True
+            dense = cast(FloatArray, np.bincount(columns, weights=weighted, minlength=width))
+            columns = np.flatnonzero(touched)
+            values = dense.take(columns)
+        else:  # one row: its columns are sorted and distinct already
+            values = weighted + 0.0  # as a sum into zeros: -0.0 entries become 0.0
+        # take: the rows fancy indexing gives, in a fifth of the time
+        dots = values @ self._items_in_features.take(columns, axis=0)
         squared = float(values @ values)
-        pull = np.asarray(weights, dtype=np.float64) @ self._pull.lookup(indices)
-        if np.any(pull):
-            along = dots / np.where(self._item_norms > 0, self._item_norms, 1.0)
+        rows = self._pull_rows.take(indices)
+        if (rows < len(self._pull.indices)).any():  # a steered word
+            pull = np.asarray(weights, dtype=np.float64) @ self._pull_table.take(rows, axis=0)
+        else:
+            pull = self._no_pull
+        if pull.any():
+            along = dots / self._safe_norms
             squared += 2.0 * float(pull @ along) + float(pull @ self._pull_gram @ pull)
             dots = dots + pull @ self._pull_dots
-        norm = float(np.sqrt(max(squared, 0.0)))
+        norm = math.sqrt(max(squared, 0.0))
         out = np.zeros(len(EMOTIONS))
         if norm <= 1e-12:
             return out, 0
-        valid = self._item_norms > 0
-        out[valid] = dots[valid] / (norm * self._item_norms[valid])
+        if self._all_valid:  # every item has a direction: the same quotients, no masks
+            out = dots / (norm * self._item_norms)
+        else:
+            valid = self._valid
+            out[valid] = dots[valid] / (norm * self._item_norms[valid])
         return out, self.space.rank
+
+
+def _distinct_rows(matrix: SparseRows) -> bool:
+    """Whether every row's columns are strictly increasing (scipy's canonical CSR form):
+    a one-word context's columns are then its union already."""
+    indices, indptr = matrix.indices, matrix.indptr
+    if len(indices) < 2:
+        return True
+    increasing = np.diff(indices) > 0
+    starts = indptr[1:-1]
+    starts = starts[(starts > 0) & (starts < len(indices))]
+    increasing[starts - 1] = True  # a row may start below where the last one ended
+    return bool(increasing.all())
 
 
 def _row_norms(matrix: SparseRows, rows: np.ndarray) -> FloatArray:
