@@ -65,7 +65,8 @@ CLASS_BALANCE: Final = 0.5
 #: L-BFGS iterations (the dev figures stop moving by then: docs/model-card.md).
 MAX_ITER: Final = 150
 #: The chat line files the reader learns from (streamer/meaning/data), in this order.
-CHAT_TRAIN: Final = ("reader_chat_train.tsv", "reader_chat_styles_train.tsv")
+CHAT_TRAIN: Final = ("reader_chat_train.tsv", "reader_chat_styles_train.tsv",
+                     "reader_chat_calm_train.tsv")
 _FIXED_TIME: Final = (1980, 1, 1, 0, 0, 0)
 
 

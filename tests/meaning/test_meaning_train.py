@@ -60,6 +60,20 @@ def test_the_styles_training_lines_are_balanced_and_never_measured_on() -> None:
     assert not trained & {e.text.lower() for e in _lines("reader_chat_styles_dev.tsv")}
 
 
+def test_the_calm_training_lines_teach_calm_chat_facts_against_felt_situations() -> None:
+    # issue 22: the reader took a calmly said game fact or instruction for a situation; this
+    # file holds many such calm lines and, of the same shapes, lines whose situation is felt
+    lines = _lines("reader_chat_calm_train.tsv")
+    neutral = [e for e in lines if e.label == "neutral"]
+    assert len(neutral) >= 800
+    assert len(lines) - len(neutral) >= 400
+    assert {e.label for e in lines} == set(READER_LABELS)
+    assert len({e.text.lower() for e in lines}) == len(lines)  # no line twice
+    other = {e.text.lower() for name in CHAT_TRAIN if name != "reader_chat_calm_train.tsv"
+             for e in _lines(name)}
+    assert not other & {e.text.lower() for e in lines}
+
+
 def test_no_chat_training_line_is_a_line_figures_are_measured_on() -> None:
     for name in CHAT_TRAIN:
         trained = {e.text.lower() for e in _lines(name)}
