@@ -17,8 +17,11 @@ neutral comments with one emotional word), a clear lexicon reading (an emote, ``
 is kept whole, and a situation the reader is sure of lifts the calm factor the rules give
 an instruction, a naming line or a statement of fact (``calmed``: "don't open that door";
 the pipeline's ``LIFTED_REGISTERS``); a question and a line the rules softened ("slightly
-sad") stay as the rules made them. The constants were tuned on
-dev sets only (GoEmotions dev, the bundled chat dev set and the reader's chat dev set;
+sad") stay as the rules made them. The lift starts low (``LIFT_FLOOR`` 0.4) and rises steeply
+because the reader has learned calm chat facts and instructions ("the wolf pack spawns near the
+river at night", reader_chat_calm_train.tsv) from felt situations: a calm one stays below the
+threshold, a felt one is lifted to full size. The constants were tuned on dev sets only
+(GoEmotions dev, the bundled chat dev set and the reader's chat dev and styles dev sets;
 docs/model-card.md).
 
 ``adjust`` is the hook for per-channel corrections: a callable given the line and the
@@ -48,13 +51,13 @@ class FusionParams:
     """The weights of the fusion formula (module docstring)."""
 
     lexicon: float = 0.3
-    model: float = 2.0
-    floor: float = 0.25
+    model: float = 2.2
+    floor: float = 0.3
     damping: float = 1.0
     strong: float = 0.6
     strength_damping: float = 0.9
-    lift: float = 2.0
-    lift_floor: float = 0.7
+    lift: float = 5.0
+    lift_floor: float = 0.4
 
 
 #: The shipped fusion weights (tuned on the dev sets).

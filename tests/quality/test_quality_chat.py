@@ -144,3 +144,41 @@ def test_plain_line_correlates_low(chat: Pipeline) -> None:
     plain = chat.analyse("the table is in the kitchen").correlations
     clear = chat.analyse("that was terrifying").correlations
     assert max(plain.values()) < 0.5 * max(clear.values())
+
+
+# issue 22: a calm rule quietens a statement of fact; the reader lifts it when the situation is
+# felt (it learned calm chat facts from felt ones: reader_chat_calm_train.tsv), and a game fact
+# or an instruction said calmly stays calm under that lower lift. None of these lines is in a
+# training or measured file. The default pipeline (the ``chat`` fixture above has no reader).
+@pytest.mark.parametrize(
+    ("line", "expected"),
+    [
+        ("the random kicked me out of the lobby after i carried him", "anger"),
+        ("the old dog from the first chapter died in his sleep", "sadness"),
+        ("someone is in the basement with you", "fear"),
+        ("the rescue kitten got adopted this morning", "happiness"),
+    ],
+)
+def test_a_felt_situation_said_as_a_fact_shows(pipeline: Pipeline, line: str,
+                                               expected: str) -> None:
+    expression = pipeline.analyse(line)
+    assert leader(pipeline, line) == expected
+    assert expression.register == "fact"
+    assert expression.gain >= 0.5, (line, expression.gain)
+
+
+@pytest.mark.parametrize(
+    "line",
+    [
+        "the boss drops a rare helmet sometimes",
+        "the water temple is the fifth dungeon",
+        "the raid starts right after the weekly reset",
+        "type the lobby code into the search bar",
+        "the skeleton archers are on the second floor of the keep",
+        "the enemy base is across the bridge",
+        "the stamina bar refills when you stand still",
+    ],
+)
+def test_a_game_fact_or_instruction_said_calmly_stays_calm(pipeline: Pipeline, line: str) -> None:
+    assert pipeline.fusion is not None  # the default pipeline, with the sentence reader
+    assert pipeline.analyse(line).gain <= 0.25
