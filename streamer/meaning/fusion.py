@@ -57,7 +57,7 @@ class FusionParams:
     floor: float = 0.3
     damping: float = 1.0
     strong: float = 0.6
-    strength_damping: float = 0.9
+    strength_damping: float = 1.0
     lift: float = 5.0
     lift_floor: float = 0.4
 
