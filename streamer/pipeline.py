@@ -38,7 +38,7 @@ from streamer.text.analysis import (
     TextAnalyzer,
     check_text,
 )
-from streamer.text.japanese import JapaneseReader, is_japanese
+from streamer.text.japanese import JapaneseReader, faces_only, is_japanese
 from streamer.text.language import variants
 from streamer.text.latin import LEXICON_LANGUAGES, LatinReader, shared_identifier
 from streamer.text.marks import add_marks, find_marks
@@ -400,7 +400,7 @@ class Pipeline:
                         else _ZERO_EMOTIONS)
         trace: Mapping[str, Any] = _EMPTY
         strength = reading.strength
-        if self.fusion is not None and route != "other":
+        if self.fusion is not None and route != "other" and not faces_only(text):
             if fused is None:
                 fused = self.fusion.fuse(text, correlations, strength,
                                          calmed=reading.register in LIFTED_REGISTERS)

@@ -66,6 +66,7 @@ __all__ = [
     "TOO",
     "JaEntry",
     "JapaneseReader",
+    "faces_only",
     "fold",
     "is_japanese",
     "kaomoji",
@@ -226,6 +227,21 @@ def kaomoji(text: str) -> list[tuple[re.Match[str], JaEntry | None]]:
         if len(out) >= RUNS_PER_LINE:
             break
     return out
+
+
+def faces_only(text: str) -> bool:
+    """Whether ``text`` is kaomoji and nothing else that reads (spaces and punctuation aside):
+    a face is the tables' to read, not the sentence reader's, which knows faces only by their
+    characters (``( ﾟ∀ﾟ)`` shares ``ﾟ`` with the surprised ``Σ(ﾟДﾟ)``)."""
+    found = kaomoji(text)
+    if not found:
+        return False
+    rest, end = [], 0
+    for match, _ in found:
+        rest.append(text[end:match.start()])
+        end = match.end()
+    rest.append(text[end:])
+    return not any(ch.isalnum() for ch in "".join(rest))
 
 
 @cache

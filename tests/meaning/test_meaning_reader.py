@@ -13,7 +13,7 @@ import pytest
 
 from streamer.cli import main
 from streamer.errors import ConfigError, LexiconError
-from streamer.meaning.fusion import Fusion, FusionParams, shipped_fusion
+from streamer.meaning.fusion import DEFAULT_FUSION, Fusion, FusionParams, shipped_fusion
 from streamer.meaning.reader import (
     BUCKETS,
     READER_LABELS,
@@ -238,9 +238,10 @@ def test_a_clear_lexicon_reading_is_kept_and_a_sure_situation_lifts_the_calm_rul
     assert calm.model["fear"] > 0.9
     assert calm.strength > 0.5  # an "instruction" the reader reads as a threat
     soft = fusion.fuse("slightly open the door", LEXICON, strength=0.5)  # softened, no calm
-    assert soft.strength == pytest.approx(0.5 * (1 - 0.9 * soft.model["neutral"]))
+    damping = DEFAULT_FUSION.strength_damping
+    assert soft.strength == pytest.approx(0.5 * (1 - damping * soft.model["neutral"]))
     flat = fusion.fuse("the table", LEXICON, strength=0.2, calmed=True)  # the reader unsure
-    assert flat.strength == pytest.approx(0.2 * (1 - 0.9 / 7))
+    assert flat.strength == pytest.approx(0.2 * (1 - damping / 7))
 
 
 def test_an_expression_with_its_reader_survives_a_process_worker(pipeline: Pipeline) -> None:

@@ -235,7 +235,11 @@ def test_chat_senses_agree_with_the_authored_labels(pipeline: Pipeline) -> None:
     for word, entry in senses.items():
         if word not in authored or not entry["words"]:
             continue
-        values: Mapping[str, float] = pipeline.analyse(word).correlations
+        # the senses are the lexicon's: its reading before the sentence reader is fused in
+        # (a lone chat word such as "shook" the reader may read otherwise: "i'm shook")
+        expression = pipeline.analyse(word)
+        assert expression.reader, word
+        values: Mapping[str, float] = expression.reader["lexicon"]
         assert max(EMOTIONS, key=lambda e: values[e]) == authored[word], word
         compared += 1
     assert compared >= 10

@@ -94,3 +94,17 @@ def test_paper_mode_reads_japanese_as_before(paper_pipeline: Pipeline) -> None:
 def test_a_language_without_the_reader_is_not_fused(pipeline: Pipeline) -> None:
     expression = pipeline.analyse("estoy muy feliz hoy")  # Spanish: the lexicon alone
     assert expression.words and not expression.reader
+
+
+def test_a_line_of_faces_alone_is_read_by_the_tables(pipeline: Pipeline) -> None:
+    from streamer.text.japanese import faces_only
+
+    assert faces_only("( ﾟ∀ﾟ)") and faces_only("ヽ(´▽`)ノ ！") and faces_only("(≧▽≦) (´；ω；｀)")
+    assert not faces_only("so happy ( ﾟ∀ﾟ)") and not faces_only("怖い (´；ω；｀)")
+    assert not faces_only("hello") and not faces_only("")
+    # the reader knows faces only by their characters (( ﾟ∀ﾟ) shares ﾟ with Σ(ﾟДﾟ)): the
+    # table's reading of the face is the line's
+    face = pipeline.analyse("( ﾟ∀ﾟ)")
+    assert not face.reader and max(face.correlations, key=face.correlations.__getitem__) == (
+        "happiness")
+    assert pipeline.analyse("so happy ( ﾟ∀ﾟ)").reader  # words beside it: fused as before
