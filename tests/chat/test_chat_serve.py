@@ -287,17 +287,24 @@ async def test_other_languages_of_the_chat_through_ngircd(ngircd: Ngircd) -> Non
             assert json.loads(await ws.recv())["type"] == "hello"
             # read all along: frames flow while each chatter connects (one line each, within
             # one chatter's rate limit)
+            # subscribed as the control page is, so a line dropped before analysis shows too
+            await ws.send(json.dumps({"type": "subscribe", "topic": "status"}))
             messages: list[dict[str, Any]] = []
             reader = asyncio.create_task(_collect(ws, messages))
             for nick, line in zip(("lupita", "minji", "chloe", "bia"), lines, strict=True):
                 async with sic(ngircd, nick, "#live") as chatter:
                     await _say(chatter, "#live", line)
-            await asyncio.sleep(2.0)
+            # every line read (a loaded machine reads the last one late), or a timeout
+            for _ in range(300):
+                if len({m["text"] for m in messages if m["type"] == "analysis"}) >= len(lines):
+                    break
+                await asyncio.sleep(0.1)
             reader.cancel()
     finally:
         await _stop(proc)
-    analyses = {m["text"]: m for m in messages if m["type"] == "analysis"}
-    assert set(analyses) == set(lines), analyses
+    dropped = [m["text"] for m in messages if m["type"] == "analysis" and not m["id"]]
+    analyses = {m["text"]: m for m in messages if m["type"] == "analysis" and m["id"]}
+    assert set(analyses) == set(lines), (dropped, analyses)
     spanish = analyses["jajaja que miedo LUL"]
     assert "que miedo (afraid)" in spanish["words"] and "jajaja (laugh)" in spanish["words"]
     korean = analyses["ㅋㅋㅋ 진짜"]
