@@ -6,6 +6,7 @@ token: sent, never logged."""
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import json
 import logging
 import os
@@ -291,14 +292,19 @@ async def test_other_languages_of_the_chat_through_ngircd(ngircd: Ngircd) -> Non
             await ws.send(json.dumps({"type": "subscribe", "topic": "status"}))
             messages: list[dict[str, Any]] = []
             reader = asyncio.create_task(_collect(ws, messages))
-            for nick, line in zip(("lupita", "minji", "chloe", "bia"), lines, strict=True):
-                async with sic(ngircd, nick, "#live") as chatter:
+            # Each chatter stays connected until every line is read: a client killed with
+            # data of its own unread resets the connection, and ngircd may drop the line it
+            # had not read yet (two clean-clone suite runs lost one line each so).
+            async with contextlib.AsyncExitStack() as chatters:
+                for nick, line in zip(("lupita", "minji", "chloe", "bia"), lines, strict=True):
+                    chatter = await chatters.enter_async_context(sic(ngircd, nick, "#live"))
                     await _say(chatter, "#live", line)
-            # every line read (a loaded machine reads the last one late), or a timeout
-            for _ in range(300):
-                if len({m["text"] for m in messages if m["type"] == "analysis"}) >= len(lines):
-                    break
-                await asyncio.sleep(0.1)
+                # every line read (a loaded machine reads the last one late), or a timeout
+                for _ in range(300):
+                    if len({m["text"] for m in messages if m["type"] == "analysis"}) >= len(
+                            lines):
+                        break
+                    await asyncio.sleep(0.1)
             reader.cancel()
     finally:
         await _stop(proc)
