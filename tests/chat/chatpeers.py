@@ -131,6 +131,15 @@ def twitch_chat() -> list[str]:
     return lines[start:]
 
 
+async def said_all(proc: asyncio.subprocess.Process, texts: tuple[str, ...], said: list[str],
+                   timeout: float = 90.0) -> None:
+    """:func:`said_until` for several lines that come in either order (a source's start and
+    the model's, each on its own task): returns once every text is in a line said so far."""
+    while not all(any(text in line for line in said) for text in texts):
+        missing = next(t for t in texts if not any(t in line for line in said))
+        await said_until(proc, missing, said, timeout)
+
+
 async def said_until(proc: asyncio.subprocess.Process, text: str, said: list[str],
                      timeout: float = 90.0) -> str:
     """Read ``proc``'s stderr line by line, each appended to ``said`` (what the test prints

@@ -14,7 +14,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-from chatpeers import said_until
+from chatpeers import said_all, said_until
 from fixtures.eventsub_peer import CLIENT_ID, running_peer, sample_event
 from fixtures.serve_process import ROOT, messages_for
 from fixtures.streamerbot_peer import StreamerbotPeer
@@ -74,8 +74,9 @@ hold = 2
                 url = (await until("listening:")).split()[2]
                 await until("enter the code")
                 events.approve()
-                await until("listening for 10 of 10 kinds of events")
-                await until("meaning model ready")
+                # the events' subscription and the model's load finish in either order
+                await said_all(proc, ("listening for 10 of 10 kinds of events",
+                                      "meaning model ready"), said)
                 await bot.subscribed("Twitch", "ChatMessage")
                 async with connect(url) as ws:
                     await ws.recv()

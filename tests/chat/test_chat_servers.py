@@ -344,7 +344,8 @@ async def test_bad_server_input_is_dropped_while_the_clock_keeps_ticking(
             async with reading(f"irc://127.0.0.1:{server.port}/#kanseitest",
                                control=engine) as (chat, _, reports):
                 await reports.wait_for("joined")
-                for _ in range(100):
+                # the good line comes 2.2 s after the flood, which a loaded machine reads slowly
+                for _ in range(400):
                     if any(e.event.text == "still so happy" for e in out.events):
                         break
                     await asyncio.sleep(0.05)
