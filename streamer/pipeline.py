@@ -370,8 +370,10 @@ class Pipeline:
     def analyse(self, text: str) -> Expression:
         """The expression for ``text`` (see the module docstring for what raises)."""
         reading, route = self._read(text)
+        # a line of faces alone is the tables' to read (streamer.text.japanese.faces_only)
+        fuse = self.fusion is not None and route != "other" and not faces_only(text)
         fused: ReaderTrace | None = None
-        if reading.empty and route == "japanese" and self.fusion is not None:
+        if reading.empty and route == "japanese" and fuse and self.fusion is not None:
             # A Japanese word the tables do not hold reads as nothing, where an English one
             # (door, open) reads as a neutral word the sentence reader then adds to: the
             # reader reads such a line too, and shows it only when it finds an emotion.
@@ -400,7 +402,7 @@ class Pipeline:
                         else _ZERO_EMOTIONS)
         trace: Mapping[str, Any] = _EMPTY
         strength = reading.strength
-        if self.fusion is not None and route != "other" and not faces_only(text):
+        if fuse and self.fusion is not None:
             if fused is None:
                 fused = self.fusion.fuse(text, correlations, strength,
                                          calmed=reading.register in LIFTED_REGISTERS)

@@ -108,3 +108,13 @@ def test_a_line_of_faces_alone_is_read_by_the_tables(pipeline: Pipeline) -> None
     assert not face.reader and max(face.correlations, key=face.correlations.__getitem__) == (
         "happiness")
     assert pipeline.analyse("so happy ( ﾟ∀ﾟ)").reader  # words beside it: fused as before
+
+
+def test_a_face_the_tables_do_not_know_is_not_read_by_the_reader_either(
+        pipeline: Pipeline) -> None:
+    # a face alone, of no part the face table holds: no reading, and no "(the line as a
+    # whole)" word standing for a reading the face does not show
+    line = "(ﾟ∇ﾟ)"
+    assert pipeline.read(line).empty
+    face = pipeline.analyse(line)
+    assert face.words == () and not face.reader and face.gain == 0.0
