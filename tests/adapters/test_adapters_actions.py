@@ -9,10 +9,11 @@ from pathlib import Path
 
 import pytest
 from fixtures.vts_peer import VtsPeer
+from fixtures.waiting import until
 from pythonosc.osc_message import OscMessage
 from test_adapters_vmc import _elements, _frame
 from test_adapters_vrchat import _drain, _tags
-from vts.test_vts_output import FAST, Pump, until
+from vts.test_vts_output import FAST, Pump
 
 from adapters.vmc import VmcOutput
 from adapters.vrchat import VrchatOutput

@@ -19,6 +19,7 @@ from pathlib import Path
 import pytest
 from chatpeers import Ngircd, make_certificate, ngircd, twitch_chat
 from fixtures.doubles import KeywordAnalyser, ListOutput
+from fixtures.waiting import until
 
 from adapters.chat import LOG_LINES_PER_MINUTE, ChatInput, ChatSettings
 from streamer.animation import AnimationConfig
@@ -150,6 +151,10 @@ async def test_lines_posted_by_a_real_client_reach_the_sink(ngircd: Ngircd) -> N
             await _say(alice, "#kansei", "!uptime", "so happy to be here",
                        "\x01ACTION waves sadly\x01", "\x02bold\x02 and \x0304red\x03 words")
             events = await sink.wait_for(3)
+            # ngircd serves each client in its own turn: the bot's line, said first, can
+            # reach us after alice's, and a sic killed before ngircd read its line loses it.
+            counts = chat.policy.counts
+            await until(lambda: counts["bot"] >= 1, timeout=15, what="the bot's line")
     assert [(e.source, e.user, e.text) for e in events] == [
         ("irc", "alice", "so happy to be here"),
         ("irc", "alice", "waves sadly"),
@@ -157,7 +162,6 @@ async def test_lines_posted_by_a_real_client_reach_the_sink(ngircd: Ngircd) -> N
     assert events[1].meta["kind"] == "action"
     assert events[0].meta["mood"] == f"irc:127.0.0.1:{ngircd.port}/#kansei"
     assert events[0].client == "#kansei/alice"
-    counts = chat.policy.counts
     assert counts["bot"] == 1 and counts["command"] == 1 and counts["taken"] == 3
 
 

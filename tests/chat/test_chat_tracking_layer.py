@@ -16,14 +16,14 @@ import signal
 import socket
 import ssl
 import sys
-import time
-from collections.abc import Callable
+from collections.abc import Awaitable, Callable
 from pathlib import Path
 
 import pytest
 from chatpeers import make_certificate, twitch_chat
 from conftest import ROOT
 from fixtures.vts_peer import VtsPeer
+from fixtures.waiting import until as _until
 
 from streamer.bench.chat_server import ReplayServer
 from streamer.pipeline import Pipeline
@@ -40,16 +40,13 @@ VTS_TRACKED = frozenset({
 VRM0_EMOTIONS = frozenset({"Joy", "Angry", "Sorrow", "Fun", "Surprised"})
 
 
+def until(condition: Callable[[], bool], timeout: float = 60.0) -> Awaitable[None]:
+    return _until(condition, timeout, poll=0.05)
+
+
 @pytest.fixture(scope="module")
 def _space_cached(pipeline: Pipeline) -> None:
     """The default model's space is in KANSEI_CACHE_DIR before a subprocess needs it."""
-
-
-async def until(condition: Callable[[], bool], timeout: float = 60.0) -> None:
-    deadline = time.monotonic() + timeout
-    while not condition():
-        assert time.monotonic() < deadline, "condition not met in time"
-        await asyncio.sleep(0.05)
 
 
 async def _collect(stream: asyncio.StreamReader, into: list[str]) -> None:

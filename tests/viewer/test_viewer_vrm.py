@@ -71,7 +71,17 @@ def browser() -> Iterator[Any]:
 def open_avatar(browser: Any, url: str) -> Page:
     # Small: SwiftShader draws every pixel on the (shared) CPU.
     page = Page(browser, url, viewport={"width": 760, "height": 480})
-    page.page.wait_for_function(LOADED, timeout=60000)
+    try:
+        page.page.wait_for_function(LOADED, timeout=60000)
+    except playwright_api.TimeoutError:
+        # Say how far the page got (its own status line, console errors, frames drawn):
+        # a load that stalls under a busy machine and one that broke read differently.
+        state = page.page.evaluate(
+            "() => [window.kanseiAvatar && window.kanseiAvatar.state,"
+            " window.kanseiViewer && window.kanseiViewer.state.frames]")
+        page.close()
+        raise AssertionError(f"the avatar did not load in 60 s: {state}; "
+                             f"console errors: {page.errors}") from None
     return page
 
 

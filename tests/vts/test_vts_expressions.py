@@ -7,13 +7,12 @@ from __future__ import annotations
 
 import asyncio
 import logging
-import time
-from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 import pytest
 from fixtures.vts_peer import VtsPeer
+from fixtures.waiting import until
 from test_vts_protocol import listing, ready_client, reply, sent
 
 from adapters.vts import VtsOutput
@@ -147,13 +146,6 @@ def test_without_an_expression_map_nothing_is_listed() -> None:
 # -- against the peer ---------------------------------------------------------------------------
 def face(seq: int, **emotions: float) -> Frame:
     return Frame(seq, seq / 60, dict.fromkeys(AU_NAMES, 0.0), feel(**emotions), 1)
-
-
-async def until(condition: Callable[[], bool], timeout: float = 5.0) -> None:
-    deadline = time.monotonic() + timeout
-    while not condition():
-        assert time.monotonic() < deadline, "condition not met in time"
-        await asyncio.sleep(0.01)
 
 
 def _rig(**table: Any) -> Any:

@@ -10,13 +10,13 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
-import time
-from collections.abc import AsyncIterator, Callable
+from collections.abc import AsyncIterator
 from pathlib import Path
 from typing import Any
 
 import pytest
 from fixtures.vts_peer import VtsPeer
+from fixtures.waiting import until
 from test_vts_protocol import injects, ready_client, reply, sent
 
 from adapters.vts import DRIVE_PARTS, SPEC, VtsOutput, layering
@@ -51,13 +51,6 @@ def face(seq: int, *, smile: float = 0.0, blink: float = 0.0, yaw: float = 0.0,
     visemes["A"] = talk
     return Frame(seq, seq / 60, au, emotions, 1, head={"yaw": yaw, "pitch": 3.0, "roll": 1.0},
                  gaze={"yaw": 10.0, "pitch": 0.0}, visemes=visemes)
-
-
-async def until(condition: Callable[[], bool], timeout: float = 5.0) -> None:
-    deadline = time.monotonic() + timeout
-    while not condition():
-        assert time.monotonic() < deadline, "condition not met in time"
-        await asyncio.sleep(0.01)
 
 
 @contextlib.asynccontextmanager

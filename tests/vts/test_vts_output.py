@@ -14,12 +14,13 @@ import contextlib
 import logging
 import socket
 import time
-from collections.abc import AsyncIterator, Callable
+from collections.abc import AsyncIterator
 from pathlib import Path
 from typing import Any
 
 import pytest
 from fixtures.vts_peer import VtsPeer
+from fixtures.waiting import until
 
 from adapters.vts import TOKEN_SECRET, VtsOutput, face_icon, icon_base64, vts_url
 from streamer.contract.frame import Frame
@@ -47,13 +48,6 @@ def frame(seq: int, *, smile: float = 0.8, yaw: float = 10.0,
     emotions[emotion] = 0.9
     return Frame(seq, seq / 60, au, emotions, 1,
                  head={"yaw": yaw, "pitch": 0.0, "roll": 0.0})
-
-
-async def until(condition: Callable[[], bool], timeout: float = 5.0) -> None:
-    deadline = time.monotonic() + timeout
-    while not condition():
-        assert time.monotonic() < deadline, "condition not met in time"
-        await asyncio.sleep(0.01)
 
 
 class Pump:

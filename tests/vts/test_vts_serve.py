@@ -11,14 +11,14 @@ import re
 import signal
 import socket
 import sys
-import time
-from collections.abc import AsyncIterator, Callable
+from collections.abc import AsyncIterator, Awaitable, Callable
 from contextlib import asynccontextmanager
 from pathlib import Path
 
 import pytest
 from conftest import ROOT
 from fixtures.vts_peer import VtsPeer
+from fixtures.waiting import until as _until
 from websockets.asyncio.client import connect
 
 from adapters.registry import for_command
@@ -31,6 +31,10 @@ from streamer.vocab import AU_NAMES, EMOTIONS
 from streamer.wire import recording
 
 KANSEI = [sys.executable, "-m", "streamer"]
+
+
+def until(condition: Callable[[], bool], timeout: float = 20.0) -> Awaitable[None]:
+    return _until(condition, timeout, poll=0.02)
 
 
 @pytest.fixture(scope="module")
@@ -102,13 +106,6 @@ async def serve(config_dir: Path, *args: str, command: str = "serve") -> AsyncIt
             proc.kill()
             await proc.wait()
         await reader
-
-
-async def until(condition: Callable[[], bool], timeout: float = 20.0) -> None:
-    deadline = time.monotonic() + timeout
-    while not condition():
-        assert time.monotonic() < deadline, "condition not met in time"
-        await asyncio.sleep(0.02)
 
 
 async def frames_for(ws_url: str, seconds: float, text: str | None = None) -> int:
