@@ -10,6 +10,7 @@ import signal
 import subprocess
 import sys
 import time
+import tomllib
 import zipfile
 from pathlib import Path
 
@@ -26,9 +27,19 @@ def _run(*argv: str | Path, **kwargs: object) -> subprocess.CompletedProcess[str
     return result
 
 
+def test_the_test_extra_carries_the_build_backend() -> None:
+    """The install test builds with this environment's backend: the test extra must name
+    every [build-system] requirement as pyproject.toml writes it."""
+    project = tomllib.loads((ROOT / "pyproject.toml").read_text(encoding="utf-8"))
+    extra = set(project["project"]["optional-dependencies"]["test"])
+    assert set(project["build-system"]["requires"]) <= extra
+
+
 def test_the_wheel_installs_into_a_fresh_venv_and_serves_a_face(tmp_path: Path) -> None:
     dist = tmp_path / "dist"
-    _run(sys.executable, "-m", "build", "--outdir", dist, ROOT)
+    # This environment's setuptools (the test extra): build checks that it meets
+    # [build-system] requires, and is spared installing it into two fresh environments.
+    _run(sys.executable, "-m", "build", "--no-isolation", "--outdir", dist, ROOT)
     wheels, sdists = sorted(dist.glob("*.whl")), sorted(dist.glob("*.tar.gz"))
     assert len(wheels) == 1 and len(sdists) == 1, sorted(dist.iterdir())
     _run(sys.executable, "-m", "twine", "check", "--strict", wheels[0], sdists[0])

@@ -209,8 +209,12 @@ async def test_lines_dropped_before_analysis_go_to_the_control_page_only(
     # every client (issue 19, row 12b). The control page, subscribed, lists them.
     async with running(pipeline, strategy=strategy, message_rate=1000.0,
                        message_burst=1000) as (_, server), \
-            connect(server.ws_url) as viewer, connect(server.ws_url) as page, \
-            connect(server.ws_url) as sender:
+            connect(server.ws_url, max_queue=None) as viewer, \
+            connect(server.ws_url, max_queue=None) as page, \
+            connect(server.ws_url, max_queue=None) as sender:
+        # Unbounded queues: the sender never reads and the others stop reading before they
+        # close; with a full queue a client stops reading the socket, the server's closing
+        # frame too, and its close waits websockets' 10 s close_timeout.
         for ws in (viewer, page, sender):
             await ws.recv()
         await page.send(json.dumps({"type": "subscribe", "topic": "status"}))
