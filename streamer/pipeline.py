@@ -42,6 +42,7 @@ from streamer.text.japanese import JapaneseReader, faces_only, is_japanese
 from streamer.text.language import variants
 from streamer.text.latin import LEXICON_LANGUAGES, LatinReader, shared_identifier
 from streamer.text.marks import add_marks, find_marks
+from streamer.text.memo import CACHED_CHARS
 from streamer.text.rules import TextRules, rules_with
 from streamer.text.scripts import looks_chinese, unread_language
 from streamer.text.spelling import DeferredSpeller, Speller, Spelling
@@ -52,7 +53,6 @@ __all__ = [
     "AFFECT_FILES",
     "AFFECT_SALIENCE",
     "AFFECT_VOCABULARY_FILES",
-    "CACHED_WORD_CHARS",
     "LEMMA_CACHE_SIZE",
     "LIFTED_REGISTERS",
     "Expression",
@@ -89,8 +89,6 @@ LIFTED_REGISTERS: Final = frozenset({"instruction", "naming", "fact"})
 
 #: Distinct tokens whose lemma is remembered per model (bounded: chat floods invent words).
 LEMMA_CACHE_SIZE: Final = 65_536
-#: Words longer than this are looked up each time, not remembered (a pasted run of letters).
-CACHED_WORD_CHARS: Final = 40
 
 #: Which reader read a line: the sentence reader is trained on English and Japanese chat, so
 #: only those lines are fused with it (Spanish, Portuguese, Indonesian: the lexicon alone).
@@ -339,7 +337,7 @@ class Pipeline:
     def _known_english(self, word: str) -> bool:
         """:meth:`_english_word`, remembered for words of chat length (bounded, shared by
         copies like the lemma cache)."""
-        return self._english(word) if len(word) <= CACHED_WORD_CHARS else (
+        return self._english(word) if len(word) <= CACHED_CHARS else (
             self._english_word(word))
 
     def _route(self, text: str, rest: str) -> tuple[TextAnalysis, Route]:

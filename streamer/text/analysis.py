@@ -68,6 +68,7 @@ from streamer.meaning.term import Term
 from streamer.pieces import PIECE_TOKENS, checkpoint
 from streamer.text.derive import DerivationRules, Deriver, load_derivation
 from streamer.text.entries import MAX_PHRASE_WORDS, Slang
+from streamer.text.memo import CACHED_CHARS
 from streamer.text.rules import CalmRules, TextRules, default_rules
 from streamer.text.spelling import Spelling
 from streamer.text.tokens import Token, TokenKind, tokenize
@@ -397,7 +398,7 @@ class TextAnalyzer:
         """What ``form`` is (None: not a known word or item as written); the words of a chat
         item the model does not know are added to ``unknown``. Remembered per form (a pure
         function of the form and the analyser's tables)."""
-        if len(form) > _CACHED_WORD:
+        if len(form) > CACHED_CHARS:
             return self._classify_uncached(form, unknown, caps)
         found, missing = self._classified(form, caps)
         unknown.extend(missing)
@@ -805,7 +806,7 @@ class TextAnalyzer:
                     lower in self.rules.names.tokens):
                 continue
             text = token.text
-            counts = (_case_counts(text) if len(text) <= _CACHED_WORD
+            counts = (_case_counts(text) if len(text) <= CACHED_CHARS
                       else _case_counts.__wrapped__(text))
             letters += counts[0]
             upper += counts[1]
@@ -904,14 +905,9 @@ class TextAnalyzer:
         return False
 
 
-#: Words at most this long have their letter counts remembered (a pasted run of letters
-#: thousands long is counted, not kept).
-_CACHED_WORD: Final = 40
-
-
 @lru_cache(maxsize=FALLBACK_CACHE)
 def _case_counts(word: str) -> tuple[int, int]:
-    """A word's letters and capitals (remembered, :data:`_CACHED_WORD`: chat repeats its
+    """A word's letters and capitals (remembered, :data:`CACHED_CHARS`: chat repeats its
     words)."""
     return sum(ch.isalpha() for ch in word), sum(ch.isupper() for ch in word)
 

@@ -36,6 +36,8 @@ from functools import lru_cache
 from importlib import resources
 from typing import Final
 
+from streamer.text.memo import CACHED_CHARS
+
 __all__ = [
     "CONFIRM",
     "LANGUAGES",
@@ -118,15 +120,14 @@ def fold(word: str) -> str:
 
 
 #: Words whose folded form is remembered: at most this many, of at most
-#: :data:`_CACHED_WORD` characters (chat repeats its words).
+#: :data:`CACHED_CHARS` characters (chat repeats its words).
 FOLD_CACHE: Final = 16_384
-_CACHED_WORD: Final = 40
 _folded = lru_cache(maxsize=FOLD_CACHE)(fold)
 
 
 def words_of(text: str) -> list[str]:
     """The folded words of ``text`` (letters, with an inner apostrophe: ``c'est``)."""
-    return [_folded(w) if len(w) <= _CACHED_WORD else fold(w) for w in _WORD.findall(text)]
+    return [_folded(w) if len(w) <= CACHED_CHARS else fold(w) for w in _WORD.findall(text)]
 
 
 def variants(word: str) -> list[tuple[str, bool]]:

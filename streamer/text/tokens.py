@@ -28,6 +28,7 @@ from typing import Final
 import emoji
 
 from streamer.pieces import PIECE_TOKENS, checkpoint
+from streamer.text.memo import CACHED_CHARS
 from streamer.text.rules import TextRules
 
 __all__ = ["Token", "TokenKind", "demojize", "tokenize", "warm"]
@@ -75,9 +76,8 @@ def _scanner(rules: TextRules) -> tuple[re.Pattern[str], tuple[str, ...]]:
 
 _SPACES = re.compile(r"(\s+)")
 #: Pieces between spaces whose emoji names are remembered: at most this many, of at most
-#: :data:`_CACHED_PIECE` characters (chat repeats its emoji and emotes).
+#: :data:`CACHED_CHARS` characters (chat repeats its emoji and emotes).
 PIECE_CACHE: Final = 4096
-_CACHED_PIECE: Final = 40
 
 
 def _demojize_piece(piece: str) -> str:
@@ -94,7 +94,7 @@ def demojize(text: str) -> str:
     walks a text character by character in Python; a chat line's pieces repeat."""
     return "".join(
         piece if piece.isascii()
-        else _demojized(piece) if len(piece) <= _CACHED_PIECE
+        else _demojized(piece) if len(piece) <= CACHED_CHARS
         else _demojize_piece(piece)
         for piece in _SPACES.split(text)
     )
