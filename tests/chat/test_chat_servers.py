@@ -7,6 +7,7 @@ a real engine's frame clock keeps ticking."""
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import logging
 import shutil
 import socket
@@ -348,11 +349,12 @@ async def test_bad_server_input_is_dropped_while_the_clock_keeps_ticking(
             async with reading(f"irc://127.0.0.1:{server.port}/#kanseitest",
                                control=engine) as (chat, _, reports):
                 await reports.wait_for("joined")
-                # the good line comes 2.2 s after the flood, which a loaded machine reads slowly
-                for _ in range(400):
-                    if any(e.event.text == "still so happy" for e in out.events):
-                        break
-                    await asyncio.sleep(0.05)
+                # The good line comes 2.2 s after the flood, which a loaded machine reads
+                # slowly (2 MB of lines; at load 13 it took over 20 s). A deadline, not a
+                # bound: the frame gaps below are the bound.
+                with contextlib.suppress(AssertionError):
+                    await until(lambda: any(e.event.text == "still so happy"
+                                            for e in out.events), timeout=60, poll=0.05)
         finally:
             engine.stop()
             await run
