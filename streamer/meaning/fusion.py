@@ -17,12 +17,13 @@ neutral comments with one emotional word), a clear lexicon reading (an emote, ``
 is kept whole, and a situation the reader is sure of lifts the calm factor the rules give
 an instruction, a naming line or a statement of fact (``calmed``: "don't open that door";
 the pipeline's ``LIFTED_REGISTERS``); a question and a line the rules softened ("slightly
-sad") stay as the rules made them. The lift starts low (``LIFT_FLOOR`` 0.4) and rises steeply
+sad") stay as the rules made them. The lift starts at ``LIFT_FLOOR`` 0.5 and rises steeply
 because the reader has learned calm chat facts and instructions ("the wolf pack spawns near the
 river at night", reader_chat_calm_train.tsv) from felt situations: a calm one stays below the
 threshold, a felt one is lifted to full size. The constants were tuned on dev sets only
-(GoEmotions dev, the bundled chat dev set and the reader's chat dev and styles dev sets;
-docs/model-card.md). A learned fusion (a logistic regression over these
+(GoEmotions dev, the bundled chat dev set and the reader's chat, styles and situations dev
+sets; docs/model-card.md, last in step 8, with the reader's logits sharpened by
+:data:`streamer.meaning.train.SHARPNESS`). A learned fusion (a logistic regression over these
 inputs and the rules' cues, trained on out-of-fold reader probabilities) was measured and not
 kept (docs/model-card.md, "A learned fusion").
 
@@ -53,13 +54,13 @@ class FusionParams:
     """The weights of the fusion formula (module docstring)."""
 
     lexicon: float = 0.3
-    model: float = 2.2
+    model: float = 1.4
     floor: float = 0.3
     damping: float = 1.0
-    strong: float = 0.6
-    strength_damping: float = 1.0
-    lift: float = 5.0
-    lift_floor: float = 0.4
+    strong: float = 0.7
+    strength_damping: float = 0.9
+    lift: float = 8.0
+    lift_floor: float = 0.5
 
 
 #: The shipped fusion weights (tuned on the dev sets).

@@ -9,10 +9,10 @@ label, each with weight ``1 / labels``; a chat line counts :data:`CHAT_WEIGHT` t
 The model: :func:`~streamer.meaning.reader.line_features` hashed counts, sublinear TF-IDF
 (smoothed IDF of the training lines), L2-normalised, then a multinomial logistic regression
 (:func:`fit_softmax`: L-BFGS from scipy for a fixed number of iterations from a fixed start,
-fixed ``C``, no randomness). Everything is ordered and deterministic, and the arrays are
-written to a zip with fixed timestamps, so the same data gives the same file, byte for byte
-on the same platform (the tests rebuild the shipped one). Training needs numpy and scipy
-only, as the run time does.
+fixed ``C``, no randomness), its logits scaled by :data:`SHARPNESS`. Everything is ordered
+and deterministic, and the arrays are written to a zip with fixed timestamps, so the same
+data gives the same file, byte for byte on the same platform (the tests rebuild the shipped
+one). Training needs numpy and scipy only, as the run time does.
 """
 
 from __future__ import annotations
@@ -45,6 +45,7 @@ from streamer.vocab import canonical_emotion
 __all__ = [
     "CHAT_TRAIN",
     "CHAT_WEIGHT",
+    "SHARPNESS",
     "C",
     "Example",
     "arrays_digest",
@@ -64,6 +65,12 @@ CHAT_WEIGHT: Final = 3.0
 CLASS_BALANCE: Final = 0.5
 #: L-BFGS iterations (the dev figures stop moving by then: docs/model-card.md).
 MAX_ITER: Final = 150
+#: The fitted logits are multiplied by this (temperature scaling, the inverse of a softmax
+#: temperature): the fit stops before it converges, so its probabilities are softer than the
+#: regression's own, and the fusion shows an emotion only where the reader is sure of it.
+#: Chosen with the fusion constants on the dev sets (docs/model-card.md, step 8); the top
+#: class, and so the reader alone's figures, are unchanged.
+SHARPNESS: Final = 1.6
 #: The chat line files the reader learns from (streamer/meaning/data), in this order.
 CHAT_TRAIN: Final = ("reader_chat_train.tsv", "reader_chat_styles_train.tsv",
                       "reader_chat_situations_train.tsv", "reader_chat_ja_train.tsv",
@@ -176,8 +183,10 @@ def _normalise_rows(matrix: Any) -> Any:
 
 def train_arrays(examples: Sequence[Example], c: float = C,
                  progress: Callable[[str], None] = lambda _: None,
-                 max_iter: int = MAX_ITER) -> dict[str, npt.NDArray[Any]]:
-    """The reader's arrays (``weights`` float16, ``bias`` float32, ``idf`` float16)."""
+                 max_iter: int = MAX_ITER, sharpness: float = SHARPNESS,
+                 ) -> dict[str, npt.NDArray[Any]]:
+    """The reader's arrays (``weights`` float16, ``bias`` float32, ``idf`` float16), the fitted
+    logits scaled by ``sharpness``."""
     from scipy.sparse import csr_matrix
 
     progress(f"features of {len(examples):,} examples")
@@ -195,8 +204,8 @@ def train_arrays(examples: Sequence[Example], c: float = C,
     progress(f"logistic regression (C={c}, {x.nnz:,} non-zeros, {max_iter} iterations)")
     coef, intercept = fit_softmax(x, y, weight * balance[y], c, max_iter)
     weights = np.zeros((BUCKETS, len(READER_LABELS)), np.float16)
-    weights[active] = coef.astype(np.float16)
-    return {"weights": weights, "bias": intercept.astype(np.float32), "idf": idf}
+    weights[active] = (sharpness * coef).astype(np.float16)
+    return {"weights": weights, "bias": (sharpness * intercept).astype(np.float32), "idf": idf}
 
 
 def fit_softmax(x: Any, y: npt.NDArray[np.int64], sample_weight: npt.NDArray[np.float64],

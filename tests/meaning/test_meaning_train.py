@@ -11,10 +11,11 @@ import numpy as np
 import pytest
 
 from streamer.cli import main
-from streamer.meaning.reader import READER_FILE, READER_LABELS
+from streamer.meaning.reader import READER_FILE, READER_LABELS, reader_from_arrays
 from streamer.meaning.train import (
     CHAT_TRAIN,
     CHAT_WEIGHT,
+    SHARPNESS,
     Example,
     arrays_digest,
     chat_train,
@@ -121,6 +122,26 @@ def test_the_same_examples_give_the_same_bytes(tmp_path: Path) -> None:
     assert (tmp_path / "a.npz").read_bytes() == (tmp_path / "b.npz").read_bytes()
     with np.load(tmp_path / "a.npz") as loaded:
         assert arrays_digest({k: loaded[k] for k in loaded.files}) == arrays_digest(first)
+
+
+@pytest.mark.slow  # fits a 2^18-feature regression twice: seconds
+def test_the_fitted_logits_are_sharpened_and_the_top_class_kept() -> None:
+    # issue 22, step 8: the fit stops before it converges, so its probabilities are soft; the
+    # shipped reader's logits are the fit's times SHARPNESS (a softmax temperature below 1)
+    examples = [Example("so scared of the dark", "fear"), Example("i love this", "happiness"),
+                Example("what game is this", "neutral"), Example("go away", "anger")] * 3
+    plain = train_arrays(examples, max_iter=30, sharpness=1.0)
+    sharp = train_arrays(examples, max_iter=30)
+    assert SHARPNESS > 1.0
+    assert np.allclose(sharp["bias"], SHARPNESS * plain["bias"], rtol=1e-6)
+    rows = np.flatnonzero(np.abs(plain["weights"]).sum(axis=1))
+    assert rows.size > 0
+    assert np.allclose(sharp["weights"][rows].astype(np.float64),
+                       SHARPNESS * plain["weights"][rows].astype(np.float64), rtol=2e-3, atol=1e-4)
+    before, after = reader_from_arrays(plain), reader_from_arrays(sharp)
+    for e in examples[:4]:
+        assert after.read(e.text).top == before.read(e.text).top == e.label
+        assert after.read(e.text).scores[e.label] > before.read(e.text).scores[e.label]
 
 
 @pytest.mark.slow
