@@ -66,11 +66,11 @@ CLASS_BALANCE: Final = 0.5
 #: L-BFGS iterations (the dev figures stop moving by then: docs/model-card.md).
 MAX_ITER: Final = 150
 #: The fitted logits are multiplied by this (temperature scaling, the inverse of a softmax
-#: temperature): the fit stops before it converges, so its probabilities are softer than the
-#: regression's own, and the fusion shows an emotion only where the reader is sure of it.
-#: Chosen with the fusion constants on the dev sets (docs/model-card.md, step 8); the top
-#: class, and so the reader alone's figures, are unchanged.
-SHARPNESS: Final = 1.6
+#: temperature): with sharper probabilities the fusion shows more of the lines the reader is
+#: sure of, without more neutral lines shown, than any setting of its constants alone on the
+#: dev sets (chosen with them: docs/model-card.md, step 8). The top class, and so the reader
+#: alone's figures, are unchanged.
+SHARPNESS: Final = 1.45
 #: The chat line files the reader learns from (streamer/meaning/data), in this order.
 CHAT_TRAIN: Final = ("reader_chat_train.tsv", "reader_chat_styles_train.tsv",
                       "reader_chat_situations_train.tsv", "reader_chat_ja_train.tsv",

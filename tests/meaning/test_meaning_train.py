@@ -126,8 +126,8 @@ def test_the_same_examples_give_the_same_bytes(tmp_path: Path) -> None:
 
 @pytest.mark.slow  # fits a 2^18-feature regression twice: seconds
 def test_the_fitted_logits_are_sharpened_and_the_top_class_kept() -> None:
-    # issue 22, step 8: the fit stops before it converges, so its probabilities are soft; the
-    # shipped reader's logits are the fit's times SHARPNESS (a softmax temperature below 1)
+    # issue 22, step 8: the shipped reader's logits are the fit's times SHARPNESS (a softmax
+    # temperature below 1): surer probabilities, the same top class
     examples = [Example("so scared of the dark", "fear"), Example("i love this", "happiness"),
                 Example("what game is this", "neutral"), Example("go away", "anger")] * 3
     plain = train_arrays(examples, max_iter=30, sharpness=1.0)
