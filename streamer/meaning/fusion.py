@@ -17,7 +17,7 @@ neutral comments with one emotional word), a clear lexicon reading (an emote, ``
 is kept whole, and a situation the reader is sure of lifts the calm factor the rules give
 an instruction, a naming line or a statement of fact (``calmed``: "don't open that door";
 the pipeline's ``LIFTED_REGISTERS``); a question and a line the rules softened ("slightly
-sad") stay as the rules made them. The lift starts at ``LIFT_FLOOR`` 0.45 and rises steeply
+sad") stay as the rules made them. The lift starts at ``LIFT_FLOOR`` 0.5 and rises steeply
 because the reader has learned calm chat facts and instructions ("the wolf pack spawns near the
 river at night", reader_chat_calm_train.tsv) from felt situations: a calm one stays below the
 threshold, a felt one is lifted to full size. The constants were tuned on dev sets only
@@ -54,13 +54,13 @@ class FusionParams:
     """The weights of the fusion formula (module docstring)."""
 
     lexicon: float = 0.3
-    model: float = 1.4
+    model: float = 1.8
     floor: float = 0.3
     damping: float = 1.0
-    strong: float = 0.7
-    strength_damping: float = 0.8
-    lift: float = 6.0
-    lift_floor: float = 0.45
+    strong: float = 0.6
+    strength_damping: float = 1.0
+    lift: float = 8.0
+    lift_floor: float = 0.5
 
 
 #: The shipped fusion weights (tuned on the dev sets).

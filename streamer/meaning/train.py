@@ -67,10 +67,10 @@ CLASS_BALANCE: Final = 0.5
 MAX_ITER: Final = 150
 #: The fitted logits are multiplied by this (temperature scaling, the inverse of a softmax
 #: temperature): with sharper probabilities the fusion shows more of the lines the reader is
-#: sure of, without more neutral lines shown, than any setting of its constants alone on the
-#: dev sets (chosen with them: docs/model-card.md, step 8). The top class, and so the reader
-#: alone's figures, are unchanged.
-SHARPNESS: Final = 1.45
+#: sure of, within the dev sets' calm limits, than any setting of its constants alone (chosen
+#: with them: docs/model-card.md, step 8). The top class, and so the reader alone's figures,
+#: are unchanged.
+SHARPNESS: Final = 1.3
 #: The chat line files the reader learns from (streamer/meaning/data), in this order.
 CHAT_TRAIN: Final = ("reader_chat_train.tsv", "reader_chat_styles_train.tsv",
                       "reader_chat_situations_train.tsv", "reader_chat_ja_train.tsv",
