@@ -1,5 +1,5 @@
-"""Chat-line evaluation: the file format, the figures' definitions, the CLI, and a regression
-guard on the bundled chat dev set at its measured level."""
+"""Chat-line evaluation: the file format, the figures' definitions and the CLI (the dev sets'
+floors are in test_quality_floors.py)."""
 
 from __future__ import annotations
 
@@ -87,22 +87,3 @@ def test_cli_names_a_bad_label_and_its_line(
     err = capsys.readouterr().err
     assert f"{path}:3: unknown label 'suprise'" in err
     assert "lexicon" not in err.replace("LexiconError", "")
-
-
-def test_bundled_chat_dev_set_stays_at_its_measured_level(
-    capsys: pytest.CaptureFixture[str],
-) -> None:
-    # Measured (docs/research/meaning-experiments.md): round 5 top-1 94.0, balanced 94.0,
-    # calm 95.8, visible 84.2 %; round 6 (steering) 94.4, 94.6, 96.9, 91.6 %; round 7 added 64
-    # lines (statements of game talk, chat vocabulary, LULL) on which round 6's code scored
-    # 92.9, 93.3, 84.4, 90.0 % and round 7's 93.3, 93.7, 97.8, 90.8 %. The guard sits a few
-    # lines below so that a regression fails, noise does not. With the sentence reader's lift
-    # from 0.4 (issue 22, docs/model-card.md steps 6-7) 97.9, 98.0, 93.3, 95.8 %: a few neutral
-    # statements of game talk are shown for many more felt situations; issue 22 asks >= 90 %.
-    assert main(["evaluate", "bundled:chat-dev", "--json"]) == 0
-    out = json.loads(capsys.readouterr().out)
-    assert out["n"] == 375
-    assert out["top1"] >= 0.91
-    assert out["balanced_accuracy"] >= 0.91
-    assert out["neutral_calm"] >= 0.91
-    assert out["visible"] >= 0.88
