@@ -263,11 +263,14 @@ def test_{name}(n):
 def test_waits_tests_run_beside_the_timing_tests_which_run_on_one_worker(
         pytester: pytest.Pytester, monkeypatch: pytest.MonkeyPatch) -> None:
     """The timing tests of two modules run on one worker, one after another; the other worker
-    meanwhile runs the waits tests (they hardly load the machine), and nothing else."""
+    meanwhile runs the waits tests (they hardly load the machine), and nothing else: not
+    even a plain test of a module with timing tests, which, handed out before the waits
+    tests, would hold the other worker waiting for the lock."""
     log = pytester.path / "spans.txt"
     pytester.makepyfile(
         test_a_timed=_noting(log, 1.0, BESIDE_TESTS.format(
-            mark="@pytest.mark.timing", name="timed", count=2)),
+            mark="@pytest.mark.timing", name="timed", count=2) + BESIDE_TESTS.format(
+            mark="", name="plain", count=3).replace("import os\n", "")),
         test_b_timed=_noting(log, 1.0, BESIDE_TESTS.format(
             mark="@pytest.mark.timing", name="late", count=1)),
         test_c_other=_noting(log, 0.3, BESIDE_TESTS.format(mark="", name="other", count=4)),
@@ -277,7 +280,7 @@ def test_waits_tests_run_beside_the_timing_tests_which_run_on_one_worker(
     monkeypatch.setenv("PYTHONPATH", os.pathsep.join([str(ROOT / "tests"), str(ROOT)]))
     result = pytester.runpytest_subprocess("-p", "fixtures.markers", "-p", "no:cacheprovider",
                                            "-n", "2", "--dist", "loadgroup")
-    result.assert_outcomes(passed=8)
+    result.assert_outcomes(passed=11)
     spans: dict[str, tuple[float, float]] = {}
     workers: dict[str, str] = {}
     for line in log.read_text().splitlines():
@@ -290,6 +293,6 @@ def test_waits_tests_run_beside_the_timing_tests_which_run_on_one_worker(
     waits = spans["waits0"]
     assert waits[0] < last and waits[1] > first, f"the waits test waited: {spans}"
     assert workers["waits0"] != workers["timed0"]
-    for n in range(4):  # the others keep out of the timing tests' way
-        start, end = spans[f"other{n}"]
+    for name in [f"other{n}" for n in range(4)] + [f"plain{n}" for n in range(3)]:  # aside
+        start, end = spans[name]
         assert end <= first or start >= last, spans
