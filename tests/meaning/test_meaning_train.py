@@ -102,6 +102,23 @@ def test_the_calm_training_lines_teach_calm_chat_facts_against_felt_situations()
     assert not other & {e.text.lower() for e in lines}
 
 
+def test_the_variety_lines_are_many_balanced_and_new() -> None:
+    # issue 22: felt lines in styles nobody here had written were read as calm; this file
+    # holds lines in some seventy more styles, about 30 % calm, the emotions even. Not yet
+    # in CHAT_TRAIN: trained on, it took GoEmotions dev calm below 65 % (model card, step 9)
+    lines = _lines("reader_chat_variety_train.tsv")
+    assert len(lines) >= 1200
+    assert len({e.text.lower() for e in lines}) == len(lines)  # no line twice
+    share = {label: sum(e.label == label for e in lines) / len(lines) for label in READER_LABELS}
+    assert 0.22 <= share["neutral"] <= 0.32
+    assert all(0.11 <= share[label] <= 0.14 for label in READER_LABELS if label != "neutral")
+    variety = {e.text.lower() for e in lines}
+    assert not variety & {e.text.lower() for name in CHAT_TRAIN for e in _lines(name)}
+    for name in MEASURED:
+        # a count only: a failure must not print the held-out sets' lines
+        assert len(variety & {e.text.lower() for e in _lines(name)}) == 0, name
+
+
 def test_no_chat_training_line_is_a_line_figures_are_measured_on() -> None:
     for name in CHAT_TRAIN:
         trained = {e.text.lower() for e in _lines(name)}
