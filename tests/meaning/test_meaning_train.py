@@ -104,8 +104,9 @@ def test_the_calm_training_lines_teach_calm_chat_facts_against_felt_situations()
 
 def test_the_variety_lines_are_many_balanced_and_new() -> None:
     # issue 22: felt lines in styles nobody here had written were read as calm; this file
-    # holds lines in some seventy more styles, about 30 % calm, the emotions even. Not yet
-    # in CHAT_TRAIN: trained on, it took GoEmotions dev calm below 65 % (model card, step 9)
+    # holds lines in some seventy more styles, about 30 % calm, the emotions even
+    # (model card, step 9).
+    assert CHAT_TRAIN[-1] == "reader_chat_variety_train.tsv"
     lines = _lines("reader_chat_variety_train.tsv")
     assert len(lines) >= 1200
     assert len({e.text.lower() for e in lines}) == len(lines)  # no line twice
@@ -113,7 +114,7 @@ def test_the_variety_lines_are_many_balanced_and_new() -> None:
     assert 0.22 <= share["neutral"] <= 0.32
     assert all(0.11 <= share[label] <= 0.14 for label in READER_LABELS if label != "neutral")
     variety = {e.text.lower() for e in lines}
-    assert not variety & {e.text.lower() for name in CHAT_TRAIN for e in _lines(name)}
+    assert not variety & {e.text.lower() for name in CHAT_TRAIN[:-1] for e in _lines(name)}
     for name in MEASURED:
         # a count only: a failure must not print the held-out sets' lines
         assert len(variety & {e.text.lower() for e in _lines(name)}) == 0, name
