@@ -7,7 +7,6 @@ a real engine's frame clock keeps ticking."""
 from __future__ import annotations
 
 import asyncio
-import contextlib
 import logging
 import shutil
 import socket
@@ -352,9 +351,8 @@ async def test_bad_server_input_is_dropped_while_the_clock_keeps_ticking(
                 # The good line comes 2.2 s after the flood, which a loaded machine reads
                 # slowly (2 MB of lines; at load 13 it took over 20 s). A deadline, not a
                 # bound: the frame gaps below are the bound.
-                with contextlib.suppress(AssertionError):
-                    await until(lambda: any(e.event.text == "still so happy"
-                                            for e in out.events), timeout=60, poll=0.05)
+                await until(lambda: any(e.event.text == "still so happy" for e in out.events),
+                            timeout=60, poll=0.05, what="the line after the flood")
         finally:
             engine.stop()
             await run
