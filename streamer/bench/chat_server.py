@@ -5,6 +5,8 @@ It speaks just enough: ``CAP LS`` (offering ``twitch.tv/tags``, ``twitch.tv/comm
 ``twitch.tv/membership``, so a client that negotiates finds the Twitch dialect on any
 server), ``CAP REQ`` (ACK), ``CAP END``, ``PASS``, ``NICK`` (then Twitch's welcome and MOTD),
 ``JOIN`` (then the JOIN echo, NAMES and ROOMSTATE, then the script), ``PING`` -> ``PONG``.
+A script line ``@@PAUSE 0.5`` waits that long; ``@@SYNC`` waits until the client has read
+everything sent before it (it answers a ``PING`` sent after it).
 Every line a client sends is kept in :attr:`ReplayServer.received`, so tests can check that
 a read-only client sent nothing else.
 
@@ -37,6 +39,7 @@ from irctokens.line import tokenise
 __all__ = [
     "HOSTILE_MODES",
     "PAUSE",
+    "SYNC",
     "HostileServer",
     "ReplayServer",
     "chat",
@@ -51,6 +54,13 @@ __all__ = [
 
 #: A script line ``@@PAUSE 0.5`` waits that long before the next line.
 PAUSE: Final = "@@PAUSE"
+#: A script line ``@@SYNC`` waits until the client has answered a ``PING`` sent after every
+#: line before it: the client has read them all, however slowly (a server-side pause is not
+#: a pause on a client still working off a backlog).
+SYNC: Final = "@@SYNC"
+#: How often an unanswered sync ``PING`` is sent again (a client over its inbound budget
+#: may drop one; a client answers at most one ``PING`` a second).
+SYNC_RETRY: Final = 0.5
 HOST: Final = "tmi.twitch.tv"
 #: The channel recorded scripts are written for; replaced by the one the client joins.
 SCRIPT_CHANNEL: Final = "#kanseitest"
@@ -173,6 +183,8 @@ class _Client:
     welcomed: bool = False
     channel: str = ""
     replay: asyncio.Task[None] | None = None
+    sync_token: str = ""
+    synced: asyncio.Event = field(default_factory=asyncio.Event)
 
 
 @dataclass
@@ -194,6 +206,7 @@ class ReplayServer:
     connections: int = 0
     port: int = 0
     sent: int = 0
+    syncs: int = 0
     _server: asyncio.Server | None = None
     _clients: list[_Client] = field(default_factory=list)
 
@@ -269,6 +282,8 @@ class ReplayServer:
             client.replay = asyncio.create_task(self._replay(client))
         elif cmd == "PING":
             self._send(client, [f":{HOST} PONG {HOST} :{params[-1] if params else HOST}"])
+        elif cmd == "PONG" and params and client.sync_token and params[-1] == client.sync_token:
+            client.synced.set()
 
     def _welcome(self, client: _Client) -> None:
         if client.nick and not client.negotiating and not client.welcomed:
@@ -285,6 +300,12 @@ class ReplayServer:
             if isinstance(line, bytes):
                 batch.append(line)
                 continue
+            if line == SYNC:
+                self._send(client, batch)
+                batch = []
+                await self._sync(client)
+                due = loop.time()
+                continue
             if line.startswith(PAUSE):
                 self._send(client, batch)
                 batch = []
@@ -298,6 +319,20 @@ class ReplayServer:
         await client.writer.drain()
         if self.hang_up:
             client.writer.close()
+
+    async def _sync(self, client: _Client) -> None:
+        self.syncs += 1
+        client.sync_token = f"kansei-sync-{self.syncs}"
+        client.synced.clear()
+        while not client.writer.is_closing():
+            self._send(client, [f"PING :{client.sync_token}"])
+            await client.writer.drain()
+            try:
+                await asyncio.wait_for(client.synced.wait(), SYNC_RETRY)
+            except TimeoutError:
+                continue
+            break
+        client.sync_token = ""
 
 
 #: What a :class:`HostileServer` does once a client has joined.

@@ -53,11 +53,15 @@ def test_memory_figures_see_a_mapped_file_and_the_heap(tmp_path: Path) -> None:
         assert sum(view[i] for i in range(0, len(view), 4096)) == len(view) // 4096
         resident = mapped_mb("kansei-mapped.bin")
         assert resident is not None and 7.5 <= resident <= 8.5
+    # A fresh private anonymous mapping, written page by page: a bytearray could reuse heap
+    # pages an earlier test in this worker left resident, so nothing would grow (and
+    # mmap's default, shared, is counted as shmem, not anonymous).
     before = anonymous_mb()
-    block = bytearray(b"\1" * (32 << 20))
-    after = anonymous_mb()
+    with mmap.mmap(-1, 32 << 20, flags=mmap.MAP_PRIVATE | mmap.MAP_ANONYMOUS) as block:
+        for i in range(0, len(block), 4096):
+            block[i] = 1
+        after = anonymous_mb()
     assert before is not None and after is not None and after - before >= 30, (before, after)
-    del block
 
 
 def test_varied_lines_are_distinct_chat_lines_of_their_language() -> None:

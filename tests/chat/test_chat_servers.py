@@ -23,7 +23,7 @@ from fixtures.waiting import until
 
 from adapters.chat import LOG_LINES_PER_MINUTE, ChatInput, ChatSettings
 from streamer.animation import AnimationConfig
-from streamer.bench.chat_server import PAUSE, HostileServer, ReplayServer
+from streamer.bench.chat_server import HOST, PAUSE, SYNC, HostileServer, ReplayServer
 from streamer.chat.policy import PolicyConfig, Rates
 from streamer.chat.targets import ChatTarget, parse_target
 from streamer.contract.frame import TextEvent
@@ -328,6 +328,9 @@ async def test_bad_server_input_is_dropped_while_the_clock_keeps_ticking(
     good = ("@display-name=Fine;id=ok-1 :fine!fine@fine.tmi.twitch.tv PRIVMSG #kanseitest "
             ":still so happy")
     flood = [f":u{i}!u@h PRIVMSG #kanseitest :{'x' * 400}" for i in range(5000)]
+    # 2,500 lines of a few bytes go over the line budget (2,000 at once) even on a client
+    # reading slowly; 2 MB of long lines alone trip the byte budget only on a fast one.
+    chatter = [f":{HOST} 372 justinfan12345 :-" for _ in range(2500)]
     script: list[str | bytes] = [
         b":x!x@h PRIVMSG #kanseitest :caf\xe9 latin-1, not UTF-8",
         "@" + "a=" + "b" * 9000 + " :x PRIVMSG #kanseitest :oversized",
@@ -336,7 +339,11 @@ async def test_bad_server_input_is_dropped_while_the_clock_keeps_ticking(
         "@emotes=abc:1-99999999999999999999;bits=-5;badges=,,, :y!y@h PRIVMSG #kanseitest "
         ":broken tags still read",
         *flood,
-        f"{PAUSE} 2.2",  # the flood budget refills
+        *chatter,
+        # The good line comes once the client has read the flood (a pause on the server
+        # is none on a client still working off its backlog) and its budget has refilled.
+        SYNC,
+        f"{PAUSE} 0.2",
         good,
     ]
     engine = Engine(KeywordAnalyser(), fps=60, animation=AnimationConfig(idle=False),
@@ -348,9 +355,8 @@ async def test_bad_server_input_is_dropped_while_the_clock_keeps_ticking(
             async with reading(f"irc://127.0.0.1:{server.port}/#kanseitest",
                                control=engine) as (chat, _, reports):
                 await reports.wait_for("joined")
-                # The good line comes 2.2 s after the flood, which a loaded machine reads
-                # slowly (2 MB of lines; at load 13 it took over 20 s). A deadline, not a
-                # bound: the frame gaps below are the bound.
+                # A deadline, not a bound (a loaded machine reads 2 MB slowly): the frame
+                # gaps below are the bound.
                 await until(lambda: any(e.event.text == "still so happy" for e in out.events),
                             timeout=60, poll=0.05, what="the line after the flood")
         finally:
@@ -361,6 +367,7 @@ async def test_bad_server_input_is_dropped_while_the_clock_keeps_ticking(
     assert "oversized" not in " ".join(texts)
     conn = chat.connections[0]
     assert conn.connections == 1, "bad input never cost the connection"
+    assert any(r.startswith("PONG") and "kansei-sync-1" in r for r in server.received)
     bad_logs = [r for r in caplog.records if "bad lines" in r.getMessage()]
     flood_logs = [r for r in caplog.records if "flood" in r.getMessage()]
     assert 1 <= len(bad_logs) <= 5 and 1 <= len(flood_logs) <= 10, "logged, rate-limited"
