@@ -18,6 +18,15 @@ ROOT = Path(__file__).resolve().parent.parent
 
 os.environ.setdefault("KANSEI_CACHE_DIR", str(ROOT / ".pytest_cache" / "kansei-cache"))
 
+# Every worker collects the whole suite, and every `kansei` a test starts imports the
+# package: with PYTHONDONTWRITEBYTECODE set, each of them rewrote and compiled every module
+# it imported again (7-8 s of CPU per worker's collection). The suite writes its bytecode
+# (to the __pycache__ folders git ignores), for itself and, set before the workers start,
+# for every process it starts. (A cache prefix would not do: with one, Python looks for
+# every installed package's bytecode there too, and compiles all of them again.)
+if os.environ.pop("PYTHONDONTWRITEBYTECODE", None) is not None:
+    sys.dont_write_bytecode = False
+
 # Session-wide fixtures, one module per area (meaning: the paper model and WordNet;
 # pipeline: the text -> Expression pipeline; default_model: the shipped model).
 # markers: the markers (browser, peers, docs, slow, timing), found and checked, and the

@@ -475,6 +475,11 @@ async def _analysis(analyser: Any, mode: str, burst: _Burst, kinds: tuple[str, .
     from streamer.engine.analysis import ProcessWorker
     from streamer.pipeline import load_pipeline
 
+    # Measured warm, as serve runs (its loader warms the pipeline; so does a process
+    # worker's child): a cold speller's build on the first typo is not the analysis's cost.
+    warm = getattr(analyser, "warm", None)
+    if callable(warm):
+        warm()
     process = None
     if "process" in kinds:
         process = ProcessWorker(functools.partial(load_pipeline, mode, progress=False))

@@ -328,7 +328,13 @@ def _child_start(load: Callable[[], Analyser]) -> None:
     # the child down; the child must not die first with a traceback of its own.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     base = load()
-    base.analyse("hello")  # warm the caches once, as serve does in its own process
+    # Warm as serve does in its own process: a pipeline builds its speller and emoji tree
+    # now, not on the first typo (seconds on a busy machine, with texts queued behind it).
+    warm = getattr(base, "warm", None)
+    if callable(warm):
+        warm()
+    else:
+        base.analyse("hello")
     _child["base"] = base
     _child["by_params"] = {}
 

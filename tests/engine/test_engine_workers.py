@@ -11,7 +11,7 @@ from collections.abc import Callable
 from typing import Any
 
 import pytest
-from fixtures.doubles import KeywordAnalyser, ListOutput, WhereAnalyser
+from fixtures.doubles import KeywordAnalyser, ListOutput, WarmingAnalyser, WhereAnalyser, warmed
 
 from streamer.animation import AnimationConfig
 from streamer.contract.frame import TextEvent
@@ -158,6 +158,19 @@ async def test_process_worker_analyses_in_a_child_with_the_engines_params() -> N
     engine.stop()
     await clock.step()
     await task
+
+
+async def test_a_process_workers_child_warms_its_pipeline_before_the_first_text() -> None:
+    # As serve warms its own pipeline: a speller built on the first typo instead took
+    # seconds on a busy machine, with every text queued behind it.
+    worker = ProcessWorker(WarmingAnalyser)
+    worker.start()
+    try:
+        assert worker.ready is not None and await asyncio.wrap_future(worker.ready)
+        assert await asyncio.wrap_future(worker.submit(warmed)) is True
+        assert not warmed(), "in the child, not here"
+    finally:
+        worker.close()
 
 
 def test_expressions_survive_pickling(paper_pipeline: Pipeline) -> None:
