@@ -40,6 +40,7 @@ from streamer.engine.settings import INPUTS, TEXT, TOP, ServeSettings, load_sett
 
 if TYPE_CHECKING:
     from streamer.corrections.files import CorrectionFiles
+    from streamer.pipeline import Pipeline
 
 __all__ = [
     "LOADING",
@@ -148,28 +149,18 @@ def analysis(settings: ServeSettings, params: Any, *,
     :func:`serve` listens (``hold``, for tests, keeps it back until set)."""
     from streamer.meaning.model import space_built
     from streamer.meaning.wordnet import find_wordnet_dir
-    from streamer.pipeline import ParamsOnly, Pipeline, load_pipeline
+    from streamer.pipeline import ParamsOnly
     from streamer.staged import Loading, StagedPipeline, light_pipeline
     from streamer.text.rules import rules_with
 
     if settings.analysis == "process":
         # The model is loaded in the child only; the engine keeps its params and check.
-        child = functools.partial(load_pipeline, settings.mode, progress=True,
-                                  max_chars=settings.max_text_chars,
-                                  lexicons=settings.lexicons, spelling=settings.spelling,
-                                  languages=settings.languages)
+        child = functools.partial(serve_pipeline, settings.mode, None,
+                                  **_reading(settings))
         return ParamsOnly(params, settings.max_text_chars), ProcessWorker(child)
-    def load() -> Pipeline:
-        pipeline = load_pipeline(settings.mode, params, progress=True,
-                                 max_chars=settings.max_text_chars, lexicons=settings.lexicons,
-                                 spelling=settings.spelling, languages=settings.languages)
-        if settings.languages and settings.mode != "paper":
-            # With the model, in the background: the first line that needs the language
-            # identifier (a name, an emote, a typo is enough) would otherwise wait for it.
-            from streamer.text.latin import shared_identifier
 
-            shared_identifier().load()
-        return pipeline
+    def load() -> Pipeline:
+        return serve_pipeline(settings.mode, params, **_reading(settings))
     find_wordnet_dir()  # no dictionary at all: say so now, not from the background
     light = light_pipeline(params, rules_with(settings.lexicons), settings.max_text_chars,
                            languages=settings.languages)
@@ -185,6 +176,28 @@ def analysis(settings: ServeSettings, params: Any, *,
     built = functools.partial(space_built, settings.mode)
     loading = Loading(load, built, ready=ready, failed=failed, hold=hold)
     return StagedPipeline(light, loading), ThreadWorker()
+
+
+def _reading(settings: ServeSettings) -> dict[str, Any]:
+    return {"max_chars": settings.max_text_chars, "lexicons": settings.lexicons,
+            "spelling": settings.spelling, "languages": settings.languages}
+
+
+def serve_pipeline(mode: str, params: Any, *, max_chars: int, lexicons: tuple[Path, ...],
+                   spelling: bool, languages: bool) -> Pipeline:
+    """The full model as serve reads with it, in its thread or in a process worker's child
+    (module-level and given plain values: what a child runs must pickle)."""
+    from streamer.pipeline import load_pipeline
+
+    pipeline = load_pipeline(mode, params, progress=True, max_chars=max_chars,
+                             lexicons=lexicons, spelling=spelling, languages=languages)
+    if languages and mode != "paper":
+        # With the model: the first line that needs the language identifier (a name, an
+        # emote, a typo is enough) would otherwise wait for it.
+        from streamer.text.latin import shared_identifier
+
+        shared_identifier().load()
+    return pipeline
 
 
 def say(line: str) -> None:

@@ -212,6 +212,11 @@ class Identifier:
         self._classifier = classifier
         self._lock = threading.Lock()
 
+    @property
+    def loaded(self) -> bool:
+        """Whether the model is loaded (the first line that needs it will not wait)."""
+        return self._classifier is not None
+
     def load(self) -> Classifier:
         """The model, loaded once (thread-safe: a worker may warm it)."""
         if self._classifier is None:

@@ -282,6 +282,12 @@ def _free_port() -> int:
         return int(sock.getsockname()[1])
 
 
+def _identifier_loaded() -> bool:
+    from streamer.text.latin import shared_identifier
+
+    return shared_identifier().loaded
+
+
 async def test_serve_with_analysis_in_a_process_loads_the_model_only_in_the_child() -> None:
     import dataclasses
     import json
@@ -323,6 +329,9 @@ async def test_serve_with_analysis_in_a_process_loads_the_model_only_in_the_chil
                     break
         assert msg["words"] == ["happy"] and msg["params"]["k"] == 4.0
         assert msg["intensity"]["AU12"] > 0
+        # The child loaded what serve's own thread loads with the model: the first line
+        # that needs the language identifier does not wait for it.
+        assert await asyncio.wrap_future(worker.submit(_identifier_loaded)) is True
     finally:
         server.cancel()
         with pytest.raises(asyncio.CancelledError):
