@@ -160,26 +160,56 @@ def test_timed():
 @pytest.mark.parametrize("n", range(6))
 def test_other(n):
     _note(f"other{n}")
+
+
+@pytest.mark.browser
+@pytest.mark.parametrize("n", range(2))
+def test_browser(n):
+    _note(f"browser{n}")
 """
 
 
-def test_a_timing_test_runs_alone_under_xdist(
+def _spans(log: Path) -> dict[str, tuple[float, float]]:
+    return {name: (float(a), float(b)) for name, a, b in
+            (line.split() for line in log.read_text().splitlines())}
+
+
+def _overlap(a: tuple[float, float], b: tuple[float, float]) -> bool:
+    return a[0] < b[1] and b[0] < a[1]
+
+
+def _most_at_once(spans: list[tuple[float, float]], within: tuple[float, float]) -> int:
+    """The most of ``spans`` running at one moment inside ``within``."""
+    inside = [(max(a, within[0]), min(b, within[1])) for a, b in spans if _overlap((a, b), within)]
+    edges = sorted([(a, 1) for a, _ in inside] + [(b, -1) for _, b in inside])
+    most = running = 0
+    for _, step in edges:
+        running += step
+        most = max(most, running)
+    return most
+
+
+def test_a_timing_test_has_a_core_to_itself_under_xdist(
         pytester: pytest.Pytester, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Beside a timing test, one other test runs at a time (the other core's), never a
+    browser's; the third worker waits."""
     log = pytester.path / "spans.txt"
-    pytester.makepyfile(_noting(log, 0.6, ALONE_TESTS))
-    pytester.makeini("[pytest]\nmarkers =\n    timing: x\n")
+    pytester.makepyfile(_noting(log, '2.0 if name == "timed" else 0.3', ALONE_TESTS))
+    pytester.makeini("[pytest]\nmarkers =\n    timing: x\n    browser: x\n")
     monkeypatch.setenv("PYTHONPATH", os.pathsep.join([str(ROOT / "tests"), str(ROOT)]))
     result = pytester.runpytest_subprocess("-p", "fixtures.markers", "-p", "no:cacheprovider",
-                                           "-n", "2")
-    result.assert_outcomes(passed=7)
-    spans = {name: (float(a), float(b)) for name, a, b in
-             (line.split() for line in log.read_text().splitlines())}
+                                           "-n", "3")
+    result.assert_outcomes(passed=9)
+    spans = _spans(log)
     timed = spans.pop("timed")
-    assert len(spans) == 6
-    for start, end in spans.values():  # nothing else ran while the timing test did
-        assert end <= timed[0] or start >= timed[1], (timed, spans)
-    # and the others did run two at a time
-    ordered = sorted(spans.values())
+    assert len(spans) == 8
+    browsers = [spans.pop(f"browser{n}") for n in range(2)]
+    assert not any(_overlap(b, timed) for b in browsers), (timed, browsers)
+    others = list(spans.values())
+    assert any(_overlap(o, timed) for o in others), f"the other core idled: {timed} {spans}"
+    assert _most_at_once(others, timed) == 1, (timed, spans)
+    # and away from the timing test they ran side by side
+    ordered = sorted(others + browsers)
     assert any(b[0] < a[1] for a, b in itertools.pairwise(ordered)), ordered
 
 
@@ -195,25 +225,26 @@ def test_timed(n):
 def test_timing_tests_in_a_row_on_one_worker_let_nothing_in_between(
         pytester: pytest.Pytester, monkeypatch: pytest.MonkeyPatch) -> None:
     """A module of timing tests (one group, one worker) holds the lock from its first to its
-    last: the other worker's tests wait, rather than cutting in before each one."""
+    last: beside the one test the other core may run, the third worker's tests wait,
+    rather than cutting in before each one."""
     log = pytester.path / "spans.txt"
     pytester.makepyfile(
-        # the first one long: the other worker is waiting by the time it ends
+        # the first one long: the third worker is waiting by the time it ends
         test_timed=_noting(log, '1.5 if name == "timed0" else 0.3', RUN_OF_TIMING_TESTS),
         test_other=_noting(log, 0.6, ALONE_TESTS.replace("@pytest.mark.timing", "").replace(
             '_note("timed")', "pass")))
-    pytester.makeini("[pytest]\nmarkers =\n    timing: x\n")
+    pytester.makeini("[pytest]\nmarkers =\n    timing: x\n    browser: x\n")
     monkeypatch.setenv("PYTHONPATH", os.pathsep.join([str(ROOT / "tests"), str(ROOT)]))
     result = pytester.runpytest_subprocess("-p", "fixtures.markers", "-p", "no:cacheprovider",
-                                           "-n", "2", "--dist", "loadgroup")
-    result.assert_outcomes(passed=13)
-    spans = {name: (float(a), float(b)) for name, a, b in
-             (line.split() for line in log.read_text().splitlines())}
+                                           "-n", "3", "--dist", "loadgroup")
+    result.assert_outcomes(passed=15)
+    spans = _spans(log)
     timed = [spans.pop(f"timed{n}") for n in range(6)]
-    first, last = min(s for s, _ in timed), max(e for _, e in timed)
-    assert len(spans) == 6
-    for start, end in spans.values():
-        assert end <= first or start >= last, (timed, spans)
+    run = min(s for s, _ in timed), max(e for _, e in timed)
+    assert len(spans) == 8
+    assert _most_at_once(list(spans.values()), run) == 1, (timed, spans)
+    for name in ("browser0", "browser1"):
+        assert not _overlap(spans[name], run), (timed, spans)
 
 
 
@@ -242,8 +273,7 @@ def test_timing_tests_start_first_under_xdist(
     result = pytester.runpytest_subprocess("-p", "fixtures.markers", "-p", "no:cacheprovider",
                                            "-n", "2", "--dist", "loadgroup")
     result.assert_outcomes(passed=13)
-    spans = {name: (float(a), float(b)) for name, a, b in
-             (line.split() for line in log.read_text().splitlines())}
+    spans = _spans(log)
     timed = spans.pop("timed0")
     assert len(spans) == 12
     before = sorted(name for name, (start, _) in spans.items() if start < timed[0])
@@ -262,10 +292,10 @@ def test_{name}(n):
 
 def test_waits_tests_run_beside_the_timing_tests_which_run_on_one_worker(
         pytester: pytest.Pytester, monkeypatch: pytest.MonkeyPatch) -> None:
-    """The timing tests of two modules run on one worker, one after another; the other worker
-    meanwhile runs the waits tests (they hardly load the machine), and nothing else: not
-    even a plain test of a module with timing tests, which, handed out before the waits
-    tests, would hold the other worker waiting for the lock."""
+    """The timing tests of two modules run on one worker, one after another; another worker
+    meanwhile runs the waits tests (they hardly load the machine), and beside them one other
+    test at a time: a plain test of a module with timing tests, handed out before the waits
+    tests, does not hold a worker waiting for the lock while the waits tests queue."""
     log = pytester.path / "spans.txt"
     pytester.makepyfile(
         test_a_timed=_noting(log, 1.0, BESIDE_TESTS.format(
@@ -293,6 +323,5 @@ def test_waits_tests_run_beside_the_timing_tests_which_run_on_one_worker(
     waits = spans["waits0"]
     assert waits[0] < last and waits[1] > first, f"the waits test waited: {spans}"
     assert workers["waits0"] != workers["timed0"]
-    for name in [f"other{n}" for n in range(4)] + [f"plain{n}" for n in range(3)]:  # aside
-        start, end = spans[name]
-        assert end <= first or start >= last, spans
+    rest = [spans[f"other{n}"] for n in range(4)] + [spans[f"plain{n}"] for n in range(3)]
+    assert _most_at_once(rest, (first, last)) <= 1, spans
