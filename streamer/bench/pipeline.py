@@ -190,7 +190,9 @@ def _reader(pipeline: Pipeline, repeat: int) -> dict[str, float]:
     start = time.perf_counter()
     loaded = load_reader_file()
     load_ms = (time.perf_counter() - start) * 1e3
-    size = loaded.weights.nbytes + loaded.idf.nbytes + loaded.bias.nbytes
+    size = sum(array.nbytes for array in (loaded.weights, loaded.idf, loaded.bias,
+                                          loaded.long_weights, loaded.long_bias)
+               if array is not None)
     return {**out, "reader_us": round(statistics.median(alone), 1),
             "reader_load_ms": round(load_ms, 1), "reader_mb": round(size / 2**20, 1)}
 

@@ -4,9 +4,11 @@ The lexicon reads words; this reads the line as a whole, so feelings carried by 
 rather than a word ("don't open that door", "nobody asked for your opinion, leave") get a
 reading too. It is a hashed TF-IDF logistic regression (word 1-2-grams and character
 2-4-grams inside words), trained by ``kansei train`` (:mod:`streamer.meaning.train`) on
-GoEmotions and on English and Japanese chat lines written for Kansei Face; its weights ship
-as numpy arrays (``data/reader.npz``, sources and licences in ``data/reader.md``), read by
-numpy only.
+GoEmotions and on English and Japanese chat lines written for Kansei Face; a line of
+:data:`LONG_WORDS` words or more, a comment rather than a chat line, is also read by a second
+regression over the same features fitted on GoEmotions alone, and the two logits are mixed
+(:data:`LONG_SHARE`). The weights ship as numpy arrays (``data/reader.npz``, sources and
+licences in ``data/reader.md``), read by numpy only.
 
 :func:`line_features` is the one definition of the features, used by training and here, so a
 rebuilt model reads exactly as the shipped one. Scoring a chat line costs some tens of
@@ -37,12 +39,15 @@ from streamer.vocab import EMOTIONS
 __all__ = [
     "BUCKETS",
     "CHAR_NGRAMS",
+    "LONG_SHARE",
+    "LONG_WORDS",
     "NEUTRAL",
     "READER_FILE",
     "READER_LABELS",
     "ReaderScores",
     "SentenceReader",
     "line_features",
+    "line_words",
     "load_reader_file",
     "reader_from_arrays",
     "shipped_reader",
@@ -59,6 +64,15 @@ CHAR_NGRAMS: Final = (2, 3, 4)
 READER_FILE: Final = "reader.npz"
 #: Characters of a line the reader looks at (a pasted essay costs no more than a chat line).
 MAX_READ_CHARS: Final = 600
+#: A line of at least this many words reads like a comment rather than a chat line: half of
+#: GoEmotions' Reddit comments have 12 words or more, while the chat dev sets' median lines
+#: have 4 to 10 and hardly one has 16. Such a line is read partly by the long-line reader,
+#: fitted on the GoEmotions comments alone, whose class priors and words the chat training
+#: lines do not pull toward chat (docs/model-card.md, step 10).
+LONG_WORDS: Final = 16
+#: The long-line reader's share of a long line's logits (the rest is the main reader's: the two
+#: disagree usefully, and their average reads GoEmotions dev better than either).
+LONG_SHARE: Final = 0.7
 
 _TOKEN: Final = re.compile(r"[^\W_]+(?:'[^\W_]+)*|[^\w\s]")
 _RUN: Final = re.compile(r"(.)\1{2,}")
@@ -125,7 +139,20 @@ def line_features(text: str) -> dict[int, int]:
     """The hashed features of a line: bucket -> count (word unigrams ``w``, bigrams ``b``,
     character n-grams ``c`` of :data:`CHAR_NGRAMS` inside letter words; a Japanese word's
     runs of one script count as words too)."""
-    tokens = _tokens(text)
+    return _features(_tokens(text))
+
+
+def _word_count(tokens: list[str]) -> int:
+    return sum(1 for token in tokens if token[0].isalnum())
+
+
+def line_words(text: str) -> int:
+    """The words of a line as the reader counts them (punctuation is not a word; Japanese
+    written without spaces is one word a run): compared with :data:`LONG_WORDS`."""
+    return _word_count(_tokens(text))
+
+
+def _features(tokens: list[str]) -> dict[int, int]:
     if not tokens:
         return {}
     mask = BUCKETS - 1
@@ -175,27 +202,45 @@ class ReaderScores:
 
 class SentenceReader:
     """Scores lines with a weight matrix ``(BUCKETS, 7)``, biases ``(7,)`` and IDF
-    ``(BUCKETS,)`` (see the module docstring)."""
+    ``(BUCKETS,)`` (see the module docstring), and, when given, a long-line reader's weights
+    and biases of the same shapes over the same features (:data:`LONG_WORDS`)."""
 
     def __init__(self, weights: npt.NDArray[np.floating], bias: npt.NDArray[np.floating],
-                 idf: npt.NDArray[np.floating]) -> None:
-        if weights.shape != (BUCKETS, len(READER_LABELS)) or bias.shape != (
-                len(READER_LABELS),) or idf.shape != (BUCKETS,):
+                 idf: npt.NDArray[np.floating],
+                 long_weights: npt.NDArray[np.floating] | None = None,
+                 long_bias: npt.NDArray[np.floating] | None = None) -> None:
+        shapes = [weights.shape, bias.shape, idf.shape]
+        expected = [(BUCKETS, len(READER_LABELS)), (len(READER_LABELS),), (BUCKETS,)]
+        if (long_weights is None) != (long_bias is None):
+            raise ConfigError("the sentence reader's file has half of the long-line reader; "
+                              "rebuild it with `kansei train`")
+        if long_weights is not None and long_bias is not None:
+            shapes += [long_weights.shape, long_bias.shape]
+            expected += expected[:2]
+        if shapes != expected:
             raise ConfigError(
-                f"the sentence reader's arrays have shapes {weights.shape}, "
-                f"{bias.shape}, {idf.shape}; rebuild them with `kansei train`"
+                f"the sentence reader's arrays have shapes {', '.join(map(str, shapes))}; "
+                "rebuild them with `kansei train`"
             )
         self.weights = weights
         self.bias = bias.astype(np.float32)
         self.idf = idf
+        self.long_weights = long_weights
+        self.long_bias = None if long_bias is None else long_bias.astype(np.float32)
 
     def logits(self, text: str) -> FloatArray:
-        counts = line_features(text)
+        tokens = _tokens(text)
+        counts = _features(tokens)
         if not counts:
             return self.bias.copy()
         index, values = tfidf(counts, self.idf)
         # take: the rows fancy indexing gives, in a fraction of the time
         out: FloatArray = values @ self.weights.take(index, axis=0).astype(np.float32) + self.bias
+        if (self.long_weights is not None and self.long_bias is not None
+                and _word_count(tokens) >= LONG_WORDS):
+            long: FloatArray = (values @ self.long_weights.take(index, axis=0).astype(np.float32)
+                                + self.long_bias)
+            out = np.float32(1.0 - LONG_SHARE) * out + np.float32(LONG_SHARE) * long
         return out
 
     def read(self, text: str) -> ReaderScores:
@@ -208,7 +253,8 @@ class SentenceReader:
 
 def reader_from_arrays(arrays: Mapping[str, npt.NDArray[np.floating]]) -> SentenceReader:
     try:
-        return SentenceReader(arrays["weights"], arrays["bias"], arrays["idf"])
+        return SentenceReader(arrays["weights"], arrays["bias"], arrays["idf"],
+                              arrays.get("long_weights"), arrays.get("long_bias"))
     except KeyError as exc:
         raise ConfigError(
             f"the sentence reader's file lacks {exc.args[0]!r}; rebuild it with "

@@ -9,7 +9,9 @@ label, each with weight ``1 / labels``; a chat line counts :data:`CHAT_WEIGHT` t
 The model: :func:`~streamer.meaning.reader.line_features` hashed counts, sublinear TF-IDF
 (smoothed IDF of the training lines), L2-normalised, then a multinomial logistic regression
 (:func:`fit_softmax`: L-BFGS from scipy for a fixed number of iterations from a fixed start,
-fixed ``C``, no randomness), its logits scaled by :data:`SHARPNESS`. Everything is ordered
+fixed ``C``, no randomness), its logits scaled by :data:`SHARPNESS`; the long-line reader
+(:data:`~streamer.meaning.reader.LONG_WORDS`) is the same fit over the same features on the
+GoEmotions comments alone (``Example.comment``). Everything is ordered
 and deterministic, and the arrays are written to a zip with fixed timestamps, so the same
 data gives the same file, byte for byte on the same platform (the tests rebuild the shipped
 one). Training needs numpy and scipy only, as the run time does.
@@ -83,6 +85,8 @@ class Example:
     text: str
     label: str  # one of READER_LABELS
     weight: float = 1.0
+    #: a GoEmotions comment: the long-line reader is fitted on these alone
+    comment: bool = False
 
 
 def _label(name: str) -> str | None:
@@ -132,7 +136,7 @@ def parse_goemotions(text: str, names: Sequence[str | None], single_only: bool =
             continue
         for label in labels:
             assert label is not None
-            out.append(Example(fields[0], label, 1.0 / len(labels)))
+            out.append(Example(fields[0], label, 1.0 / len(labels), comment=True))
     return out
 
 
@@ -186,7 +190,9 @@ def train_arrays(examples: Sequence[Example], c: float = C,
                  max_iter: int = MAX_ITER, sharpness: float = SHARPNESS,
                  ) -> dict[str, npt.NDArray[Any]]:
     """The reader's arrays (``weights`` float16, ``bias`` float32, ``idf`` float16), the fitted
-    logits scaled by ``sharpness``."""
+    logits scaled by ``sharpness``; with comments among the examples, and other lines too, also
+    the long-line reader's (``long_weights``, ``long_bias``: the same fit on the comments
+    alone, over the same features and IDF)."""
     from scipy.sparse import csr_matrix
 
     progress(f"features of {len(examples):,} examples")
@@ -199,13 +205,27 @@ def train_arrays(examples: Sequence[Example], c: float = C,
     x = csr_matrix(x)[:, active].astype(np.float32)
     y = np.asarray([READER_LABELS.index(e.label) for e in examples])
     weight = np.asarray([e.weight for e in examples])
-    totals = np.bincount(y, weights=weight, minlength=len(READER_LABELS))
-    balance = (totals.sum() / (len(READER_LABELS) * np.maximum(totals, 1e-9))) ** CLASS_BALANCE
-    progress(f"logistic regression (C={c}, {x.nnz:,} non-zeros, {max_iter} iterations)")
-    coef, intercept = fit_softmax(x, y, weight * balance[y], c, max_iter)
-    weights = np.zeros((BUCKETS, len(READER_LABELS)), np.float16)
-    weights[active] = (sharpness * coef).astype(np.float16)
-    return {"weights": weights, "bias": (sharpness * intercept).astype(np.float32), "idf": idf}
+
+    def fit(rows: npt.NDArray[np.int64], name: str) -> tuple[npt.NDArray[np.float16],
+                                                             npt.NDArray[np.float32]]:
+        part = x[rows]
+        totals = np.bincount(y[rows], weights=weight[rows], minlength=len(READER_LABELS))
+        balance = (totals.sum() / (len(READER_LABELS) * np.maximum(totals, 1e-9))
+                   ) ** CLASS_BALANCE
+        progress(f"{name}: logistic regression (C={c}, {part.nnz:,} non-zeros, "
+                 f"{max_iter} iterations)")
+        coef, intercept = fit_softmax(part, y[rows], weight[rows] * balance[y[rows]], c,
+                                      max_iter)
+        weights = np.zeros((BUCKETS, len(READER_LABELS)), np.float16)
+        weights[active] = (sharpness * coef).astype(np.float16)
+        return weights, (sharpness * intercept).astype(np.float32)
+
+    weights, bias = fit(np.arange(len(examples)), "the reader")
+    out: dict[str, npt.NDArray[Any]] = {"weights": weights, "bias": bias, "idf": idf}
+    comments = np.flatnonzero([e.comment for e in examples])
+    if 0 < comments.size < len(examples):
+        out["long_weights"], out["long_bias"] = fit(comments, "the long-line reader")
+    return out
 
 
 def fit_softmax(x: Any, y: npt.NDArray[np.int64], sample_weight: npt.NDArray[np.float64],

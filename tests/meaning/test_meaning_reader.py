@@ -16,9 +16,13 @@ from streamer.errors import ConfigError, LexiconError
 from streamer.meaning.fusion import DEFAULT_FUSION, Fusion, FusionParams, shipped_fusion
 from streamer.meaning.reader import (
     BUCKETS,
+    LONG_SHARE,
+    LONG_WORDS,
     READER_LABELS,
     SentenceReader,
     line_features,
+    line_words,
+    reader_from_arrays,
     shipped_reader,
 )
 from streamer.meaning.sentences import (
@@ -87,6 +91,30 @@ def test_a_reader_scores_its_features() -> None:
 def test_wrong_shapes_say_how_to_rebuild() -> None:
     with pytest.raises(ConfigError, match="kansei train"):
         SentenceReader(np.zeros((3, 7)), np.zeros(7), np.zeros(3))
+    good = _one_hot_reader("wdoor", "fear")
+    arrays = {"weights": good.weights, "bias": good.bias, "idf": good.idf}
+    with pytest.raises(ConfigError, match=r"half of the long-line reader.*kansei train"):
+        reader_from_arrays({**arrays, "long_weights": good.weights})
+    with pytest.raises(ConfigError, match="kansei train"):
+        reader_from_arrays({**arrays, "long_weights": np.zeros((3, 7)), "long_bias": good.bias})
+
+
+def _words(n: int) -> str:
+    return " ".join(["the door"] + ["and"] * (n - 2))
+
+
+def test_a_long_line_is_read_partly_by_the_long_line_reader() -> None:
+    # issue 22, step 10: a comment-length line mixes in the reader fitted on GoEmotions alone
+    main = _one_hot_reader("wdoor", "neutral", 8.0)
+    other = _one_hot_reader("wdoor", "fear", 8.0)
+    both = SentenceReader(main.weights, main.bias, main.idf, other.weights, other.bias)
+    assert line_words(_words(LONG_WORDS)) == LONG_WORDS
+    assert line_words("what?! no way... ok") == 4  # punctuation is not a word
+    short, long = _words(LONG_WORDS - 1), _words(LONG_WORDS)
+    assert list(both.logits(short)) == list(main.logits(short))  # a chat line: main alone
+    mixed = (1 - LONG_SHARE) * main.logits(long) + LONG_SHARE * other.logits(long)
+    assert both.logits(long) == pytest.approx(mixed, rel=1e-6)
+    assert both.read(short).top == "neutral" and both.read(long).top == "fear"
 
 
 LEXICON = {"happiness": 0.5, "surprise": 0.0, "fear": 0.0, "anger": 0.0, "disgust": 0.0,
@@ -242,6 +270,27 @@ def test_a_clear_lexicon_reading_is_kept_and_a_sure_situation_lifts_the_calm_rul
     assert soft.strength == pytest.approx(0.5 * (1 - damping * soft.model["neutral"]))
     flat = fusion.fuse("the table", LEXICON, strength=0.2, calmed=True)  # the reader unsure
     assert flat.strength == pytest.approx(0.2 * (1 - damping / 7))
+
+
+def test_a_long_line_the_reader_is_sure_of_shows_though_the_rules_calm_it() -> None:
+    # issue 22, step 10: a comment-length question or statement shows when the reader is sure
+    # of an emotion (GoEmotions' questions mostly carry one); a chat-length one keeps the
+    # rules' calm factor
+    fusion = Fusion(_one_hot_reader("wdoor", "fear", 100.0))
+    short, long = _words(LONG_WORDS - 1) + "?", _words(LONG_WORDS) + "?"
+    k = DEFAULT_FUSION
+    calm_short = fusion.fuse(short, LEXICON, strength=0.2)
+    calm_long = fusion.fuse(long, LEXICON, strength=0.2)
+    assert calm_short.strength == pytest.approx(0.2 * (1 - calm_short.model["neutral"]))
+    sure = max(calm_long.model[e] for e in EMOTIONS)
+    assert sure > 0.9
+    assert calm_long.strength == pytest.approx(
+        min(2.0, k.long_lift * (sure - k.long_lift_floor) / (1 - k.long_lift_floor)))
+    assert calm_long.strength > 1.0
+    unsure = fusion.fuse(_words(LONG_WORDS).replace("door", "table"), LEXICON, strength=0.2)
+    assert unsure.strength < 0.2  # the reader flat: no lift, long or not
+    off = Fusion(fusion.reader, FusionParams(long_lift=0.0)).fuse(long, LEXICON, strength=0.2)
+    assert off.strength < 0.2
 
 
 def test_an_expression_with_its_reader_survives_a_process_worker(pipeline: Pipeline) -> None:

@@ -6,7 +6,15 @@ from __future__ import annotations
 import numpy as np
 
 from streamer.bench.pipeline import CHAT_LINES, JA_LINES, OTHER_LINES, varied_lines
-from streamer.meaning.reader import NEUTRAL, READER_LABELS, line_features, shipped_reader
+from streamer.meaning.reader import (
+    LONG_SHARE,
+    LONG_WORDS,
+    NEUTRAL,
+    READER_LABELS,
+    line_features,
+    line_words,
+    shipped_reader,
+)
 
 
 def _indexed_logits(text: str) -> list[float]:
@@ -21,12 +29,18 @@ def _indexed_logits(text: str) -> list[float]:
     if norm > 0.0:
         values /= norm
     out = values @ reader.weights[index].astype(np.float32) + reader.bias
+    if reader.long_weights is not None and line_words(text) >= LONG_WORDS:
+        long = values @ reader.long_weights[index].astype(np.float32) + reader.long_bias
+        out = np.float32(1.0 - LONG_SHARE) * out + np.float32(LONG_SHARE) * long
     return [float(v) for v in out]
 
 
 def test_logits_equal_the_indexed_form_bit_for_bit() -> None:
     reader = shipped_reader()
-    lines = [*CHAT_LINES, *JA_LINES, *OTHER_LINES, "", "!!!", *varied_lines("en", 300)]
+    varied = varied_lines("en", 300)
+    long = [" ".join(varied[i : i + 4]) for i in range(0, 80, 4)]  # comment-length lines
+    lines = [*CHAT_LINES, *JA_LINES, *OTHER_LINES, "", "!!!", *varied, *long]
+    assert any(line_words(line) >= LONG_WORDS for line in lines)  # the long-line reader too
     for line in lines:
         assert [float(v) for v in reader.logits(line)] == _indexed_logits(line), line
 

@@ -162,6 +162,33 @@ def test_the_fitted_logits_are_sharpened_and_the_top_class_kept() -> None:
         assert after.read(e.text).scores[e.label] > before.read(e.text).scores[e.label]
 
 
+@pytest.mark.slow  # fits a 2^18-feature regression three times: seconds
+def test_the_long_line_reader_is_fitted_on_the_comments_alone() -> None:
+    # issue 22, step 10: GoEmotions comments (Example.comment) train a second reader over the
+    # same features; the chat lines only the main one
+    chat = [Example("so scared of the dark", "fear"), Example("i love this", "happiness"),
+            Example("what game is this", "neutral"), Example("go away", "anger")] * 3
+    comments = [Example("the dark scares me", "fear", comment=True),
+                Example("i hate this", "anger", comment=True)] * 3 + [
+                Example("what game is this", "happiness", comment=True)]
+    alone = train_arrays(chat, max_iter=30)
+    assert "long_weights" not in alone and "long_bias" not in alone
+    arrays = train_arrays(chat + comments, max_iter=30)
+    assert arrays["long_weights"].shape == arrays["weights"].shape
+    assert arrays["long_weights"].dtype == np.float16 and arrays["long_bias"].shape == (7,)
+    only = train_arrays(comments, max_iter=30)  # comments alone: one reader is enough
+    assert "long_weights" not in only
+    reader = reader_from_arrays(arrays)
+    line = "what game is this"
+    assert reader.long_weights is not None and reader.long_bias is not None
+    assert reader.read(line).top == "neutral"  # three chat lines outvote one comment
+    from streamer.meaning.reader import line_features, tfidf
+
+    index, values = tfidf(line_features(line), reader.idf)
+    long = values @ reader.long_weights[index].astype(np.float32) + reader.long_bias
+    assert READER_LABELS[int(np.argmax(long))] == "happiness"  # the comments' reading
+
+
 @pytest.mark.slow
 def test_kansei_train_rebuilds_the_shipped_weights(
         tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
