@@ -142,7 +142,9 @@ class Fusion:
         damped = strength * (1.0 - k.strength_damping * p[NEUTRAL]) if weak else strength
         sure = max(p[e] for e in EMOTIONS)
         lifted = k.lift * max(0.0, sure - k.lift_floor) / (1.0 - k.lift_floor) if calmed else 0.0
-        if k.long_lift > 0.0 and line_words(text) >= LONG_WORDS:
+        # n words need 2n - 1 characters: a chat line is not even tokenised a second time
+        if k.long_lift > 0.0 and len(text) >= 2 * LONG_WORDS - 1 and (
+                line_words(text) >= LONG_WORDS):
             lifted = max(lifted, k.long_lift * max(0.0, sure - k.long_lift_floor)
                          / (1.0 - k.long_lift_floor))
         return ReaderTrace(MappingProxyType(dict(lexicon)), MappingProxyType(dict(p)),

@@ -237,7 +237,7 @@ class SentenceReader:
         # take: the rows fancy indexing gives, in a fraction of the time
         out: FloatArray = values @ self.weights.take(index, axis=0).astype(np.float32) + self.bias
         if (self.long_weights is not None and self.long_bias is not None
-                and _word_count(tokens) >= LONG_WORDS):
+                and len(tokens) >= LONG_WORDS and _word_count(tokens) >= LONG_WORDS):
             long: FloatArray = (values @ self.long_weights.take(index, axis=0).astype(np.float32)
                                 + self.long_bias)
             out = np.float32(1.0 - LONG_SHARE) * out + np.float32(LONG_SHARE) * long
