@@ -29,7 +29,8 @@ def _indexed_logits(text: str) -> list[float]:
     if norm > 0.0:
         values /= norm
     out = values @ reader.weights[index].astype(np.float32) + reader.bias
-    if reader.long_weights is not None and line_words(text) >= LONG_WORDS:
+    if (reader.long_weights is not None and reader.long_bias is not None
+            and line_words(text) >= LONG_WORDS):
         long = values @ reader.long_weights[index].astype(np.float32) + reader.long_bias
         out = np.float32(1.0 - LONG_SHARE) * out + np.float32(LONG_SHARE) * long
     return [float(v) for v in out]
