@@ -128,6 +128,7 @@ def test_a_test_that_launches_a_peer_unmarked_fails(
 
 
 NOTE = """
+import os
 import time
 from pathlib import Path
 
@@ -140,7 +141,8 @@ def _note(name):
     start = time.monotonic()
     time.sleep({sleep})
     with LOG.open("a") as fh:
-        fh.write(f"{{name}} {{start}} {{time.monotonic()}}\\n")
+        nice = os.getpriority(os.PRIO_PROCESS, 0)
+        fh.write(f"{{name}} {{start}} {{time.monotonic()}} {{nice}}\\n")
 
 """
 
@@ -170,7 +172,12 @@ def test_browser(n):
 
 
 def _spans(log: Path) -> dict[str, tuple[float, float]]:
-    return {name: (float(a), float(b)) for name, a, b in
+    return {name: (float(a), float(b)) for name, a, b, _ in
+            (line.split() for line in log.read_text().splitlines())}
+
+
+def _nice(log: Path) -> dict[str, int]:
+    return {name: int(nice) for name, _, _, nice in
             (line.split() for line in log.read_text().splitlines())}
 
 
@@ -208,6 +215,9 @@ def test_a_timing_test_has_a_core_to_itself_under_xdist(
     others = list(spans.values())
     assert any(_overlap(o, timed) for o in others), f"the other core idled: {timed} {spans}"
     assert _most_at_once(others, timed) == 1, (timed, spans)
+    nice = _nice(log)
+    beside = [name for name, span in spans.items() if _overlap(span, timed)]
+    assert all(nice[name] >= nice["timed"] + markers.BESIDE_NICE for name in beside), nice
     # and away from the timing test they ran side by side
     ordered = sorted(others + browsers)
     assert any(b[0] < a[1] for a, b in itertools.pairwise(ordered)), ordered
@@ -314,7 +324,7 @@ def test_waits_tests_run_beside_the_timing_tests_which_run_on_one_worker(
     spans: dict[str, tuple[float, float]] = {}
     workers: dict[str, str] = {}
     for line in log.read_text().splitlines():
-        tag, start, end = line.split()
+        tag, start, end, _ = line.split()
         name, worker = tag.split("@")
         spans[name], workers[name] = (float(start), float(end)), worker
     timed = ["timed0", "timed1", "late0"]
