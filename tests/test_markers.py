@@ -217,7 +217,8 @@ def test_a_timing_test_has_a_core_to_itself_under_xdist(
     assert _most_at_once(others, timed) == 1, (timed, spans)
     nice = _nice(log)
     beside = [name for name, span in spans.items() if _overlap(span, timed)]
-    assert all(nice[name] >= nice["timed"] + markers.BESIDE_NICE for name in beside), nice
+    lowered = min(nice["timed"] + markers.BESIDE_NICE, 19)  # 19: the lowest there is
+    assert all(nice[name] == lowered for name in beside), nice
     # and away from the timing test they ran side by side
     ordered = sorted(others + browsers)
     assert any(b[0] < a[1] for a, b in itertools.pairwise(ordered)), ordered
