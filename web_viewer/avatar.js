@@ -366,6 +366,9 @@ async function fromFile(file) {
 }
 
 window.addEventListener("kansei:message", onMessage);
+// A module runs after the page's classic scripts: the server's hello may have come first.
+const heard = window.kanseiViewer && window.kanseiViewer.state.hello;
+if (heard) onMessage({ detail: heard });
 window.addEventListener("dragover", (ev) => { ev.preventDefault(); });
 window.addEventListener("drop", (ev) => {
   ev.preventDefault();

@@ -36,6 +36,7 @@
     visemeNames: DEFAULT_VISEMES.slice(),
     emotionNames: DEFAULT_EMOTIONS.slice(),
     fps: null,
+    hello: null,
     frames: 0,
     badMessages: 0,
     connected: false,
@@ -90,6 +91,9 @@
   function modeWord() { return state.live ? "live" : "replay"; }
 
   function onHello(msg) {
+    // Kept for scripts that start later (avatar.js is a module: on a busy machine it can
+    // run after the hello came, and would otherwise never hear it).
+    state.hello = msg;
     if (typeof msg.fps === "number") state.fps = msg.fps;
     if (Array.isArray(msg.au_names)) state.auNames = msg.au_names.filter((n) => typeof n === "string");
     if (Array.isArray(msg.emotions)) state.emotionNames = msg.emotions.filter((n) => typeof n === "string");

@@ -191,6 +191,25 @@ def test_the_head_bone_follows_the_frames(browser: Any, server: Server) -> None:
         page.close()
 
 
+def test_the_avatar_loads_when_its_script_runs_after_the_servers_hello(
+        browser: Any, server: Server) -> None:
+    # On a busy machine the avatar module can run after the WebSocket's hello came; it
+    # loaded nothing then, for good (seen as a 60 s load timeout in a loaded suite run).
+    context = browser.new_context(viewport={"width": 760, "height": 480})
+    try:
+        page = context.new_page()
+        held: list[Any] = []
+        page.route("**/avatar.js", held.append)
+        page.goto(server.url, wait_until="commit")
+        page.wait_for_function("() => window.kanseiViewer && window.kanseiViewer.state.hello")
+        assert len(held) == 1
+        held[0].continue_()
+        page.wait_for_function(LOADED, timeout=60000)
+        assert page.evaluate("() => window.kanseiAvatar.state.error") is None
+    finally:
+        context.close()
+
+
 def test_slow_frames_lower_the_render_rate_and_never_freeze(browser: Any,
                                                             server: Server) -> None:
     page = open_avatar(browser, server.url)
