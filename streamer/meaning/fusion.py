@@ -49,11 +49,10 @@ from types import MappingProxyType
 from typing import Any, Final
 
 from streamer.meaning.reader import (
-    LONG_WORDS,
     NEUTRAL,
     READER_LABELS,
+    ReaderScores,
     SentenceReader,
-    line_words,
     shipped_reader,
 )
 from streamer.vocab import EMOTIONS
@@ -121,7 +120,10 @@ class Fusion:
 
     def probabilities(self, text: str) -> Mapping[str, float]:
         """The reader's seven probabilities for ``text``, after ``adjust``."""
-        scores: Mapping[str, float] = self.reader.read(text).scores
+        return self._adjusted(text, self.reader.read(text))
+
+    def _adjusted(self, text: str, read: ReaderScores) -> Mapping[str, float]:
+        scores: Mapping[str, float] = read.scores
         if self.adjust is not None:
             adjusted = self.adjust(text, scores)
             scores = {label: max(0.0, float(adjusted.get(label, 0.0)))
@@ -133,7 +135,8 @@ class Fusion:
         """Fused correlations and strength for a line the lexicon read as ``lexicon`` (eq. 7
         values) and the rules as ``strength``, ``calmed`` by a calm rule or not (see the
         module docstring)."""
-        p = self.probabilities(text)
+        read = self.reader.read(text)
+        p = self._adjusted(text, read)
         k = self.params
         weak = max(float(lexicon[e]) for e in EMOTIONS) < k.strong
         keep = k.lexicon * (1.0 - k.damping * p[NEUTRAL]) if weak else 1.0
@@ -142,9 +145,7 @@ class Fusion:
         damped = strength * (1.0 - k.strength_damping * p[NEUTRAL]) if weak else strength
         sure = max(p[e] for e in EMOTIONS)
         lifted = k.lift * max(0.0, sure - k.lift_floor) / (1.0 - k.lift_floor) if calmed else 0.0
-        # n words need 2n - 1 characters: a chat line is not even tokenised a second time
-        if k.long_lift > 0.0 and len(text) >= 2 * LONG_WORDS - 1 and (
-                line_words(text) >= LONG_WORDS):
+        if k.long_lift > 0.0 and read.long:
             lifted = max(lifted, k.long_lift * max(0.0, sure - k.long_lift_floor)
                          / (1.0 - k.long_lift_floor))
         return ReaderTrace(MappingProxyType(dict(lexicon)), MappingProxyType(dict(p)),

@@ -152,6 +152,10 @@ def line_words(text: str) -> int:
     return _word_count(_tokens(text))
 
 
+def _long(tokens: list[str]) -> bool:
+    return len(tokens) >= LONG_WORDS and _word_count(tokens) >= LONG_WORDS
+
+
 def _features(tokens: list[str]) -> dict[int, int]:
     if not tokens:
         return {}
@@ -184,9 +188,11 @@ def tfidf(counts: Mapping[int, int], idf: npt.NDArray[np.floating]) -> tuple[
 
 @dataclass(frozen=True, slots=True)
 class ReaderScores:
-    """The reader's probabilities for one line, keyed by :data:`READER_LABELS` (sum 1)."""
+    """The reader's probabilities for one line, keyed by :data:`READER_LABELS` (sum 1), and
+    whether the line is long (:data:`LONG_WORDS` words or more: a comment, not a chat line)."""
 
     scores: Mapping[str, float]
+    long: bool = False
 
     @property
     def neutral(self) -> float:
@@ -229,15 +235,16 @@ class SentenceReader:
         self.long_bias = None if long_bias is None else long_bias.astype(np.float32)
 
     def logits(self, text: str) -> FloatArray:
-        tokens = _tokens(text)
+        return self._logits(_tokens(text))
+
+    def _logits(self, tokens: list[str]) -> FloatArray:
         counts = _features(tokens)
         if not counts:
             return self.bias.copy()
         index, values = tfidf(counts, self.idf)
         # take: the rows fancy indexing gives, in a fraction of the time
         out: FloatArray = values @ self.weights.take(index, axis=0).astype(np.float32) + self.bias
-        if (self.long_weights is not None and self.long_bias is not None
-                and len(tokens) >= LONG_WORDS and _word_count(tokens) >= LONG_WORDS):
+        if self.long_weights is not None and self.long_bias is not None and _long(tokens):
             long: FloatArray = (values @ self.long_weights.take(index, axis=0).astype(np.float32)
                                 + self.long_bias)
             out = np.float32(1.0 - LONG_SHARE) * out + np.float32(LONG_SHARE) * long
@@ -245,10 +252,12 @@ class SentenceReader:
 
     def read(self, text: str) -> ReaderScores:
         """The seven probabilities for ``text`` (a softmax of :meth:`logits`)."""
-        logits = self.logits(text).astype(np.float64)
+        tokens = _tokens(text)
+        logits = self._logits(tokens).astype(np.float64)
         exp = np.exp(logits - logits.max())
         probs = exp / exp.sum()
-        return ReaderScores(MappingProxyType(dict(zip(READER_LABELS, probs.tolist(), strict=True))))
+        return ReaderScores(MappingProxyType(dict(zip(READER_LABELS, probs.tolist(), strict=True))),
+                            _long(tokens))
 
 
 def reader_from_arrays(arrays: Mapping[str, npt.NDArray[np.floating]]) -> SentenceReader:
