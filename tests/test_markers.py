@@ -224,6 +224,38 @@ def test_a_timing_test_has_a_core_to_itself_under_xdist(
     assert any(b[0] < a[1] for a, b in itertools.pairwise(ordered)), ordered
 
 
+LONG_TESTS = """
+@pytest.mark.long
+def test_long():
+    _note("long")
+"""
+
+
+def test_a_long_test_runs_beside_the_timing_tests_under_xdist(
+        pytester: pytest.Pytester, monkeypatch: pytest.MonkeyPatch) -> None:
+    """A long test (a training), collected last, is handed out first after the timing
+    tests: it runs beside them, niced, before the plain tests that were collected first;
+    handed out in collection order it would start after them and stretch the run's end."""
+    log = pytester.path / "spans.txt"
+    pytester.makepyfile(
+        test_a_plain=_noting(log, 0.3, BESIDE_TESTS.format(mark="", name="plain", count=8)),
+        test_b_timed=_noting(log, 0.6, RUN_OF_TIMING_TESTS.replace("range(6)", "range(3)")),
+        test_z_long=_noting(log, 1.0, LONG_TESTS))
+    pytester.makeini("[pytest]\nmarkers =\n    timing: x\n    long: x\n")
+    monkeypatch.setenv("PYTHONPATH", os.pathsep.join([str(ROOT / "tests"), str(ROOT)]))
+    result = pytester.runpytest_subprocess("-p", "fixtures.markers", "-p", "no:cacheprovider",
+                                           "-n", "2", "--dist", "loadgroup")
+    result.assert_outcomes(passed=12)
+    spans = _spans(log)
+    timed = [spans.pop(f"timed{n}") for n in range(3)]
+    run = min(s for s, _ in timed), max(e for _, e in timed)
+    long = spans.pop("long")
+    assert _overlap(long, run), f"the long test did not run beside the timing tests: {spans}"
+    assert all(long[0] < start for start, _ in spans.values()), (long, spans)
+    lowered = min(_nice(log)["timed0"] + markers.BESIDE_NICE, 19)
+    assert _nice(log)["long"] == lowered, _nice(log)
+
+
 RUN_OF_TIMING_TESTS = """
 @pytest.mark.timing
 @pytest.mark.xdist_group("timed")  # as a module sharing a module-scoped fixture is
