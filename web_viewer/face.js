@@ -224,12 +224,45 @@
     ctx.drawImage(softCanvas, 0, 0, w, h, x0, y0, w * factor, h * factor);
   }
 
+  // Device pixels per model unit when the face fills `canvas` (its viewbox fitted, centred).
+  function scaleOf(canvas, model) {
+    const [, , vw, vh] = model.coordinates.viewbox;
+    return Math.min(canvas.width / vw, canvas.height / vh);
+  }
+
+  // How far a point may move, in device pixels, and an overlay change, in steps of 8-bit
+  // alpha, before a pose draws another picture: a face at rest still drifts (head, gaze)
+  // by hundredths of a pixel a frame, and drawing it again costs a software-rendered
+  // canvas (an OBS browser source) a third of a core at 60 fps for nothing to see.
+  const SAME_PIXELS = 0.25;
+  const SAME_ALPHA = 1 / 255;
+
+  // Whether poses `a` and `b` ({pts, overlays} from pose) draw the same picture at `scale`.
+  function samePicture(a, b, scale) {
+    if (!a || !b) return false;
+    for (const [name, p] of Object.entries(a.pts)) {
+      const q = b.pts[name];
+      if (!q || Math.abs(p[0] - q[0]) * scale >= SAME_PIXELS
+          || Math.abs(p[1] - q[1]) * scale >= SAME_PIXELS) return false;
+    }
+    for (const [name, v] of Object.entries(a.overlays)) {
+      const w = b.overlays[name];
+      if (w === undefined || Math.abs(v - w) >= SAME_ALPHA) return false;
+    }
+    return true;
+  }
+
   // Draw the face for `au` (and optional `motion`: {head, gaze, visemes}) into the whole
   // canvas (device pixels). `background` null = transparent.
   function drawFace(ctx, model, au, background, motion) {
+    drawPose(ctx, model, pose(model, au, motion), background);
+  }
+
+  // Draw a pose (from pose) as drawFace does.
+  function drawPose(ctx, model, posed, background) {
     const W = ctx.canvas.width, H = ctx.canvas.height;
     const [vx, vy, vw, vh] = model.coordinates.viewbox;
-    const scale = Math.min(W / vw, H / vh);
+    const scale = scaleOf(ctx.canvas, model);
     const dx = (W - vw * scale) / 2 - vx * scale;
     const dy = (H - vh * scale) / 2 - vy * scale;
     ctx.setTransform(1, 0, 0, 1, 0, 0);
@@ -241,7 +274,7 @@
     ctx.setTransform(scale, 0, 0, scale, dx, dy);
     ctx.lineCap = "round";
     ctx.lineJoin = "round";
-    const { pts, overlays } = pose(model, au, motion);
+    const { pts, overlays } = posed;
     const closedPaths = {};
     for (const shape of model.shapes) {
       const poly = outline(model, shape, pts);
@@ -275,5 +308,8 @@
     }
   }
 
-  global.KanseiFace = { sampleCurve, clamp01, cleanAu, cleanAngles, cleanVisemes, pose, drawFace };
+  global.KanseiFace = {
+    sampleCurve, clamp01, cleanAu, cleanAngles, cleanVisemes, pose, drawFace, drawPose, scaleOf,
+    samePicture, SAME_PIXELS,
+  };
 })(window);

@@ -48,6 +48,11 @@
     lastAnalysis: null,
     rate: 0,
     avatar: false,
+    // The pose last drawn (null: draw the next one whatever it is), and how many frames
+    // were drawn and how many left as they were (the same picture: face.js samePicture).
+    drawn: null,
+    draws: 0,
+    kept: 0,
   };
 
   const $ = (id) => document.getElementById(id);
@@ -405,9 +410,10 @@
     const w = Math.max(1, Math.round(rect.width * dpr));
     const h = Math.max(1, Math.round(rect.height * dpr));
     if (canvas.width !== w || canvas.height !== h) {
-      canvas.width = w;
+      canvas.width = w;  // which clears it
       canvas.height = h;
       state.dirty = true;
+      state.drawn = null;
     }
   }
 
@@ -418,9 +424,7 @@
     state.dirty = false;
     try {
       // A VRM avatar (avatar.js) draws on its own canvas: the 2-D face rests.
-      if (!state.avatar) {
-        window.KanseiFace.drawFace(ctx, state.model, state.au, TRANSPARENT ? null : state.model.background, state.motion);
-      }
+      if (!state.avatar) drawFace();
     } catch (err) {
       console.debug("kansei: draw failed", err.message);
     }
@@ -430,6 +434,18 @@
       updateBars(bars.visemes, state.motion.visemes);
       showHead();
     }
+  }
+
+  function drawFace() {
+    const F = window.KanseiFace;
+    const posed = F.pose(state.model, state.au, state.motion);
+    if (F.samePicture(posed, state.drawn, F.scaleOf(canvas, state.model))) {
+      state.kept++;
+      return;
+    }
+    F.drawPose(ctx, state.model, posed, TRANSPARENT ? null : state.model.background);
+    state.drawn = posed;
+    state.draws++;
   }
 
   function showHead() {
@@ -465,6 +481,7 @@
         state.au = window.KanseiFace.cleanAu(model, {});
         buildBars();
         state.dirty = true;
+        state.drawn = null;
       })
       .catch((err) => { $("message").textContent = `cannot load the face model: ${err.message}`; });
   }

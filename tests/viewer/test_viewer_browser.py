@@ -287,6 +287,63 @@ def test_bad_frames_never_freeze_the_viewer(viewer: Page) -> None:
     assert viewer.errors == []
 
 
+def test_a_pose_that_draws_the_same_picture_is_not_drawn_again(viewer: Page) -> None:
+    """A point moved less than a quarter of a device pixel, an overlay changed by less than
+    one level of 8-bit alpha: the same picture; a quarter of a pixel or a level more: not."""
+    same = viewer.page.evaluate(
+        """() => {
+          const F = window.KanseiFace, model = window.kanseiViewer.state.model;
+          const scale = F.scaleOf(document.getElementById("face"), model);
+          const base = F.pose(model, {AU12: 0.5});
+          const moved = (dx, name) => {
+            const p = F.pose(model, {AU12: 0.5});
+            const key = name || Object.keys(p.pts)[0];
+            p.pts[key][0] += dx / scale;
+            return F.samePicture(p, base, scale);
+          };
+          const faded = (dv) => {
+            const p = F.pose(model, {AU12: 0.5});
+            const key = Object.keys(p.overlays)[0];
+            p.overlays[key] += dv;
+            return F.samePicture(p, base, scale);
+          };
+          const last = Object.keys(base.pts).at(-1);
+          return [F.samePicture(base, base, scale), moved(0.2), moved(0.2, last),
+                  moved(F.SAME_PIXELS * 1.01), moved(-0.3, last), faded(0.5 / 255), faded(1.01 / 255),
+                  F.samePicture(base, null, scale)];
+        }"""
+    )
+    assert same == [True, True, True, False, False, True, False, False]
+
+
+def test_a_face_at_rest_is_drawn_only_when_its_picture_changes(viewer: Page) -> None:
+    """At rest the face still drifts (head, gaze) by hundredths of a pixel a frame: some
+    frames are kept as they were; a frame that changes the picture is drawn at once."""
+    viewer.wait_frames(5)
+    before = viewer.page.evaluate(
+        "() => { const s = window.kanseiViewer.state; return [s.frames, s.draws, s.kept]; }")
+    viewer.wait_frames(90)
+    after = viewer.page.evaluate(
+        "() => { const s = window.kanseiViewer.state; return [s.frames, s.draws, s.kept]; }")
+    frames, draws, kept = (a - b for a, b in zip(after, before, strict=True))
+    assert kept > 0, (frames, draws, kept)
+    assert draws + kept <= frames + 1, (frames, draws, kept)
+    # the drawn pose is never a quarter pixel from what the frames say
+    assert viewer.page.evaluate(
+        """() => { const F = window.KanseiFace, s = window.kanseiViewer.state;
+          const scale = F.scaleOf(document.getElementById("face"), s.model);
+          return s.dirty || F.samePicture(F.pose(s.model, s.au, s.motion), s.drawn, scale); }""")
+    # a blink changes the picture: drawn at the next animation frame, and on the canvas
+    shown = viewer.canvas()
+    drawn = viewer.state("draws")
+    viewer.page.evaluate(
+        "() => { window.kanseiViewer.handleMessage(JSON.stringify("
+        "{type: 'frame', au: {AU45: 1}, emotions: {}})); }")
+    viewer.page.wait_for_function(f"() => window.kanseiViewer.state.draws > {drawn}")
+    assert changed_pixels(shown, viewer.canvas()) > 100
+    assert viewer.errors == []
+
+
 def test_transparent_mode_shows_only_the_face(browser: Any, server: Server) -> None:
     page = Page(browser, server.url + "?transparent=1", viewport={"width": 500, "height": 600})
     try:
