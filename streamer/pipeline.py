@@ -26,6 +26,7 @@ from streamer.expression.synthesis import (
     synthesise,
 )
 from streamer.expression.table import AUTable, default_table
+from streamer.meaning.cache import cache_root
 from streamer.meaning.fusion import Adjust, Fusion, ReaderTrace, shipped_fusion
 from streamer.meaning.lexicon import data_lexicon
 from streamer.meaning.model import EmotionModel, load_model
@@ -46,6 +47,7 @@ from streamer.text.memo import CACHED_CHARS
 from streamer.text.rules import TextRules, rules_with
 from streamer.text.scripts import looks_chinese, unread_language
 from streamer.text.spelling import DeferredSpeller, Speller, Spelling
+from streamer.text.spelling_index import index_key, read_index, write_index
 from streamer.text.tokens import warm as warm_emoji
 from streamer.vocab import AU_NAMES, EMOTIONS
 
@@ -457,11 +459,14 @@ def affect_vocabulary() -> frozenset[str]:
     return frozenset(words)
 
 
-def build_speller(model: EmotionModel, rules: TextRules) -> Speller:
+def build_speller(model: EmotionModel, rules: TextRules, *,
+                  kept_in: Path | None = None) -> Speller:
     """A :class:`Speller` whose candidates are the words ``model`` can score, preferring the
     words of the chat lexicon and of :data:`AFFECT_FILES`; the names table
     (``rules.names``: games, platforms, chat words) counts as real words, never corrected
-    or split."""
+    or split. Its index is read from the cache folder (``kept_in``, default the space
+    cache's) when an earlier start kept one for the same model and words, else built and
+    kept there (:mod:`streamer.text.spelling_index`)."""
     affect = {w for item in rules.slang.values() for w in item.words}
     affect |= {w for item in rules.chat_phrases.values() for w in item.words}
     for name in AFFECT_FILES:
@@ -469,8 +474,15 @@ def build_speller(model: EmotionModel, rules: TextRules) -> Speller:
     glue = set(rules.stopwords) | set(rules.negators) | set(rules.intensifiers) | set(rules.slang)
     glue |= {w.replace("'", "") for key in rules.chat_phrases for w in key}
     names = rules.names
-    return Speller(lambda word: model.lemmatize(word) is not None, affect, glue=glue,
-                   real=lambda word: names.lookup(word, in_dictionary=False))
+    digest = model.vocabulary_digest
+    key = None if digest is None else index_key(digest, affect, glue)
+    folder = kept_in or cache_root()
+    kept = None if key is None else read_index(folder, key)
+    speller = Speller(lambda word: model.lemmatize(word) is not None, affect, glue=glue,
+                      real=lambda word: names.lookup(word, in_dictionary=False), index=kept)
+    if key is not None and kept is None:
+        write_index(folder, key, speller.index())
+    return speller
 
 
 @dataclass(frozen=True)

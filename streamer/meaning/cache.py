@@ -124,6 +124,13 @@ class LoadedSpace:
     load_seconds: float
 
 
+def content_digest(meta: Mapping[str, Any]) -> str:
+    """A digest of a loaded entry's content (every array's CRC-32, shape and type, from its
+    ``meta``): the key of what is built from the space and kept elsewhere."""
+    blob = json.dumps(meta.get("arrays", {}), sort_keys=True, default=str)
+    return hashlib.sha256(blob.encode()).hexdigest()[:20]
+
+
 def _crc(array: np.ndarray) -> int:
     return zlib.crc32(np.ascontiguousarray(array).view(np.uint8).ravel().data)
 

@@ -54,7 +54,13 @@ import numpy as np
 import numpy.typing as npt
 
 from streamer.errors import ConfigError, InputError, SpaceCacheError
-from streamer.meaning.cache import BuiltSpace, LoadedSpace, load_or_build, read_rows
+from streamer.meaning.cache import (
+    BuiltSpace,
+    LoadedSpace,
+    content_digest,
+    load_or_build,
+    read_rows,
+)
 from streamer.meaning.densify_params import DensifyParams
 from streamer.meaning.items import SEED_WORDS
 from streamer.meaning.learn import learned_items
@@ -481,12 +487,14 @@ class DefaultModel:
         temperature: float = TEMPERATURE,
         steering: Steering | None = None,
         steer_weight: float = STEER_WEIGHT,
+        vocabulary_digest: str | None = None,
     ) -> None:
         if items.shape != (len(EMOTIONS), space.rank):
             raise SpaceCacheError(f"emotion items have shape {items.shape}, expected "
                                   f"{(len(EMOTIONS), space.rank)}")
         self.space = space
         self.items = items
+        self._vocabulary_digest = vocabulary_digest
         self.epsilon = epsilon
         self.temperature = temperature
         self._lemmatize = _lemmatizer(space, exceptions)
@@ -535,6 +543,10 @@ class DefaultModel:
     def lemmatize(self, token: str) -> str | None:
         """The first morphy base form of ``token`` with a non-empty row."""
         return self._lemmatize(token)
+
+    @property
+    def vocabulary_digest(self) -> str | None:
+        return self._vocabulary_digest
 
     def _indices(self, terms: Sequence[Term]) -> list[int]:
         if not terms:
@@ -692,7 +704,8 @@ def load_default(
         items, exceptions, steering = _extras(loaded.space, loaded.extras)
     except (KeyError, ValueError, UnicodeDecodeError) as exc:
         raise SpaceCacheError(f"cached default items are unreadable: {exc}") from exc
-    model = DefaultModel(_compact(loaded.space), items, exceptions, steering=steering)
+    model = DefaultModel(_compact(loaded.space), items, exceptions, steering=steering,
+                         vocabulary_digest=f"default-{content_digest(loaded.meta)}")
     logger.info("default model loaded from %s in %.3f s", loaded.path, loaded.load_seconds)
     return model
 

@@ -45,6 +45,10 @@ class LightModel:
     def name(self) -> str:
         return self._name
 
+    @property
+    def vocabulary_digest(self) -> str | None:
+        return None  # built in milliseconds: nothing built from it is kept
+
     def _is_word(self, form: str, _pos: str) -> bool:
         return form in self._labels
 

@@ -38,6 +38,12 @@ class EmotionModel(Protocol):
         """The headword this model can score for ``token`` (lower-case), or None."""
         ...
 
+    @property
+    def vocabulary_digest(self) -> str | None:
+        """A digest of what :meth:`lemmatize` accepts, which keys what is built from it and
+        kept on disk (the speller's index); None: nothing is kept."""
+        ...
+
     def correlations(self, terms: Sequence[Term]) -> Mapping[str, float]:
         """Six non-negative correlations keyed by emotion name (eq. 7).
 

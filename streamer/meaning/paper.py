@@ -40,7 +40,7 @@ import numpy.typing as npt
 from scipy import sparse
 
 from streamer.errors import InputError, SpaceCacheError
-from streamer.meaning.cache import BuiltSpace, LoadedSpace, load_or_build
+from streamer.meaning.cache import BuiltSpace, LoadedSpace, content_digest, load_or_build
 from streamer.meaning.progress import BuildProgress
 from streamer.meaning.space import (
     DEFAULT_EPSILON_S,
@@ -280,9 +280,11 @@ class PaperModel:
         *,
         epsilon: float = DEFAULT_EPSILON_S,
         candidates: Sequence[str] = EMOTIONS,
+        vocabulary_digest: str | None = None,
     ) -> None:
         self.space = space
         self.exceptions = exceptions
+        self._vocabulary_digest = vocabulary_digest
         self.epsilon = epsilon
         self.candidate_words = tuple(candidates)
         missing = [w for w in self.candidate_words if not space.has_meaning(w)]
@@ -317,6 +319,10 @@ class PaperModel:
 
     def _is_headword(self, form: str, _pos: str) -> bool:
         return self.space.has_meaning(form)
+
+    @property
+    def vocabulary_digest(self) -> str | None:
+        return self._vocabulary_digest
 
     def _centre(self, terms: Sequence[Term]) -> FloatArray:
         """G⁺ of the context. Mapping is linear, so Σ wᵢ ûᵢ = (Σ wᵢ xᵢ) Q: one gather and
@@ -396,12 +402,14 @@ def load_paper_model(
 
     loaded = space(force)
     try:
-        model = PaperModel(loaded.space, _exceptions_from(loaded.extras), epsilon=epsilon)
+        model = PaperModel(loaded.space, _exceptions_from(loaded.extras), epsilon=epsilon,
+                           vocabulary_digest=f"paper-{content_digest(loaded.meta)}")
     except SpaceCacheError as exc:
         if loaded.built:
             raise
         logger.warning("%s; rebuilding the space", exc)
         loaded = space(True)
-        model = PaperModel(loaded.space, _exceptions_from(loaded.extras), epsilon=epsilon)
+        model = PaperModel(loaded.space, _exceptions_from(loaded.extras), epsilon=epsilon,
+                           vocabulary_digest=f"paper-{content_digest(loaded.meta)}")
     logger.info("paper model loaded from %s in %.3f s", loaded.path, loaded.load_seconds)
     return model

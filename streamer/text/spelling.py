@@ -32,10 +32,12 @@ correction is an affect word (the caller reads such a typo before trying a split
 from __future__ import annotations
 
 import threading
+from collections import defaultdict
 from collections.abc import Callable, Iterable
+from dataclasses import dataclass
 from functools import lru_cache
 from importlib import resources
-from typing import Final, Protocol
+from typing import Any, Final, Protocol
 
 from symspellpy import SymSpell, Verbosity
 
@@ -50,7 +52,9 @@ __all__ = [
     "DeferredSpeller",
     "Speller",
     "Spelling",
+    "SpellingIndex",
     "frequency_words",
+    "index_settings",
 ]
 
 #: Shortest word tried (three-letter chat tokens are mostly abbreviations or names).
@@ -87,6 +91,31 @@ def frequency_words() -> list[tuple[str, int]]:
     return out
 
 
+def index_settings() -> dict[str, Any]:
+    """The settings a :class:`SpellingIndex` is built with (part of its key on disk)."""
+    return {"dictionary": _DICTIONARY, "prefix": _PREFIX, "distance": MAX_DISTANCE,
+            "candidates": MAX_CANDIDATES, "min_length": MIN_LENGTH, "boost": AFFECT_BOOST,
+            "glue_words": GLUE_WORDS}
+
+
+@dataclass(frozen=True)
+class SpellingIndex:
+    """What building a :class:`Speller` computes, the costly part (asking the model about
+    every listed word, symspellpy's deletes): kept on disk by
+    :mod:`streamer.text.spelling_index`. The tables are the speller's own, not copies."""
+
+    #: the listed words the model can score (the corrections)
+    candidates: frozenset[str]
+    #: the segmentation parts that are not candidates
+    glue: frozenset[str]
+    #: the listed words outside the index (real words, never corrected)
+    unindexed: frozenset[str]
+    #: symspellpy's tables: indexed word -> count, delete -> words, longest word
+    words: dict[str, int]
+    deletes: dict[str, list[str]]
+    max_length: int
+
+
 def _allowed(length: int) -> int:
     allowed = 0
     for shortest, distance in MAX_DISTANCE:
@@ -110,16 +139,42 @@ class Speller:
         max_candidates: int = MAX_CANDIDATES,
         glue: Iterable[str] = (),
         real: Callable[[str], bool] | None = None,
+        index: SpellingIndex | None = None,
     ) -> None:
+        """``index``: what an earlier speller of the same words computed
+        (:meth:`index`); ``known``, ``words``, ``max_candidates`` and ``glue`` are then
+        not read."""
         self._also_real = real
-        listed = list(words) if words is not None else frequency_words()
         affect_words = frozenset(affect)
         self._index = SymSpell(max_dictionary_edit_distance=_allowed(99), prefix_length=_PREFIX)
+        self.candidates: int
+        self._glue: frozenset[str]
+        self._candidates: set[str]
+        self._unindexed: frozenset[str]
+        if index is not None:
+            # As symspellpy's own load_pickle restores them (a file of ours is data, not code).
+            self._index._words = index.words
+            self._index._deletes = defaultdict(list, index.deletes)
+            self._index._max_length = index.max_length
+            self._glue = index.glue
+            self._candidates = set(index.candidates)
+            self.candidates = len(self._candidates)
+            self._unindexed = index.unindexed
+        else:
+            self._build(known, affect_words, words, max_candidates, glue)
+        self._affect = frozenset(w for w in affect_words if w in self._candidates)
+        self.segment = lru_cache(maxsize=_SEGMENT_CACHE)(self._segment)
+        self.correct = lru_cache(maxsize=_SEGMENT_CACHE)(self._correct)
+
+    def _build(self, known: Callable[[str], bool], affect_words: frozenset[str],
+               words: Iterable[tuple[str, int]] | None, max_candidates: int,
+               glue: Iterable[str]) -> None:
+        listed = list(words) if words is not None else frequency_words()
         self.candidates = 0
         glue_words = {w for w, _ in listed[:GLUE_WORDS] if w.isalpha()} | set(glue)
         # A segmentation part is a candidate or a glue word (two sets, not a third of both).
         self._glue = frozenset(glue_words)
-        self._candidates: set[str] = set()
+        self._candidates = set()
         for word, count in listed[:max_candidates]:
             if not word.isalpha():
                 continue
@@ -131,12 +186,16 @@ class Speller:
             if candidate:
                 self._candidates.add(word)
                 self.candidates += 1
-        self._affect = frozenset(w for w in affect_words if w in self._candidates)
         # Real words: the index's and the rest of the list (not a third set of all of them).
         indexed = self._index.words
         self._unindexed = frozenset(w for w, _ in listed if w not in indexed)
-        self.segment = lru_cache(maxsize=_SEGMENT_CACHE)(self._segment)
-        self.correct = lru_cache(maxsize=_SEGMENT_CACHE)(self._correct)
+
+    def index(self) -> SpellingIndex:
+        """What this speller computed, for another of the same words (``index=``)."""
+        return SpellingIndex(
+            candidates=frozenset(self._candidates), glue=self._glue, unindexed=self._unindexed,
+            words=self._index._words, deletes=dict(self._index._deletes),
+            max_length=self._index._max_length)
 
     def prefers(self, word: str) -> bool:
         """Whether ``word`` is a candidate preferred as an affect word."""

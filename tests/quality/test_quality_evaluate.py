@@ -26,6 +26,7 @@ class TableModel:
     """A complete (tiny) EmotionModel: each known word has a fixed correlation vector."""
 
     name = "table"
+    vocabulary_digest = None
 
     def __init__(self, table: Mapping[str, Sequence[float]]) -> None:
         self._table = {w: dict(zip(EMOTIONS, v, strict=True)) for w, v in table.items()}

@@ -1,0 +1,166 @@
+"""The speller's index kept on disk (streamer/text/spelling_index.py): read back it reads
+like the one built, a change of model or words builds anew, a file not ours is rebuilt."""
+
+from __future__ import annotations
+
+import json
+import logging
+import os
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+import pytest
+
+from streamer.meaning.term import Term
+from streamer.pipeline import build_speller
+from streamer.text import spelling_index
+from streamer.text.rules import TextRules, rules_with
+from streamer.text.spelling import Speller
+from streamer.vocab import EMOTIONS
+
+WORDS = [("happy", 900), ("terrified", 800), ("disgusting", 700), ("surprised", 600),
+         ("hay", 500), ("the", 5000), ("day", 400), ("best", 300), ("ever", 200),
+         ("tired", 150), ("sleepy", 100)]
+KNOWN = {"happy", "terrified", "disgusting", "surprised", "hay", "day", "best", "tired",
+         "sleepy", "ever"}
+TYPOS = ["hapy", "happpy", "terified", "disgustng", "suprised", "tird", "slepy", "hay"]
+RUNS = ["bestdayever", "sohappy", "happyday", "tiredsleepy"]
+
+
+def readings(speller: Speller) -> list[object]:
+    return ([speller.correct(t) for t in TYPOS] + [speller.segment(r) for r in RUNS]
+            + [speller.prefers(w) for w, _ in WORDS] + [speller.is_real(w) for w in TYPOS]
+            + [speller.candidates])
+
+
+def test_a_speller_from_a_kept_index_reads_as_the_one_that_built_it(tmp_path: Path) -> None:
+    built = Speller(KNOWN.__contains__, affect={"happy", "terrified"}, words=WORDS,
+                    glue={"so"})
+    spelling_index.write_index(tmp_path, "k", built.index())
+    kept = spelling_index.read_index(tmp_path, "k")
+    assert kept is not None
+
+    def never(word: str) -> bool:
+        raise AssertionError(f"the model was asked about {word!r}")
+
+    again = Speller(never, affect={"happy", "terrified"}, index=kept)
+    assert readings(again) == readings(built)
+    assert built.correct("hapy") == "happy" and built.segment("bestdayever") is not None
+
+
+class Model:
+    """A model that knows a few words and counts the questions it is asked."""
+
+    name = "counting"
+
+    def __init__(self, digest: str | None, words: frozenset[str] = frozenset(KNOWN)) -> None:
+        self.vocabulary_digest = digest
+        self.words = words
+        self.asked = 0
+
+    def lemmatize(self, token: str) -> str | None:
+        self.asked += 1
+        return token if token in self.words else None
+
+    def correlations(self, terms: Sequence[Term]) -> Mapping[str, float]:
+        return dict.fromkeys(EMOTIONS, 0.0)
+
+    def salience(self, correlations: Mapping[str, float]) -> float:
+        return 0.0
+
+
+@pytest.fixture(scope="module")
+def rules() -> TextRules:
+    return rules_with(())
+
+
+def test_the_second_start_reads_the_index_instead_of_asking_the_model(
+        tmp_path: Path, rules: TextRules) -> None:
+    first = Model("v1")
+    built = build_speller(first, rules, kept_in=tmp_path)
+    assert first.asked > 10_000  # the whole frequency list
+    assert len(list(tmp_path.glob("spelling-*.json"))) == 1
+    second = Model("v1")
+    kept = build_speller(second, rules, kept_in=tmp_path)
+    assert second.asked == 0
+    assert readings(kept) == readings(built)
+
+
+def test_another_model_or_other_words_build_a_new_index(tmp_path: Path,
+                                                         rules: TextRules) -> None:
+    build_speller(Model("v1"), rules, kept_in=tmp_path)
+    other = Model("v2", frozenset({"happy"}))
+    speller = build_speller(other, rules, kept_in=tmp_path)
+    assert other.asked > 10_000 and speller.correct("terified") is None
+    lexicon = tmp_path / "emotes.toml"
+    lexicon.write_text('[kanseiPog]\nwords = ["flabbergasted"]\n', encoding="utf-8")
+    with_emotes = Model("v1")
+    build_speller(with_emotes, rules_with((lexicon,)), kept_in=tmp_path)
+    assert with_emotes.asked > 10_000, "a user's lexicon changes the affect words"
+    assert len(list(tmp_path.glob("spelling-*.json"))) == 3
+
+
+def test_a_model_without_a_digest_keeps_nothing(tmp_path: Path, rules: TextRules) -> None:
+    build_speller(Model(None), rules, kept_in=tmp_path)
+    assert list(tmp_path.iterdir()) == []
+
+
+def _kept_file(folder: Path) -> Path:
+    (path,) = folder.glob("spelling-*.json")
+    return path
+
+
+@pytest.mark.parametrize("damage", [
+    "truncated", "not json", "deletes of numbers", "another key", "a count of true",
+    "candidates outside the index", "too large", "nested too deep"])
+def test_a_file_that_is_not_an_index_of_ours_is_built_again_and_replaced(
+        tmp_path: Path, rules: TextRules, damage: str, caplog: pytest.LogCaptureFixture,
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    build_speller(Model("v1"), rules, kept_in=tmp_path)
+    path = _kept_file(tmp_path)
+    raw = path.read_bytes()
+    data = json.loads(raw)
+    if damage == "truncated":
+        raw = raw[: len(raw) // 2]
+    elif damage == "not json":
+        raw = b"\x80\x04 a pickle, perhaps"
+    elif damage == "deletes of numbers":
+        data["deletes"] = {k: [1, 2] for k in data["deletes"]}
+    elif damage == "another key":
+        data["key"] = "0" * 20
+    elif damage == "a count of true":
+        data["words"] = dict.fromkeys(data["words"], True)
+    elif damage == "candidates outside the index":
+        data["candidates"] = [*data["candidates"], "zzzunindexed"]
+    elif damage == "too large":
+        monkeypatch.setattr(spelling_index, "MAX_BYTES", len(raw) - 1)
+    elif damage == "nested too deep":
+        raw = b"[" * 100_000 + b"]" * 100_000
+    if damage not in ("truncated", "not json", "too large", "nested too deep"):
+        raw = json.dumps(data).encode()
+    path.write_bytes(raw)
+    model = Model("v1")
+    with caplog.at_level(logging.WARNING, logger="streamer.text.spelling_index"):
+        speller = build_speller(model, rules, kept_in=tmp_path)
+    assert model.asked > 10_000, "built again"
+    assert speller.correct("terified") == "terrified"
+    assert "building it again" in caplog.text
+    monkeypatch.setattr(spelling_index, "MAX_BYTES", 64 * 1024 * 1024)
+    assert spelling_index.read_index(tmp_path, path.stem.removeprefix("spelling-")) is not None
+
+
+def test_the_oldest_index_files_beyond_the_kept_number_are_removed(tmp_path: Path) -> None:
+    speller = Speller(KNOWN.__contains__, words=WORDS)
+    for n in range(spelling_index.KEPT + 2):
+        spelling_index.write_index(tmp_path, f"k{n}", speller.index())
+        os.utime(spelling_index.index_path(tmp_path, f"k{n}"), (1000 + n, 1000 + n))
+    left = sorted(p.name for p in tmp_path.iterdir())
+    assert left == sorted(f"spelling-k{n}.json" for n in range(2, spelling_index.KEPT + 2))
+
+
+def test_a_folder_that_cannot_be_written_costs_only_the_build(
+        tmp_path: Path, rules: TextRules) -> None:
+    blocked = tmp_path / "file-not-folder"
+    blocked.write_text("x", encoding="utf-8")
+    speller = build_speller(Model("v1"), rules, kept_in=blocked / "cache")
+    assert speller.correct("terified") == "terrified"
