@@ -228,6 +228,7 @@ LONG_TESTS = """
 @pytest.mark.long
 def test_long():
     _note("long")
+    _note("outlasting")
 """
 
 
@@ -235,25 +236,30 @@ def test_a_long_test_runs_beside_the_timing_tests_under_xdist(
         pytester: pytest.Pytester, monkeypatch: pytest.MonkeyPatch) -> None:
     """A long test (a training), collected last, is handed out first after the timing
     tests: it runs beside them, niced, before the plain tests that were collected first;
-    handed out in collection order it would start after them and stretch the run's end."""
+    handed out in collection order it would start after them and stretch the run's end.
+    Once the timing tests are over, it goes on at its old priority."""
     log = pytester.path / "spans.txt"
     pytester.makepyfile(
         test_a_plain=_noting(log, 0.3, BESIDE_TESTS.format(mark="", name="plain", count=8)),
         test_b_timed=_noting(log, 0.6, RUN_OF_TIMING_TESTS.replace("range(6)", "range(3)")),
-        test_z_long=_noting(log, 1.0, LONG_TESTS))
+        test_z_long=_noting(log, '1.0 if name == "long" else 3.0', LONG_TESTS))
     pytester.makeini("[pytest]\nmarkers =\n    timing: x\n    long: x\n")
     monkeypatch.setenv("PYTHONPATH", os.pathsep.join([str(ROOT / "tests"), str(ROOT)]))
     result = pytester.runpytest_subprocess("-p", "fixtures.markers", "-p", "no:cacheprovider",
                                            "-n", "2", "--dist", "loadgroup")
     result.assert_outcomes(passed=12)
-    spans = _spans(log)
+    spans, nice = _spans(log), _nice(log)
     timed = [spans.pop(f"timed{n}") for n in range(3)]
     run = min(s for s, _ in timed), max(e for _, e in timed)
-    long = spans.pop("long")
+    long, outlasting = spans.pop("long"), spans.pop("outlasting")
     assert _overlap(long, run), f"the long test did not run beside the timing tests: {spans}"
     assert all(long[0] < start for start, _ in spans.values()), (long, spans)
-    lowered = min(_nice(log)["timed0"] + markers.BESIDE_NICE, 19)
-    assert _nice(log)["long"] == lowered, _nice(log)
+    assert nice["long"] == min(nice["timed0"] + markers.BESIDE_NICE, 19), nice
+    assert outlasting[1] > run[1] + 4 * markers.BESIDE_POLL, (outlasting, run)
+    if os.geteuid() == 0:  # root may raise a priority again
+        assert nice["outlasting"] == nice["timed0"], nice
+    else:
+        assert nice["outlasting"] == nice["long"], nice
 
 
 RUN_OF_TIMING_TESTS = """

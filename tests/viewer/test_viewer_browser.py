@@ -309,7 +309,8 @@ def test_a_pose_that_draws_the_same_picture_is_not_drawn_again(viewer: Page) -> 
           };
           const last = Object.keys(base.pts).at(-1);
           return [F.samePicture(base, base, scale), moved(0.2), moved(0.2, last),
-                  moved(F.SAME_PIXELS * 1.01), moved(-0.3, last), faded(0.5 / 255), faded(1.01 / 255),
+                  moved(F.SAME_PIXELS * 1.01), moved(-0.3, last),
+                  faded(0.5 / 255), faded(1.01 / 255),
                   F.samePicture(base, null, scale)];
         }"""
     )
