@@ -198,14 +198,14 @@ def _most_at_once(spans: list[tuple[float, float]], within: tuple[float, float])
 
 def test_a_timing_test_has_a_core_to_itself_under_xdist(
         pytester: pytest.Pytester, monkeypatch: pytest.MonkeyPatch) -> None:
-    """Beside a timing test, one other test runs at a time (the other core's), never a
-    browser's; the third worker waits."""
+    """Beside a timing test, at most BESIDE_SLOTS other tests run at a time, niced, never a
+    browser's; the fourth worker waits."""
     log = pytester.path / "spans.txt"
     pytester.makepyfile(_noting(log, '2.0 if name == "timed" else 0.3', ALONE_TESTS))
     pytester.makeini("[pytest]\nmarkers =\n    timing: x\n    browser: x\n")
     monkeypatch.setenv("PYTHONPATH", os.pathsep.join([str(ROOT / "tests"), str(ROOT)]))
     result = pytester.runpytest_subprocess("-p", "fixtures.markers", "-p", "no:cacheprovider",
-                                           "-n", "3")
+                                           "-n", str(markers.BESIDE_SLOTS + 2))
     result.assert_outcomes(passed=9)
     spans = _spans(log)
     timed = spans.pop("timed")
@@ -214,7 +214,7 @@ def test_a_timing_test_has_a_core_to_itself_under_xdist(
     assert not any(_overlap(b, timed) for b in browsers), (timed, browsers)
     others = list(spans.values())
     assert any(_overlap(o, timed) for o in others), f"the other core idled: {timed} {spans}"
-    assert _most_at_once(others, timed) == 1, (timed, spans)
+    assert _most_at_once(others, timed) == markers.BESIDE_SLOTS, (timed, spans)
     nice = _nice(log)
     beside = [name for name, span in spans.items() if _overlap(span, timed)]
     lowered = min(nice["timed"] + markers.BESIDE_NICE, 19)  # 19: the lowest there is
@@ -274,8 +274,8 @@ def test_timed(n):
 def test_timing_tests_in_a_row_on_one_worker_let_nothing_in_between(
         pytester: pytest.Pytester, monkeypatch: pytest.MonkeyPatch) -> None:
     """A module of timing tests (one group, one worker) holds the lock from its first to its
-    last: beside the one test the other core may run, the third worker's tests wait,
-    rather than cutting in before each one."""
+    last: beside the tests the beside slots may run, the last worker's tests wait, rather
+    than cutting in before each one."""
     log = pytester.path / "spans.txt"
     pytester.makepyfile(
         # the first one long: the third worker is waiting by the time it ends
@@ -285,13 +285,14 @@ def test_timing_tests_in_a_row_on_one_worker_let_nothing_in_between(
     pytester.makeini("[pytest]\nmarkers =\n    timing: x\n    browser: x\n")
     monkeypatch.setenv("PYTHONPATH", os.pathsep.join([str(ROOT / "tests"), str(ROOT)]))
     result = pytester.runpytest_subprocess("-p", "fixtures.markers", "-p", "no:cacheprovider",
-                                           "-n", "3", "--dist", "loadgroup")
+                                           "-n", str(markers.BESIDE_SLOTS + 2),
+                                           "--dist", "loadgroup")
     result.assert_outcomes(passed=15)
     spans = _spans(log)
     timed = [spans.pop(f"timed{n}") for n in range(6)]
     run = min(s for s, _ in timed), max(e for _, e in timed)
     assert len(spans) == 8
-    assert _most_at_once(list(spans.values()), run) == 1, (timed, spans)
+    assert _most_at_once(list(spans.values()), run) == markers.BESIDE_SLOTS, (timed, spans)
     for name in ("browser0", "browser1"):
         assert not _overlap(spans[name], run), (timed, spans)
 
