@@ -11,14 +11,14 @@ import logging
 import os
 import random
 import stat
-from collections.abc import AsyncIterator, Awaitable, Iterator
+from collections.abc import AsyncIterator, Iterator
 from contextlib import asynccontextmanager
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
 import pytest
-from chatpeers import said_until
+from chatpeers import said_all, said_until
 from fixtures.eventsub_peer import CLIENT_ID, EventSubPeer, running_peer, sample_event
 
 from adapters._eventsub import REFRESH_SECRET, TOKEN_SECRET
@@ -298,21 +298,20 @@ hold = 2
     env = {**os.environ, "PYTHONUNBUFFERED": "1", "KANSEI_CONFIG_DIR": str(config_dir)}
     seen: list[str] = []
 
-    def until(proc: asyncio.subprocess.Process, text: str) -> Awaitable[str]:
-        return said_until(proc, text, seen)
-
     for start in range(2):
         proc = await asyncio.create_subprocess_exec(
             sys.executable, "-m", "streamer", "serve", "--ws", "127.0.0.1:0", "--config",
             str(config), cwd=ROOT, stderr=asyncio.subprocess.PIPE, env=env)
+        said: list[str] = []  # this start's lines
         try:
-            url = (await until(proc, "listening:")).split()[2]
+            url = (await said_until(proc, "listening:", said)).split()[2]
             if start == 0:
-                code = await until(proc, "enter the code")
+                code = await said_until(proc, "enter the code", said)
                 assert code.startswith("kansei: events twitch:streamer: to let Kansei read")
                 peer.approve()
-            await until(proc, "listening for 10 of 10 kinds of events")
-            await until(proc, "meaning model ready")
+            # the events' subscription and the model's load finish in either order
+            await said_all(proc, ("listening for 10 of 10 kinds of events",
+                                  "meaning model ready"), said)
             async with connect(url) as ws:
                 await ws.recv()
                 peer.notify("channel.channel_points_custom_reward_redemption.add",
@@ -327,7 +326,8 @@ hold = 2
         finally:
             proc.terminate()
             await proc.wait()
-    said = "".join(seen)
-    assert said.count("enter the code") == 1  # approved once; the second start kept it
+            seen.extend(said)
+    everything = "".join(seen)
+    assert everything.count("enter the code") == 1  # approved once; the second kept it
     token = read_secret(TOKEN_SECRET)
-    assert token and token not in said
+    assert token and token not in everything
