@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import contextlib
 import hashlib
+import itertools
 import json
 import logging
 import os
@@ -61,7 +62,7 @@ def index_path(directory: Path, key: str) -> Path:
 
 
 def _strings(value: Any) -> bool:
-    return isinstance(value, list) and all(isinstance(v, str) for v in value)
+    return type(value) is list and all(type(v) is str for v in value)
 
 
 def _parse(data: Any, key: str) -> SpellingIndex | None:
@@ -72,10 +73,16 @@ def _parse(data: Any, key: str) -> SpellingIndex | None:
     if not (isinstance(words, dict) and isinstance(deletes, dict)
             and isinstance(max_length, int) and not isinstance(max_length, bool)):
         return None
-    if not all(isinstance(c, int) and not isinstance(c, bool) and c > 0
-               for c in words.values()):
+    if not all(type(c) is int and c > 0 for c in words.values()):
         return None
-    if not all(_strings(v) for v in deletes.values()):
+    # every delete points at indexed words (JSON keys are strings): one set operation, not
+    # a check of 550,000 list items one by one
+    if not all(type(v) is list for v in deletes.values()):
+        return None
+    try:
+        if not set(itertools.chain.from_iterable(deletes.values())) <= words.keys():
+            return None
+    except TypeError:  # an unhashable item (a list in a list)
         return None
     lists = [data.get(name) for name in ("candidates", "glue", "unindexed")]
     if not all(_strings(v) for v in lists):
