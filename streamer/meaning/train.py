@@ -8,8 +8,9 @@ label, each with weight ``1 / labels``; a chat line counts :data:`CHAT_WEIGHT` t
 
 The model: :func:`~streamer.meaning.reader.line_features` hashed counts, sublinear TF-IDF
 (smoothed IDF of the training lines), L2-normalised, then a multinomial logistic regression
-(:func:`fit_softmax`: L-BFGS from scipy for a fixed number of iterations from a fixed start,
-fixed ``C``, no randomness), its logits scaled by :data:`SHARPNESS`; the long-line reader
+(:func:`fit_softmax`: L-BFGS scaled by the Hessian's diagonal, for a fixed number of
+iterations from a fixed start, fixed ``C``, no randomness, no sum through BLAS), its logits
+scaled by :data:`SHARPNESS`; the long-line reader
 (:data:`~streamer.meaning.reader.LONG_WORDS`) is the same fit over the same features on the
 GoEmotions comments alone (``Example.comment``). Everything is ordered
 and deterministic, and the arrays are written to a zip with fixed timestamps, so the same
@@ -65,13 +66,14 @@ C: Final = 4.0
 CHAT_WEIGHT: Final = 3.0
 #: Class weights are ``(n / (7 n_class)) ** CLASS_BALANCE``: 0 none, 1 fully balanced.
 CLASS_BALANCE: Final = 0.5
-#: L-BFGS iterations (the dev figures stop moving by then: docs/model-card.md).
-MAX_ITER: Final = 150
+#: L-BFGS iterations: the fit is within 0.1 % of its optimum by then, so the figures do not
+#: depend on the path it took (docs/model-card.md, step 11).
+MAX_ITER: Final = 100
 #: The fitted logits are multiplied by this (temperature scaling, the inverse of a softmax
 #: temperature): with sharper probabilities the fusion shows more of the lines the reader is
 #: sure of, within the dev sets' calm limits, than any setting of its constants alone (chosen
-#: with them: docs/model-card.md, step 8). The top class, and so the reader alone's figures,
-#: are unchanged.
+#: with them: docs/model-card.md, step 8; measured again for the converged fit, step 11). The
+#: top class, and so the reader alone's figures, are unchanged.
 SHARPNESS: Final = 1.3
 #: The chat line files the reader learns from (streamer/meaning/data), in this order.
 CHAT_TRAIN: Final = ("reader_chat_train.tsv", "reader_chat_styles_train.tsv",
@@ -161,19 +163,28 @@ def chat_train() -> list[Example]:
 
 
 def _matrix(texts: Iterable[str]) -> Any:
+    # sublinear TF (1 + ln count) of each line's buckets, each row's buckets in ascending order
     from scipy.sparse import csr_matrix
 
-    indptr = [0]
-    indices: list[int] = []
-    data: list[float] = []
+    lengths: list[int] = []
+    buckets: list[int] = []
+    counts: list[int] = []
     for text in texts:
-        counts = line_features(text)
-        for bucket in sorted(counts):
-            indices.append(bucket)
-            data.append(1.0 + math.log(counts[bucket]))
-        indptr.append(len(indices))
-    return csr_matrix((np.asarray(data), np.asarray(indices, dtype=np.int64),
-                       np.asarray(indptr, dtype=np.int64)), shape=(len(indptr) - 1, BUCKETS))
+        features = line_features(text)
+        lengths.append(len(features))
+        buckets.extend(features)
+        counts.extend(features.values())
+    index = np.asarray(buckets, dtype=np.int64)
+    count = np.asarray(counts, dtype=np.int64)
+    indptr = np.zeros(len(lengths) + 1, dtype=np.int64)
+    np.cumsum(lengths, out=indptr[1:])
+    row = np.repeat(np.arange(len(lengths), dtype=np.int64), lengths)
+    order = np.lexsort((index, row))
+    # math.log over the few counts there are: the values a loop over the lines gives
+    most = int(count.max(initial=0))
+    sublinear = np.asarray([0.0] + [1.0 + math.log(c) for c in range(1, most + 1)])
+    return csr_matrix((sublinear[count[order]], index[order], indptr),
+                      shape=(len(lengths), BUCKETS))
 
 
 def _normalise_rows(matrix: Any) -> Any:
@@ -232,13 +243,22 @@ def fit_softmax(x: Any, y: npt.NDArray[np.int64], sample_weight: npt.NDArray[np.
                 c: float, max_iter: int) -> tuple[npt.NDArray[np.float64],
                                                   npt.NDArray[np.float64]]:
     """Multinomial logistic regression: minimise ``sum_i w_i CE_i + |W|^2 / 2c`` (biases not
-    penalised; divided by ``sum w`` for scale) by L-BFGS (scipy) for ``max_iter`` iterations
-    from zero weights and the weighted log class priors as biases. The products with the
-    sparse ``x`` are float32 (half the memory traffic of float64: the bulk of the time)."""
-    from scipy.optimize import minimize
+    penalised; divided by ``sum w`` for scale) by L-BFGS (:func:`_lbfgs_direction`, a line
+    search on the weak Wolfe conditions) for ``max_iter`` iterations from zero weights and the
+    weighted log class priors as biases. Its initial inverse Hessian is the inverse of the
+    Hessian's diagonal at the start, not a multiple of the identity: the features' curvatures
+    differ by orders of magnitude (a common word's against a rare one's), and with them
+    scaled the fit is within 0.1 % of its optimum after 100 iterations, where scipy's
+    L-BFGS-B was 1.6 % above it after 150.
 
+    One iteration costs two products with the sparse ``x``, in float32 (half the memory
+    traffic of float64: the bulk of the time): ``x @ direction`` once, so that every step
+    the line search tries is a dense update of the logits, and ``x.T @`` the residuals at the
+    step taken. No sum goes through BLAS, whose threads split a dot product differently on
+    machines with different numbers of cores: the fit is the same bytes on every one."""
     k = len(READER_LABELS)
     n, features = x.shape
+    size = features * k
     xt = x.T.tocsr()
     share = sample_weight / sample_weight.sum()
     reg = 1.0 / (c * sample_weight.sum())
@@ -246,25 +266,115 @@ def fit_softmax(x: Any, y: npt.NDArray[np.int64], sample_weight: npt.NDArray[np.
     onehot = np.zeros((n, k))
     onehot[rows, y] = 1.0
 
-    def loss_and_gradient(theta: npt.NDArray[np.float64]) -> tuple[
-            float, npt.NDArray[np.float64]]:
-        w = theta[: features * k].reshape(features, k)
-        z = np.asarray(x @ w.astype(np.float32), dtype=np.float64) + theta[features * k:]
-        z -= z.max(axis=1, keepdims=True)
-        e = np.exp(z)
+    def product(matrix: Any, dense: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
+        return np.asarray(matrix @ dense.astype(np.float32), dtype=np.float64)
+
+    def data_loss(z: npt.NDArray[np.float64]) -> tuple[float, npt.NDArray[np.float64]]:
+        # the weighted cross-entropy of logits z and the softmax probabilities
+        shifted = z - z.max(axis=1, keepdims=True)
+        e = np.exp(shifted)
         total = e.sum(axis=1)
-        loss = float(share @ (np.log(total) - z[rows, y])) + 0.5 * reg * float(
-            np.sum(w * w))
-        g = (e / total[:, None] - onehot) * share[:, None]
-        gw = np.asarray(xt @ g.astype(np.float32), dtype=np.float64) + reg * w
-        return loss, np.concatenate([gw.ravel(), g.sum(axis=0)])
+        return _dot(share, np.log(total) - shifted[rows, y]), e / total[:, None]
 
     prior = np.log(np.maximum(np.bincount(y, weights=share, minlength=k), 1e-12))
-    start = np.concatenate([np.zeros(features * k), prior - prior.mean()])
-    result = minimize(loss_and_gradient, start, jac=True, method="L-BFGS-B",
-                      options={"maxiter": max_iter, "gtol": 0.0, "ftol": 0.0})
-    theta = result.x
-    return theta[: features * k].reshape(features, k), theta[features * k:]
+    theta = np.concatenate([np.zeros(size), prior - prior.mean()])
+    w = theta[:size].reshape(features, k)  # views of theta
+    z = product(x, w) + theta[size:]
+    loss, p = data_loss(z)
+    residual = (p - onehot) * share[:, None]
+    gradient = np.concatenate([(product(xt, residual) + reg * w).ravel(), residual.sum(axis=0)])
+    # the diagonal of the Hessian at the start (every line at the class priors): a feature's
+    # curvature is its weighted square sum, so a rare feature gets its long step at once
+    start = np.exp(theta[size:])
+    start /= start.sum()
+    spread = start * (1.0 - start)
+    squares = np.asarray(xt.multiply(xt) @ share.astype(np.float32), dtype=np.float64)
+    inverse = 1.0 / np.concatenate([(squares[:, None] * spread + reg).ravel(), spread])
+    memory: list[tuple[npt.NDArray[np.float64], npt.NDArray[np.float64], float]] = []
+    for _ in range(max_iter):
+        direction = _lbfgs_direction(gradient, memory, inverse)
+        slope = _dot(gradient, direction)
+        if slope >= 0.0:  # not a descent direction (rounding): the memory starts afresh
+            memory.clear()
+            direction = _lbfgs_direction(gradient, memory, inverse)
+            slope = _dot(gradient, direction)
+        dw = direction[:size]
+        moved = product(x, dw.reshape(features, k)) + direction[size:]
+        ww, wd, dd = _dot(theta[:size], theta[:size]), _dot(theta[:size], dw), _dot(dw, dw)
+
+        def along(step: float, z: _Array = z, moved: _Array = moved, ww: float = ww,
+                  wd: float = wd, dd: float = dd) -> tuple[float, float, _Trial]:
+            # the objective and its slope at theta + step * direction, without a sparse product
+            trial = z + step * moved
+            data, probabilities = data_loss(trial)
+            objective = data + 0.5 * reg * (ww + step * (2.0 * wd + step * dd))
+            residual = (probabilities - onehot) * share[:, None]
+            derivative = float(np.sum(residual * moved)) + reg * (wd + step * dd)
+            return objective, derivative, (trial, data, residual)
+
+        step, (z, loss, residual) = _wolfe_step(along, loss + 0.5 * reg * ww, slope, 1.0)
+        theta += step * direction
+        new = np.concatenate([(product(xt, residual) + reg * w).ravel(), residual.sum(axis=0)])
+        s, change = step * direction, new - gradient
+        curvature = _dot(s, change)
+        if curvature > 1e-12:
+            memory.append((s, change, 1.0 / curvature))
+            del memory[:-_MEMORY]
+        gradient = new
+    return theta[:size].reshape(features, k).copy(), theta[size:].copy()
+
+
+_Array = npt.NDArray[np.float64]
+#: The logits, the data loss and the weighted residuals at a step of the line search.
+_Trial = tuple[_Array, float, _Array]
+#: The L-BFGS memory: the last this many steps (scipy's default).
+_MEMORY: Final = 10
+
+
+def _dot(a: npt.NDArray[np.float64], b: npt.NDArray[np.float64]) -> float:
+    # numpy's own sum of products (einsum does not call BLAS): the same on any core count
+    return float(np.einsum("i,i->", a, b))
+
+
+def _lbfgs_direction(gradient: _Array, memory: Sequence[tuple[_Array, _Array, float]],
+                     inverse: _Array) -> _Array:
+    """``-H gradient`` for the L-BFGS inverse Hessian of the remembered ``(s, y, 1 / s.y)``
+    steps (Nocedal and Wright, algorithm 7.4) from the diagonal ``inverse`` (the inverse of a
+    diagonal Hessian), scaled by ``s.y / y.inverse.y`` of the last step."""
+    q = -gradient
+    alphas: list[float] = []
+    for s, change, rho in reversed(memory):
+        alpha = rho * _dot(s, q)
+        q -= alpha * change
+        alphas.append(alpha)
+    scale = 1.0
+    if memory:
+        s, change, rho = memory[-1]
+        scale = 1.0 / (rho * _dot(change, inverse * change))
+    q *= scale * inverse
+    for (s, change, rho), alpha in zip(memory, reversed(alphas), strict=True):
+        q += (alpha - rho * _dot(change, q)) * s
+    return q
+
+
+def _wolfe_step(along: Callable[[float], tuple[float, float, _Trial]], value: float,
+                slope: float, first: float) -> tuple[float, _Trial]:
+    """A step meeting the weak Wolfe conditions (sufficient decrease 1e-4, curvature 0.9) by
+    bisection and doubling, from ``first``; the last step that decreased enough if none does
+    within 30 tries, or no step."""
+    low, high, step = 0.0, math.inf, first
+    best: tuple[float, _Trial] | None = None
+    for _ in range(30):
+        objective, derivative, trial = along(step)
+        if objective > value + 1e-4 * step * slope:
+            high = step
+        else:
+            best = (step, trial)
+            if derivative >= 0.9 * slope:
+                return best
+            low = step
+        step = 0.5 * (low + high) if high < math.inf else 2.0 * step
+    return best if best is not None else (0.0, along(0.0)[2])
 
 
 def _diag(values: npt.NDArray[np.float64]) -> Any:

@@ -4,6 +4,10 @@ repository (GoEmotions train in tests/data/goemotions and the shipped chat lines
 from __future__ import annotations
 
 import hashlib
+import os
+import random
+import subprocess
+import sys
 from importlib import resources
 from pathlib import Path
 
@@ -15,10 +19,12 @@ from streamer.meaning.reader import READER_FILE, READER_LABELS, reader_from_arra
 from streamer.meaning.train import (
     CHAT_TRAIN,
     CHAT_WEIGHT,
+    MAX_ITER,
     SHARPNESS,
     Example,
     arrays_digest,
     chat_train,
+    fit_softmax,
     read_labelled,
     train_arrays,
     write_arrays,
@@ -187,6 +193,71 @@ def test_the_long_line_reader_is_fitted_on_the_comments_alone() -> None:
     index, values = tfidf(line_features(line), reader.idf)
     long = values @ reader.long_weights[index].astype(np.float32) + reader.long_bias
     assert READER_LABELS[int(np.argmax(long))] == "happiness"  # the comments' reading
+
+
+def _made_up_lines(count: int) -> list[Example]:
+    # lines of made-up words, common and rare ones as in text, each class with its cue word
+    rng = random.Random(7)
+    words = [a + b + c for a in "bcdfgklmnprst" for b in "aeiou" for c in "nrstlmk"]
+    use = [1.0 / (rank + 1) for rank in range(len(words))]
+    return [Example(" ".join(rng.choices(words, use, k=8)
+                             + ([words[3 * (i % 7)]] if rng.random() < 0.7 else [])),
+                    READER_LABELS[i % 7]) for i in range(count)]
+
+
+_DIGEST_IN_A_CHILD = """
+import sys
+from streamer.meaning.train import Example, arrays_digest, train_arrays
+lines = [line.split("\\t") for line in sys.stdin.read().splitlines()]
+print(arrays_digest(train_arrays([Example(text, label) for label, text in lines],
+                                 max_iter=30)))
+"""
+
+
+@pytest.mark.slow  # two child processes that fit a 12,000-feature regression: seconds
+def test_the_fit_is_the_same_bytes_whatever_the_number_of_blas_threads() -> None:
+    # BLAS splits a long dot product among its threads, so a fit whose sums went through it
+    # (scipy's L-BFGS-B) gave other bytes on a machine with another number of cores; the
+    # threads can only differ on a machine with two cores or more
+    lines = "\n".join(f"{e.label}\t{e.text}" for e in _made_up_lines(5000)).encode()
+    digests = set()
+    for threads in ("1", "2"):
+        env = {**os.environ, "PYTHONPATH": str(ROOT), "OPENBLAS_NUM_THREADS": threads,
+               "OMP_NUM_THREADS": threads, "MKL_NUM_THREADS": threads}
+        done = subprocess.run([sys.executable, "-c", _DIGEST_IN_A_CHILD], input=lines,
+                              capture_output=True, env=env, timeout=300, check=True)
+        digests.add(done.stdout.strip())
+    assert len(digests) == 1
+
+
+@pytest.mark.slow  # fits a 12,000-feature regression three times: seconds
+def test_the_fit_has_converged_where_it_stops() -> None:
+    # the figures must not depend on the path an optimiser took: a third of MAX_ITER gets
+    # within 1e-4 of the optimum on lines of common and rare words (scipy's L-BFGS-B was
+    # 1 % above it there: its rare words' weights move slowly without the diagonal scaling)
+    from scipy.sparse import csr_matrix
+
+    examples = _made_up_lines(3000)
+    arrays = train_arrays(examples, max_iter=1, sharpness=1.0)
+    from streamer.meaning.reader import line_features, tfidf
+
+    rows = [tfidf(line_features(e.text), arrays["idf"]) for e in examples]
+    active = np.unique(np.concatenate([index for index, _ in rows]))
+    x = csr_matrix((np.concatenate([values for _, values in rows]),
+                    np.searchsorted(active, np.concatenate([index for index, _ in rows])),
+                    np.cumsum([0] + [len(index) for index, _ in rows])))
+    y = np.asarray([READER_LABELS.index(e.label) for e in examples])
+    weight = np.ones(len(examples))
+
+    def objective(iterations: int) -> float:
+        coef, intercept = fit_softmax(x, y, weight, 4.0, iterations)
+        z = np.asarray(x @ coef, dtype=np.float64) + intercept
+        z -= z.max(axis=1, keepdims=True)
+        loss = np.log(np.exp(z).sum(axis=1)) - z[np.arange(len(y)), y]
+        return float(loss.mean()) + float(np.sum(coef * coef)) / (2 * 4.0 * len(y))
+
+    optimum = objective(2 * MAX_ITER)
+    assert 0.0 <= objective(MAX_ITER // 3) - optimum < 1e-4 * optimum
 
 
 @pytest.mark.slow

@@ -40,7 +40,7 @@ FLOORS: dict[str, Floor] = {
     "bundled:reader-chat-styles-dev": Floor(201, 0.62, 0.62, 0.95, 0.24),
     # Situations in 17 styles no training file covers: before its training lines 73.4, 73.4,
     # 97.1, 38.0 %; with them 81.2, 81.2, 97.1, 50.0 %; with the variety lines (step 9) 85.4,
-    # 85.4, 98.5, 69.3 %.
+    # 85.4, 98.5, 69.3 %; with the fit converged (step 11) 86.5, 86.5, 97.1, 67.7 %.
     "bundled:reader-chat-situations-dev": Floor(260, 0.78, 0.78, 0.95, 0.46),
     # 99.2, 99.2, 100, 99.2 %, 1 of 132 emotional lines refused; issue 23's targets are
     # 80 / 80 / 85 / 65 % and <= 5 % refused.
@@ -57,7 +57,8 @@ FLOORS: dict[str, Floor] = {
     # with the sentence reader trained on Japanese lines too; 60.0, 60.0, 96.9, 52.8 %, 38
     # refused, with the English situations and calm lines beside them; 64.8, 64.9, 96.9,
     # 53.6 % with the reader's logits sharpened (model card step 8); 61.6, 61.6, 100, 51.2 %
-    # with the English variety lines (step 9).
+    # with the English variety lines (step 9); 62.4, 62.4, 100, 52.8 % with the fit converged
+    # (step 11).
     "bundled:chat-ja-situations-dev": Floor(157, 0.6, 0.6, 0.95, 0.45, refused=0.32),
 }
 
