@@ -342,18 +342,19 @@ def _lbfgs_direction(gradient: _Array, memory: Sequence[tuple[_Array, _Array, fl
     steps (Nocedal and Wright, algorithm 7.4) from the diagonal ``inverse`` (the inverse of a
     diagonal Hessian), scaled by ``s.y / y.inverse.y`` of the last step."""
     q = -gradient
+    term = np.empty_like(q)  # one buffer for the products: no fresh pages for each
     alphas: list[float] = []
     for s, change, rho in reversed(memory):
         alpha = rho * _dot(s, q)
-        q -= alpha * change
+        q -= np.multiply(change, alpha, out=term)
         alphas.append(alpha)
     scale = 1.0
     if memory:
         s, change, rho = memory[-1]
-        scale = 1.0 / (rho * _dot(change, inverse * change))
-    q *= scale * inverse
+        scale = 1.0 / (rho * _dot(change, np.multiply(inverse, change, out=term)))
+    q *= np.multiply(inverse, scale, out=term)
     for (s, change, rho), alpha in zip(memory, reversed(alphas), strict=True):
-        q += (alpha - rho * _dot(change, q)) * s
+        q += np.multiply(s, alpha - rho * _dot(change, q), out=term)
     return q
 
 
