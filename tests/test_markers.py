@@ -260,6 +260,11 @@ def test_a_long_test_runs_beside_the_timing_tests_under_xdist(
         assert nice["outlasting"] == nice["timed0"], nice
     else:
         assert nice["outlasting"] == nice["long"], nice
+    # a test in a slot once no timing test runs is not lowered at all (what it starts would
+    # keep the lower priority): the plain tests after the timing block
+    after = [name for name, (start, _) in spans.items() if start > run[1] + 0.2]
+    assert after, spans
+    assert all(nice[name] == nice["timed0"] for name in after), (after, nice)
 
 
 RUN_OF_TIMING_TESTS = """
