@@ -12,6 +12,7 @@ import argparse
 import sys
 import time
 from importlib import resources
+from importlib.resources.abc import Traversable
 from pathlib import Path
 from typing import Any
 
@@ -44,6 +45,11 @@ def register(subparsers: Any) -> None:
     parser.set_defaults(func=run)
 
 
+def _package_data() -> Traversable:
+    """Where the shipped weights and the dev sets are (the package's ``data``)."""
+    return resources.files("streamer.meaning.data")
+
+
 def _figures(name: str, f1: dict[str, float]) -> str:
     classes = "  ".join(f"{k} {100 * v:.1f}" for k, v in f1.items() if k != "macro")
     return f"  {name}: macro-F1 {100 * f1['macro']:.1f}  ({classes})"
@@ -69,11 +75,14 @@ def run(args: argparse.Namespace) -> int:
     progress(f"reading {args.goemotions}")
     examples = read_goemotions(args.goemotions, "train") + chat_train()
     arrays = train_arrays(examples, progress=progress)
+    data = _package_data()
+    shipped = data.joinpath(READER_FILE)
+    # read before writing: --out may be the shipped file itself (a checkout's rebuild)
+    before = shipped.read_bytes() if shipped.is_file() else None
     write_arrays(args.out, arrays)
     digest = arrays_digest(arrays)
     progress(f"wrote {args.out} (arrays sha256 {digest})")
     reader = reader_from_arrays(arrays)
-    data = resources.files("streamer.meaning.data")
     print("the reader alone, top class, on dev sets:")
     dev = read_goemotions(args.goemotions, "dev", single_only=True)
     print(_figures(f"GoEmotions dev ({len(dev)} single-label lines)", reader_f1(reader, dev)))
@@ -81,7 +90,6 @@ def run(args: argparse.Namespace) -> int:
                  "reader_chat_situations_dev.tsv", "chat_dev.tsv"):
         lines = read_labelled(data.joinpath(name).read_text("utf-8"))
         print(_figures(f"{name} ({len(lines)} lines)", reader_f1(reader, lines)))
-    shipped = data.joinpath(READER_FILE)
-    same = shipped.is_file() and shipped.read_bytes() == args.out.read_bytes()
+    same = before is not None and before == args.out.read_bytes()
     print(f"same as the shipped weights, byte for byte: {'yes' if same else 'no'}")
     return 0

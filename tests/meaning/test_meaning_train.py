@@ -271,3 +271,33 @@ def test_kansei_train_rebuilds_the_shipped_weights(
     shipped = resources.files("streamer.meaning.data").joinpath(READER_FILE).read_bytes()
     assert hashlib.sha256(out.read_bytes()).hexdigest() == hashlib.sha256(shipped).hexdigest()
     assert "byte for byte: yes" in printed
+
+
+@pytest.mark.slow  # reads GoEmotions and scores its dev split: seconds
+@pytest.mark.parametrize("changed", [False, True])
+def test_a_rebuild_onto_the_shipped_file_compares_with_what_was_there(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch,
+        changed: bool) -> None:
+    """``kansei train --out`` the shipped file itself (a checkout's rebuild): "byte for
+    byte" compares the new weights with the file as it was, not with themselves. The fit
+    is replaced by the shipped arrays (changed: one weight moved), so no training runs."""
+    from streamer.cli import train_cmd
+    from streamer.meaning import train as train_module
+
+    package = tmp_path / "data"
+    package.mkdir()
+    for name in (READER_FILE, "reader_chat_dev.tsv", "reader_chat_styles_dev.tsv",
+                 "reader_chat_situations_dev.tsv", "chat_dev.tsv"):
+        (package / name).write_bytes(DATA.joinpath(name).read_bytes())
+    with np.load(package / READER_FILE) as loaded:
+        arrays = {k: loaded[k].copy() for k in loaded.files}
+    if changed:
+        weights = next(k for k, v in arrays.items() if v.dtype.kind == "f" and v.size > 1)
+        arrays[weights].flat[0] += 1.0
+    monkeypatch.setattr(train_module, "train_arrays", lambda examples, progress: arrays)
+    monkeypatch.setattr(train_cmd, "_package_data", lambda: package)
+    out = package / READER_FILE
+    assert main(["train", "--goemotions", str(ROOT / "tests" / "data" / "goemotions"),
+                 "--out", str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert f"byte for byte: {'no' if changed else 'yes'}" in printed
