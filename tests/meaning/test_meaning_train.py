@@ -120,6 +120,23 @@ def test_the_variety_lines_are_many_balanced_and_new() -> None:
         assert len(variety & {e.text.lower() for e in _lines(name)}) == 0, name
 
 
+def test_the_breadth_lines_are_many_balanced_and_new() -> None:
+    # issue 22: a second batch in some eighty more styles no other file names, about 32 %
+    # calm, the emotions even (model card, step 11)
+    lines = _lines("reader_chat_breadth_train.tsv")
+    assert len(lines) >= 1500
+    breadth = {e.text.lower() for e in lines}
+    assert len(breadth) == len(lines)  # no line twice
+    share = {label: sum(e.label == label for e in lines) / len(lines) for label in READER_LABELS}
+    assert 0.26 <= share["neutral"] <= 0.34
+    assert all(0.105 <= share[label] <= 0.13 for label in READER_LABELS if label != "neutral")
+    for name in CHAT_TRAIN:
+        assert len(breadth & {e.text.lower() for e in _lines(name)}) == 0, name
+    for name in MEASURED:
+        # a count only: a failure must not print the held-out sets' lines
+        assert len(breadth & {e.text.lower() for e in _lines(name)}) == 0, name
+
+
 def test_no_chat_training_line_is_a_line_figures_are_measured_on() -> None:
     for name in CHAT_TRAIN:
         trained = {e.text.lower() for e in _lines(name)}
