@@ -76,7 +76,8 @@ SHARPNESS: Final = 1.3
 #: The chat line files the reader learns from (streamer/meaning/data), in this order.
 CHAT_TRAIN: Final = ("reader_chat_train.tsv", "reader_chat_styles_train.tsv",
                       "reader_chat_situations_train.tsv", "reader_chat_ja_train.tsv",
-                      "reader_chat_calm_train.tsv", "reader_chat_variety_train.tsv")
+                      "reader_chat_calm_train.tsv", "reader_chat_variety_train.tsv",
+                      "reader_chat_breadth_train.tsv")
 _FIXED_TIME: Final = (1980, 1, 1, 0, 0, 0)
 
 
