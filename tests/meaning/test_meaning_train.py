@@ -123,7 +123,7 @@ def test_the_variety_lines_are_many_balanced_and_new() -> None:
 
 def test_the_breadth_lines_are_many_balanced_and_new() -> None:
     # issue 22: a second batch in some eighty more styles no other file names, about 33 %
-    # calm, the emotions even (model card, step 11)
+    # calm, the emotions even (model card, step 12)
     assert CHAT_TRAIN[-1] == "reader_chat_breadth_train.tsv"
     lines = _lines("reader_chat_breadth_train.tsv")
     assert len(lines) >= 1500
