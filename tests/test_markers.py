@@ -198,8 +198,8 @@ def _most_at_once(spans: list[tuple[float, float]], within: tuple[float, float])
 
 def test_a_timing_test_has_a_core_to_itself_under_xdist(
         pytester: pytest.Pytester, monkeypatch: pytest.MonkeyPatch) -> None:
-    """Beside a timing test, at most BESIDE_SLOTS other tests run at a time, niced, never a
-    browser's; the fourth worker waits."""
+    """Beside a timing test, at most BESIDE_SLOTS other tests run at a time (a browser's
+    too), niced; the last worker waits."""
     log = pytester.path / "spans.txt"
     pytester.makepyfile(_noting(log, '2.0 if name == "timed" else 0.3', ALONE_TESTS))
     pytester.makeini("[pytest]\nmarkers =\n    timing: x\n    browser: x\n")
@@ -210,8 +210,6 @@ def test_a_timing_test_has_a_core_to_itself_under_xdist(
     spans = _spans(log)
     timed = spans.pop("timed")
     assert len(spans) == 8
-    browsers = [spans.pop(f"browser{n}") for n in range(2)]
-    assert not any(_overlap(b, timed) for b in browsers), (timed, browsers)
     others = list(spans.values())
     assert any(_overlap(o, timed) for o in others), f"the other core idled: {timed} {spans}"
     assert 1 <= _most_at_once(others, timed) <= markers.BESIDE_SLOTS, (timed, spans)
@@ -225,8 +223,49 @@ def test_a_timing_test_has_a_core_to_itself_under_xdist(
     lowered = min(nice["timed"] + markers.BESIDE_NICE, 19)  # 19: the lowest there is
     assert all(nice[name] == lowered for name in beside), (beside, timed, nice, spans)
     # and away from the timing test they ran side by side
-    ordered = sorted(others + browsers)
+    ordered = sorted(others)
     assert any(b[0] < a[1] for a, b in itertools.pairwise(ordered)), ordered
+
+
+LOWERING = """
+import os, subprocess, sys, threading, time
+from fixtures import markers
+
+def nice(pid):
+    return os.getpriority(os.PRIO_PROCESS, pid)
+
+before = nice(0)
+older = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(30)"])
+time.sleep(0.2)
+lowering = markers._Lowering(nice(threading.get_native_id()))
+lowering.lower()
+born = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(30)"])
+time.sleep(0.2)
+lowered = (nice(0), nice(older.pid), nice(born.pid))
+lowering.restore()
+print(before, *lowered, nice(0), nice(older.pid), nice(born.pid))
+older.kill(); born.kill()
+"""
+
+
+@pytest.mark.skipif(not Path("/proc").is_dir(), reason="the process tree is read from /proc")
+def test_lowering_takes_the_processes_started_before_and_puts_them_back() -> None:
+    """A test beside a timing test is lowered with every process it started before (a
+    module's browser) and after; put back when the timing test ends (as root: raising a
+    priority needs it)."""
+    import subprocess
+    import sys
+
+    out = subprocess.run([sys.executable, "-c", LOWERING], capture_output=True, text=True,
+                         check=True, timeout=60,
+                         env={**os.environ, "PYTHONPATH": str(ROOT / "tests")}).stdout
+    before, me, older, born, me_after, older_after, born_after = map(int, out.split())
+    low = min(before + markers.BESIDE_NICE, 19)
+    assert (me, older, born) == (low, low, low), out
+    if os.geteuid() == 0:
+        assert (me_after, older_after, born_after) == (before, before, before), out
+    else:
+        assert (me_after, older_after, born_after) == (low, low, low), out
 
 
 LONG_TESTS = """
@@ -303,8 +342,6 @@ def test_timing_tests_in_a_row_on_one_worker_let_nothing_in_between(
     run = min(s for s, _ in timed), max(e for _, e in timed)
     assert len(spans) == 8
     assert 1 <= _most_at_once(list(spans.values()), run) <= markers.BESIDE_SLOTS, (timed, spans)
-    for name in ("browser0", "browser1"):
-        assert not _overlap(spans[name], run), (timed, spans)
 
 
 
