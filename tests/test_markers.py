@@ -234,36 +234,49 @@ from fixtures import markers
 def nice(pid):
     return os.getpriority(os.PRIO_PROCESS, pid)
 
+def group(pid):
+    found = markers._autogroup(pid)
+    return -1 if found is None else found[1]
+
+SLEEP = [sys.executable, "-c", "import time; time.sleep(30)"]
 before = nice(0)
-older = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(30)"])
-time.sleep(0.2)
+older = subprocess.Popen(SLEEP)
+session = subprocess.Popen(SLEEP, start_new_session=True)  # as Playwright starts Chromium
+time.sleep(0.3)
 lowering = markers._Lowering(nice(threading.get_native_id()))
 lowering.lower()
-born = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(30)"])
-time.sleep(0.2)
-lowered = (nice(0), nice(older.pid), nice(born.pid))
+born = subprocess.Popen(SLEEP)
+time.sleep(0.3)
+lowered = (nice(0), nice(older.pid), nice(born.pid), group(session.pid))
 lowering.restore()
-print(before, *lowered, nice(0), nice(older.pid), nice(born.pid))
-older.kill(); born.kill()
+print(before, *lowered, nice(0), nice(older.pid), nice(born.pid), group(session.pid))
+for p in (older, session, born):
+    p.kill()
 """
 
 
 @pytest.mark.skipif(not Path("/proc").is_dir(), reason="the process tree is read from /proc")
 def test_lowering_takes_the_processes_started_before_and_puts_them_back() -> None:
     """A test beside a timing test is lowered with every process it started before (a
-    module's browser) and after; put back when the timing test ends (as root: raising a
-    priority needs it)."""
+    module's browser) and after, and the scheduling group of one in a session of its own
+    (Chromium, where Linux groups by session); put back when the timing test ends (as root:
+    raising a priority needs it)."""
     import subprocess
     import sys
 
     out = subprocess.run([sys.executable, "-c", LOWERING], capture_output=True, text=True,
                          check=True, timeout=60,
                          env={**os.environ, "PYTHONPATH": str(ROOT / "tests")}).stdout
-    before, me, older, born, me_after, older_after, born_after = map(int, out.split())
+    before, me, older, born, group, me_after, older_after, born_after, group_after = map(
+        int, out.split())
     low = min(before + markers.BESIDE_NICE, 19)
     assert (me, older, born) == (low, low, low), out
+    grouped = Path("/proc/self/autogroup").is_file()
+    if grouped:
+        assert group == markers.BESIDE_NICE, out  # a new session's group starts at 0
     if os.geteuid() == 0:
         assert (me_after, older_after, born_after) == (before, before, before), out
+        assert group_after == (0 if grouped else -1), out
     else:
         assert (me_after, older_after, born_after) == (low, low, low), out
 
