@@ -435,3 +435,61 @@ def test_waits_tests_run_beside_the_timing_tests_which_run_on_one_worker(
     assert workers["waits0"] != workers["timed0"]
     rest = [spans[f"other{n}"] for n in range(4)] + [spans[f"plain{n}"] for n in range(3)]
     assert _most_at_once(rest, (first, last)) <= 1, spans
+
+
+SHARED_CONFTEST = """
+import pytest
+
+
+@pytest.fixture(scope="session")
+def wordnet():
+    return "parsed once per worker"
+
+
+@pytest.fixture(scope="session")
+def through(wordnet):
+    return wordnet
+"""
+
+SHARED_TESTS = """
+import os
+
+import pytest
+
+
+@pytest.fixture(scope="module")
+def room():
+    return 1
+
+
+@pytest.mark.parametrize("n", range({count}))
+def test_{name}(n, {fixture}):
+    _note(f"{name}{{n}}@" + os.environ["PYTEST_XDIST_WORKER"])
+
+
+def test_{name}_room(room):
+    _note("{name}room@" + os.environ["PYTEST_XDIST_WORKER"])
+"""
+
+
+def test_the_users_of_a_costly_session_fixture_share_one_worker(
+        pytester: pytest.Pytester, monkeypatch: pytest.MonkeyPatch) -> None:
+    """The tests that use WordNet (markers.SHARED), directly or through another fixture, in
+    any module, run on one worker, which parses it once, with their modules' other tests of
+    a module fixture; the rest are spread."""
+    assert "wordnet" in markers.SHARED
+    log = pytester.path / "spans.txt"
+    pytester.makeconftest(SHARED_CONFTEST)
+    pytester.makepyfile(
+        test_a=_noting(log, 0.05, SHARED_TESTS.format(name="a", count=4, fixture="wordnet")),
+        test_b=_noting(log, 0.05, SHARED_TESTS.format(name="b", count=4, fixture="through")),
+        test_c=_noting(log, 0.05, BESIDE_TESTS.format(mark="", name="plain", count=12)))
+    monkeypatch.setenv("PYTHONPATH", os.pathsep.join([str(ROOT / "tests"), str(ROOT)]))
+    result = pytester.runpytest_subprocess("-p", "fixtures.markers", "-p", "no:cacheprovider",
+                                           "-n", "3", "--dist", "loadgroup")
+    result.assert_outcomes(passed=22)
+    workers = {tag.split("@")[0]: tag.split("@")[1]
+               for tag, *_ in (line.split() for line in log.read_text().splitlines())}
+    users = [f"{m}{n}" for m in "ab" for n in range(4)] + ["aroom", "broom"]
+    assert len({workers[name] for name in users}) == 1, workers
+    assert len({workers[f"plain{n}"] for n in range(12)}) > 1, workers
