@@ -112,7 +112,7 @@ def test_the_variety_lines_are_many_balanced_and_new() -> None:
     # issue 22: felt lines in styles nobody here had written were read as calm; this file
     # holds lines in some seventy more styles, about 30 % calm, the emotions even
     # (model card, step 9).
-    assert CHAT_TRAIN[-2] == "reader_chat_variety_train.tsv"
+    assert CHAT_TRAIN[-3] == "reader_chat_variety_train.tsv"
     lines = _lines("reader_chat_variety_train.tsv")
     assert len(lines) >= 1200
     assert len({e.text.lower() for e in lines}) == len(lines)  # no line twice
@@ -120,7 +120,7 @@ def test_the_variety_lines_are_many_balanced_and_new() -> None:
     assert 0.22 <= share["neutral"] <= 0.32
     assert all(0.11 <= share[label] <= 0.14 for label in READER_LABELS if label != "neutral")
     variety = {e.text.lower() for e in lines}
-    assert not variety & {e.text.lower() for name in CHAT_TRAIN if name != CHAT_TRAIN[-2]
+    assert not variety & {e.text.lower() for name in CHAT_TRAIN if name != CHAT_TRAIN[-3]
                           for e in _lines(name)}
     for name in MEASURED:
         # a count only: a failure must not print the held-out sets' lines
@@ -130,7 +130,7 @@ def test_the_variety_lines_are_many_balanced_and_new() -> None:
 def test_the_breadth_lines_are_many_balanced_and_new() -> None:
     # issue 22: a second batch in some eighty more styles no other file names, about 33 %
     # calm, the emotions even (model card, step 12)
-    assert CHAT_TRAIN[-1] == "reader_chat_breadth_train.tsv"
+    assert CHAT_TRAIN[-2] == "reader_chat_breadth_train.tsv"
     lines = _lines("reader_chat_breadth_train.tsv")
     assert len(lines) >= 1500
     breadth = {e.text.lower() for e in lines}
@@ -138,11 +138,30 @@ def test_the_breadth_lines_are_many_balanced_and_new() -> None:
     share = {label: sum(e.label == label for e in lines) / len(lines) for label in READER_LABELS}
     assert 0.26 <= share["neutral"] <= 0.34
     assert all(0.105 <= share[label] <= 0.13 for label in READER_LABELS if label != "neutral")
-    for name in CHAT_TRAIN[:-1]:
-        assert len(breadth & {e.text.lower() for e in _lines(name)}) == 0, name
+    for name in CHAT_TRAIN:
+        if name != CHAT_TRAIN[-2]:
+            assert len(breadth & {e.text.lower() for e in _lines(name)}) == 0, name
     for name in MEASURED:
         # a count only: a failure must not print the held-out sets' lines
         assert len(breadth & {e.text.lower() for e in _lines(name)}) == 0, name
+
+
+def test_the_range_lines_are_many_balanced_and_new() -> None:
+    # issue 22: a third batch in some eighty more styles and writing voices no other file
+    # names, about 28 % calm, the emotions even (model card, step 13)
+    assert CHAT_TRAIN[-1] == "reader_chat_range_train.tsv"
+    lines = _lines("reader_chat_range_train.tsv")
+    assert len(lines) >= 1500
+    ranged = {e.text.lower() for e in lines}
+    assert len(ranged) == len(lines)  # no line twice
+    share = {label: sum(e.label == label for e in lines) / len(lines) for label in READER_LABELS}
+    assert 0.25 <= share["neutral"] <= 0.32
+    assert all(0.11 <= share[label] <= 0.13 for label in READER_LABELS if label != "neutral")
+    for name in CHAT_TRAIN[:-1]:
+        assert len(ranged & {e.text.lower() for e in _lines(name)}) == 0, name
+    for name in MEASURED:
+        # a count only: a failure must not print the held-out sets' lines
+        assert len(ranged & {e.text.lower() for e in _lines(name)}) == 0, name
 
 
 def test_no_chat_training_line_is_a_line_figures_are_measured_on() -> None:
