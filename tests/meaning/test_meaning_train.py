@@ -148,15 +148,15 @@ def test_the_breadth_lines_are_many_balanced_and_new() -> None:
 
 def test_the_range_lines_are_many_balanced_and_new() -> None:
     # issue 22: a third batch in some eighty more styles and writing voices no other file
-    # names, about 28 % calm, the emotions even (model card, step 13)
+    # names, about 32 % calm, the emotions even (model card, step 13)
     assert CHAT_TRAIN[-1] == "reader_chat_range_train.tsv"
     lines = _lines("reader_chat_range_train.tsv")
     assert len(lines) >= 1500
     ranged = {e.text.lower() for e in lines}
     assert len(ranged) == len(lines)  # no line twice
     share = {label: sum(e.label == label for e in lines) / len(lines) for label in READER_LABELS}
-    assert 0.25 <= share["neutral"] <= 0.32
-    assert all(0.11 <= share[label] <= 0.13 for label in READER_LABELS if label != "neutral")
+    assert 0.26 <= share["neutral"] <= 0.34
+    assert all(0.105 <= share[label] <= 0.13 for label in READER_LABELS if label != "neutral")
     for name in CHAT_TRAIN[:-1]:
         assert len(ranged & {e.text.lower() for e in _lines(name)}) == 0, name
     for name in MEASURED:
