@@ -191,7 +191,8 @@ def _reader(pipeline: Pipeline, repeat: int) -> dict[str, float]:
     loaded = load_reader_file()
     load_ms = (time.perf_counter() - start) * 1e3
     size = sum(array.nbytes for array in (loaded.weights, loaded.idf, loaded.bias,
-                                          loaded.long_weights, loaded.long_bias)
+                                          loaded.long_weights, loaded.long_bias,
+                                          loaded.gate_weights)
                if array is not None)
     return {**out, "reader_us": round(statistics.median(alone), 1),
             "reader_load_ms": round(load_ms, 1), "reader_mb": round(size / 2**20, 1)}

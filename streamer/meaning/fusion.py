@@ -10,8 +10,8 @@ the reader's seven probabilities (:class:`FusionParams` names the constants)::
                + lexicon_e x (LEXICON x (1 - DAMPING x p_neutral) if weak else 1)
     strength = max(strength x (1 - STRENGTH_DAMPING x p_neutral if weak else 1),
                    LIFT x max(0, max_e p_e - LIFT_FLOOR) / (1 - LIFT_FLOOR) if calmed else 0,
-                   LONG_LIFT x max(0, max_e p_e - LONG_LIFT_FLOOR) / (1 - LONG_LIFT_FLOOR)
-                   if long else 0)
+                   comment x LONG_LIFT x max(0, max_e p_e - LONG_LIFT_FLOOR)
+                   / (1 - LONG_LIFT_FLOOR))
 
 So the reader adds an emotion only where it is confident (above ``FLOOR``, which its class
 priors do not reach), a line it reads as neutral damps a weak lexicon reading (GoEmotions'
@@ -19,19 +19,20 @@ neutral comments with one emotional word), a clear lexicon reading (an emote, ``
 is kept whole, and a situation the reader is sure of lifts the calm factor the rules give an
 instruction, a naming line or a statement of fact (``calmed``: "don't open that door"; the
 pipeline's ``LIFTED_REGISTERS``); a question and a line the rules softened ("slightly sad")
-stay as the rules made them, unless the line is ``long``: of
-:data:`~streamer.meaning.reader.LONG_WORDS` words or more, a comment rather than a chat
-line, where the rules' calm factors for questions and statements are more often wrong than
-right (two in three of GoEmotions dev's questions carry an emotion) and the reader, which
-reads such a line with its long-line part, decides whether it shows (``LONG_LIFT``); chat
-lines are shorter, so the chat sets keep the rules' calm. The lift starts at ``LIFT_FLOOR``
-0.5 and rises steeply because the reader has learned calm chat facts and instructions ("the
-wolf pack spawns near the river at night", reader_chat_calm_train.tsv) from felt situations:
-a calm one stays below the threshold, a felt one is lifted to full size. The constants were
+stay as the rules made them, unless the line reads as a comment rather than a chat line
+(``comment``, 0 to 1: the reader's comment gate,
+:data:`~streamer.meaning.reader.COMMENT_FLOOR`), where the rules' calm factors for questions
+and statements are more often wrong than right (two in three of GoEmotions dev's questions
+carry an emotion) and the reader, which reads such a line with its long-line part, decides
+whether it shows (``LONG_LIFT``, graded by ``comment``); the gate reads hardly a chat line
+as a comment, so the chat sets keep the rules' calm. The lift starts at ``LIFT_FLOOR`` 0.5
+and rises steeply because the reader has learned calm chat facts and instructions ("the wolf
+pack spawns near the river at night", reader_chat_calm_train.tsv) from felt situations: a
+calm one stays below the threshold, a felt one is lifted to full size. The constants were
 tuned on dev sets only (GoEmotions dev, the bundled chat dev set and the reader's chat,
-styles and situations dev sets; docs/model-card.md, last in step 8 and, for long lines, step
-10, with the reader's logits sharpened by :data:`streamer.meaning.train.SHARPNESS`). A
-learned fusion (a logistic regression over these inputs and the rules' cues, trained on
+styles and situations dev sets; docs/model-card.md, last in step 8 and, for comments, steps
+10 and 13, with the reader's logits sharpened by :data:`streamer.meaning.train.SHARPNESS`).
+A learned fusion (a logistic regression over these inputs and the rules' cues, trained on
 out-of-fold reader probabilities) was measured and not kept (docs/model-card.md, "A learned
 fusion").
 
@@ -145,8 +146,8 @@ class Fusion:
         damped = strength * (1.0 - k.strength_damping * p[NEUTRAL]) if weak else strength
         sure = max(p[e] for e in EMOTIONS)
         lifted = k.lift * max(0.0, sure - k.lift_floor) / (1.0 - k.lift_floor) if calmed else 0.0
-        if k.long_lift > 0.0 and read.long:
-            lifted = max(lifted, k.long_lift * max(0.0, sure - k.long_lift_floor)
+        if k.long_lift > 0.0 and read.comment > 0.0:
+            lifted = max(lifted, read.comment * k.long_lift * max(0.0, sure - k.long_lift_floor)
                          / (1.0 - k.long_lift_floor))
         return ReaderTrace(MappingProxyType(dict(lexicon)), MappingProxyType(dict(p)),
                            MappingProxyType(fused), min(2.0, max(damped, lifted, 0.0)),

@@ -4,10 +4,12 @@ The lexicon reads words; this reads the line as a whole, so feelings carried by 
 rather than a word ("don't open that door", "nobody asked for your opinion, leave") get a
 reading too. It is a hashed TF-IDF logistic regression (word 1-2-grams and character
 2-4-grams inside words), trained by ``kansei train`` (:mod:`streamer.meaning.train`) on
-GoEmotions and on English and Japanese chat lines written for Kansei Face; a line of
-:data:`LONG_WORDS` words or more, a comment rather than a chat line, is also read by a second
-regression over the same features fitted on GoEmotions alone, and the two logits are mixed
-(:data:`LONG_SHARE`). The weights ship as numpy arrays (``data/reader.npz``, sources and
+GoEmotions and on English and Japanese chat lines written for Kansei Face. A line that reads
+as a Reddit-style comment rather than a chat line (the comment gate: a two-class logistic
+regression over the same features and :data:`GATE_FEATURES`, fitted on the GoEmotions
+comments against the chat training lines) is also read by a second regression over the same features
+fitted on GoEmotions alone, and the two logits are mixed (:data:`LONG_SHARE`, graded from
+:data:`COMMENT_FLOOR`). The weights ship as numpy arrays (``data/reader.npz``, sources and
 licences in ``data/reader.md``), read by numpy only.
 
 :func:`line_features` is the one definition of the features, used by training and here, so a
@@ -18,6 +20,7 @@ one small matrix product.
 
 from __future__ import annotations
 
+import math
 import re
 import unicodedata
 import zlib
@@ -39,15 +42,16 @@ from streamer.vocab import EMOTIONS
 __all__ = [
     "BUCKETS",
     "CHAR_NGRAMS",
+    "COMMENT_FLOOR",
+    "GATE_FEATURES",
     "LONG_SHARE",
-    "LONG_WORDS",
     "NEUTRAL",
     "READER_FILE",
     "READER_LABELS",
     "ReaderScores",
     "SentenceReader",
+    "comment_features",
     "line_features",
-    "line_words",
     "load_reader_file",
     "reader_from_arrays",
     "shipped_reader",
@@ -64,14 +68,23 @@ CHAR_NGRAMS: Final = (2, 3, 4)
 READER_FILE: Final = "reader.npz"
 #: Characters of a line the reader looks at (a pasted essay costs no more than a chat line).
 MAX_READ_CHARS: Final = 600
-#: A line of at least this many words reads like a comment rather than a chat line: half of
-#: GoEmotions' Reddit comments have 12 words or more, while the chat dev sets' median lines
-#: have 4 to 10 and hardly one has 16. Such a line is read partly by the long-line reader,
-#: fitted on the GoEmotions comments alone, whose class priors and words the chat training
-#: lines do not pull toward chat (docs/model-card.md, step 10).
-LONG_WORDS: Final = 16
-#: The long-line reader's share of a long line's logits (the rest is the main reader's: the two
-#: disagree usefully, and their average reads GoEmotions dev better than either).
+#: What the comment gate looks at besides the line's hashed features (:func:`comment_features`,
+#: in this order): a Reddit comment is longer than a chat line and has more punctuation, and
+#: its words are not chat's. A word count alone (16 words or more, step 10) missed most
+#: comments: half of GoEmotions' have fewer than 12 words, as many chat lines do. Capitals
+#: and a closing full stop are left out on purpose: they told the comments from the chat
+#: training lines best, but chat typed with a phone's capital and a full stop then read as
+#: comments (docs/model-card.md, step 13).
+GATE_FEATURES: Final = ("log(1 + words)", "words / 16, at most 2.5", "punctuation share",
+                        "not ASCII")
+#: The gate's probability from which a line is read as a comment, the grade rising to 1 at
+#: probability 1: the lowest at which no chat dev set lost a line, as written, with a capital
+#: first or with a full stop last too (0.75 lost one of the styles dev set's; 0.8 to 0.95
+#: read GoEmotions dev 0.7 to 1.8 better than the 16-word rule did: step 13).
+COMMENT_FLOOR: Final = 0.8
+#: The long-line reader's share of a comment's logits at grade 1 (the rest is the main
+#: reader's: the two disagree usefully, and their average reads GoEmotions dev better than
+#: either).
 LONG_SHARE: Final = 0.7
 
 _TOKEN: Final = re.compile(r"[^\W_]+(?:'[^\W_]+)*|[^\w\s]")
@@ -146,14 +159,22 @@ def _word_count(tokens: list[str]) -> int:
     return sum(1 for token in tokens if token[0].isalnum())
 
 
-def line_words(text: str) -> int:
-    """The words of a line as the reader counts them (punctuation is not a word; Japanese
-    written without spaces is one word a run): compared with :data:`LONG_WORDS`."""
-    return _word_count(_tokens(text))
+def comment_features(text: str, tokens: list[str] | None = None) -> tuple[float, ...]:
+    """The :data:`GATE_FEATURES` of a line (``tokens``: its reader tokens, if at hand). Words
+    are counted as the reader tokenises (punctuation is not a word; Japanese written without
+    spaces is one word a run)."""
+    if tokens is None:
+        tokens = _tokens(text)
+    words = _word_count(tokens)
+    return (math.log1p(words), min(words, 40) / 16.0,
+            (len(tokens) - words) / max(1, len(tokens)),
+            float(not text[:MAX_READ_CHARS].isascii()))
 
 
-def _long(tokens: list[str]) -> bool:
-    return len(tokens) >= LONG_WORDS and _word_count(tokens) >= LONG_WORDS
+def _grade(z: float) -> float:
+    # the gate's logit -> 0 below COMMENT_FLOOR, rising to 1 at probability 1
+    probability = 1.0 / (1.0 + math.exp(-z)) if z > -700.0 else 0.0
+    return max(0.0, (probability - COMMENT_FLOOR) / (1.0 - COMMENT_FLOOR))
 
 
 def _features(tokens: list[str]) -> dict[int, int]:
@@ -189,10 +210,11 @@ def tfidf(counts: Mapping[int, int], idf: npt.NDArray[np.floating]) -> tuple[
 @dataclass(frozen=True, slots=True)
 class ReaderScores:
     """The reader's probabilities for one line, keyed by :data:`READER_LABELS` (sum 1), and
-    whether the line is long (:data:`LONG_WORDS` words or more: a comment, not a chat line)."""
+    how surely the line is a comment rather than a chat line (0 to 1: the comment gate's
+    grade from :data:`COMMENT_FLOOR`)."""
 
     scores: Mapping[str, float]
-    long: bool = False
+    comment: float = 0.0
 
     @property
     def neutral(self) -> float:
@@ -209,20 +231,27 @@ class ReaderScores:
 class SentenceReader:
     """Scores lines with a weight matrix ``(BUCKETS, 7)``, biases ``(7,)`` and IDF
     ``(BUCKETS,)`` (see the module docstring), and, when given, a long-line reader's weights
-    and biases of the same shapes over the same features (:data:`LONG_WORDS`)."""
+    and biases of the same shapes over the same features and the comment gate that decides
+    which lines it reads: ``gate_weights`` ``(BUCKETS,)`` over the same features and
+    ``gate`` ``(len(GATE_FEATURES) + 1,)``, a weight a :data:`GATE_FEATURES` feature, then the
+    bias."""
 
     def __init__(self, weights: npt.NDArray[np.floating], bias: npt.NDArray[np.floating],
                  idf: npt.NDArray[np.floating],
                  long_weights: npt.NDArray[np.floating] | None = None,
-                 long_bias: npt.NDArray[np.floating] | None = None) -> None:
+                 long_bias: npt.NDArray[np.floating] | None = None,
+                 gate_weights: npt.NDArray[np.floating] | None = None,
+                 gate: npt.NDArray[np.floating] | None = None) -> None:
         shapes = [weights.shape, bias.shape, idf.shape]
         expected = [(BUCKETS, len(READER_LABELS)), (len(READER_LABELS),), (BUCKETS,)]
-        if (long_weights is None) != (long_bias is None):
-            raise ConfigError("the sentence reader's file has half of the long-line reader; "
+        parts = (long_weights, long_bias, gate_weights, gate)
+        if any(part is None for part in parts) and any(part is not None for part in parts):
+            raise ConfigError("the sentence reader's file has part of the long-line reader; "
                               "rebuild it with `kansei train`")
-        if long_weights is not None and long_bias is not None:
-            shapes += [long_weights.shape, long_bias.shape]
-            expected += expected[:2]
+        if (long_weights is not None and long_bias is not None and gate_weights is not None
+                and gate is not None):
+            shapes += [long_weights.shape, long_bias.shape, gate_weights.shape, gate.shape]
+            expected += [*expected[:2], (BUCKETS,), (len(GATE_FEATURES) + 1,)]
         if shapes != expected:
             raise ConfigError(
                 f"the sentence reader's arrays have shapes {', '.join(map(str, shapes))}; "
@@ -233,37 +262,57 @@ class SentenceReader:
         self.idf = idf
         self.long_weights = long_weights
         self.long_bias = None if long_bias is None else long_bias.astype(np.float32)
+        self.gate_weights = gate_weights
+        self.gate = None if gate is None else [float(v) for v in gate]
 
     def logits(self, text: str) -> FloatArray:
-        return self._logits(_tokens(text))
+        return self._logits(text, _tokens(text))[0]
 
-    def _logits(self, tokens: list[str]) -> FloatArray:
+    def comment(self, text: str) -> float:
+        """How surely ``text`` is a comment rather than a chat line: the comment gate's grade
+        (0 below :data:`COMMENT_FLOOR`, 1 at probability 1; 0 without a long-line reader)."""
+        return self._logits(text, _tokens(text))[1]
+
+    def _comment(self, text: str, tokens: list[str], index: npt.NDArray[np.int64] | None,
+                 values: FloatArray | None) -> float:
+        if self.gate is None or self.gate_weights is None:
+            return 0.0
+        features = comment_features(text, tokens)
+        z = self.gate[-1] + sum(w * f for w, f in zip(self.gate[:-1], features, strict=True))
+        if index is not None and values is not None:
+            z += float(values @ self.gate_weights.take(index).astype(np.float32))
+        return _grade(z)
+
+    def _logits(self, text: str, tokens: list[str]) -> tuple[FloatArray, float]:
         counts = _features(tokens)
         if not counts:
-            return self.bias.copy()
+            return self.bias.copy(), self._comment(text, tokens, None, None)
         index, values = tfidf(counts, self.idf)
+        comment = self._comment(text, tokens, index, values)
         # take: the rows fancy indexing gives, in a fraction of the time
         out: FloatArray = values @ self.weights.take(index, axis=0).astype(np.float32) + self.bias
-        if self.long_weights is not None and self.long_bias is not None and _long(tokens):
+        if self.long_weights is not None and self.long_bias is not None and comment > 0.0:
             long: FloatArray = (values @ self.long_weights.take(index, axis=0).astype(np.float32)
                                 + self.long_bias)
-            out = np.float32(1.0 - LONG_SHARE) * out + np.float32(LONG_SHARE) * long
-        return out
+            share = np.float32(LONG_SHARE * comment)
+            out = (np.float32(1.0) - share) * out + share * long
+        return out, comment
 
     def read(self, text: str) -> ReaderScores:
         """The seven probabilities for ``text`` (a softmax of :meth:`logits`)."""
-        tokens = _tokens(text)
-        logits = self._logits(tokens).astype(np.float64)
+        raw, comment = self._logits(text, _tokens(text))
+        logits = raw.astype(np.float64)
         exp = np.exp(logits - logits.max())
         probs = exp / exp.sum()
         return ReaderScores(MappingProxyType(dict(zip(READER_LABELS, probs.tolist(), strict=True))),
-                            _long(tokens))
+                            comment)
 
 
 def reader_from_arrays(arrays: Mapping[str, npt.NDArray[np.floating]]) -> SentenceReader:
     try:
         return SentenceReader(arrays["weights"], arrays["bias"], arrays["idf"],
-                              arrays.get("long_weights"), arrays.get("long_bias"))
+                              arrays.get("long_weights"), arrays.get("long_bias"),
+                              arrays.get("gate_weights"), arrays.get("comment_gate"))
     except KeyError as exc:
         raise ConfigError(
             f"the sentence reader's file lacks {exc.args[0]!r}; rebuild it with "

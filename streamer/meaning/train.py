@@ -10,12 +10,13 @@ The model: :func:`~streamer.meaning.reader.line_features` hashed counts, subline
 (smoothed IDF of the training lines), L2-normalised, then a multinomial logistic regression
 (:func:`fit_softmax`: L-BFGS scaled by the Hessian's diagonal, for a fixed number of
 iterations from a fixed start, fixed ``C``, no randomness, no sum through BLAS), its logits
-scaled by :data:`SHARPNESS`; the long-line reader
-(:data:`~streamer.meaning.reader.LONG_WORDS`) is the same fit over the same features on the
-GoEmotions comments alone (``Example.comment``). Everything is ordered
-and deterministic, and the arrays are written to a zip with fixed timestamps, so the same
-data gives the same file, byte for byte on the same platform (the tests rebuild the shipped
-one). Training needs numpy and scipy only, as the run time does.
+scaled by :data:`SHARPNESS`; the long-line reader is the same fit over the same features on
+the GoEmotions comments alone (``Example.comment``), and the comment gate that decides which
+lines it reads a two-class logistic regression of the comments against the chat lines over
+the same features and :data:`~streamer.meaning.reader.GATE_FEATURES` (:func:`_fit_gate`).
+Everything is ordered and deterministic, and the arrays are written to a zip with fixed
+timestamps, so the same data gives the same file, byte for byte on the same platform (the
+tests rebuild the shipped one). Training needs numpy and scipy only, as the run time does.
 """
 
 from __future__ import annotations
@@ -40,6 +41,7 @@ from streamer.meaning.reader import (
     NEUTRAL,
     READER_LABELS,
     SentenceReader,
+    comment_features,
     line_features,
 )
 from streamer.meaning.sentences import f1_scores
@@ -75,6 +77,10 @@ MAX_ITER: Final = 100
 #: with them: docs/model-card.md, step 8; measured again for the converged fit, step 11). The
 #: top class, and so the reader alone's figures, are unchanged.
 SHARPNESS: Final = 1.3
+#: The comment gate's inverse regularisation strength (a two-class softmax's: a binary
+#: logistic regression's at twice this) and its L-BFGS iterations.
+GATE_C: Final = 0.5
+GATE_ITER: Final = 30
 #: The chat line files the reader learns from (streamer/meaning/data), in this order.
 CHAT_TRAIN: Final = ("reader_chat_train.tsv", "reader_chat_styles_train.tsv",
                       "reader_chat_situations_train.tsv", "reader_chat_ja_train.tsv",
@@ -204,7 +210,8 @@ def train_arrays(examples: Sequence[Example], c: float = C,
     """The reader's arrays (``weights`` float16, ``bias`` float32, ``idf`` float16), the fitted
     logits scaled by ``sharpness``; with comments among the examples, and other lines too, also
     the long-line reader's (``long_weights``, ``long_bias``: the same fit on the comments
-    alone, over the same features and IDF)."""
+    alone, over the same features and IDF) and the comment gate (``gate_weights`` float16 over
+    the same features, ``comment_gate`` float64: :func:`_fit_gate`)."""
     from scipy.sparse import csr_matrix
 
     progress(f"features of {len(examples):,} examples")
@@ -237,12 +244,62 @@ def train_arrays(examples: Sequence[Example], c: float = C,
     comments = np.flatnonzero([e.comment for e in examples])
     if 0 < comments.size < len(examples):
         out["long_weights"], out["long_bias"] = fit(comments, "the long-line reader")
+        out["gate_weights"], out["comment_gate"] = _fit_gate(
+            examples, x, active, idf.astype(np.float64), weight, progress)
     return out
 
 
+def _closed(text: str) -> str:
+    # a chat line written as a sentence: a full stop last (the capital a phone adds first is
+    # folded away by the features anyway)
+    text = text.rstrip()
+    return text if text[-1:] in (".", "?", "!") else text + "."
+
+
+def _fit_gate(examples: Sequence[Example], x: Any, active: npt.NDArray[np.int64],
+              idf: npt.NDArray[np.float64], weight: npt.NDArray[np.float64],
+              progress: Callable[[str], None]) -> tuple[npt.NDArray[np.float16],
+                                                       npt.NDArray[np.float64]]:
+    """The comment gate: a two-class :func:`fit_softmax` of the comments against the other
+    lines over the hashed features and the standardised
+    :data:`~streamer.meaning.reader.GATE_FEATURES`, each side half the weight. A chat line
+    counts half as written and half closed by a full stop (:func:`_closed`): most chat
+    training lines are written without one and most comments with, and a chat line typed as
+    a sentence is still chat."""
+    from scipy.sparse import csr_matrix, hstack, vstack
+
+    closed = {i: _closed(e.text) for i, e in enumerate(examples) if not e.comment}
+    changed = np.asarray([i for i, text in closed.items() if text != examples[i].text],
+                         dtype=np.int64)
+    extra = _normalise_rows(_matrix(closed[i] for i in changed) @ _diag(idf))
+    rows = vstack([x, csr_matrix(extra)[:, active].astype(np.float32)]).tocsr()
+    texts = [e.text for e in examples] + [closed[i] for i in changed]
+    side = np.asarray([e.comment for e in examples], dtype=np.int64)
+    y = np.concatenate([side, side[changed]])
+    w = np.concatenate([weight, weight[changed] / 2.0])
+    w[changed] /= 2.0
+    w /= np.bincount(y, weights=w, minlength=2)[y]
+    w *= len(w) / w.sum()  # fit_softmax's regularisation is per unit of weight
+    dense = np.asarray([comment_features(t) for t in texts], dtype=np.float64)
+    share = w / w.sum()
+    mean = np.einsum("n,nd->d", share, dense)
+    spread = np.sqrt(np.einsum("n,nd->d", share, (dense - mean) ** 2))
+    spread[spread == 0.0] = 1.0
+    design = hstack([rows, csr_matrix(((dense - mean) / spread).astype(np.float32))]).tocsr()
+    progress(f"the comment gate: logistic regression ({design.shape[0]:,} rows, "
+             f"{GATE_ITER} iterations)")
+    coef, intercept = fit_softmax(design, y, w, GATE_C, GATE_ITER, classes=2)
+    logit = coef[:, 1] - coef[:, 0]
+    hashed = np.zeros(BUCKETS, np.float16)
+    hashed[active] = logit[:active.size].astype(np.float16)
+    scaled = logit[active.size:] / spread
+    bias = float(intercept[1] - intercept[0]) - _dot(scaled, mean)
+    return hashed, np.concatenate([scaled, [bias]])
+
+
 def fit_softmax(x: Any, y: npt.NDArray[np.int64], sample_weight: npt.NDArray[np.float64],
-                c: float, max_iter: int) -> tuple[npt.NDArray[np.float64],
-                                                  npt.NDArray[np.float64]]:
+                c: float, max_iter: int, classes: int = len(READER_LABELS),
+                ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
     """Multinomial logistic regression: minimise ``sum_i w_i CE_i + |W|^2 / 2c`` (biases not
     penalised; divided by ``sum w`` for scale) by L-BFGS (:func:`_lbfgs_direction`, a line
     search on the weak Wolfe conditions) for ``max_iter`` iterations from zero weights and the
@@ -257,7 +314,7 @@ def fit_softmax(x: Any, y: npt.NDArray[np.int64], sample_weight: npt.NDArray[np.
     the line search tries is a dense update of the logits, and ``x.T @`` the residuals at the
     step taken. No sum goes through BLAS, whose threads split a dot product differently on
     machines with different numbers of cores: the fit is the same bytes on every one."""
-    k = len(READER_LABELS)
+    k = classes
     n, features = x.shape
     size = features * k
     xt = x.T.tocsr()

@@ -16,12 +16,13 @@ from streamer.errors import ConfigError, LexiconError
 from streamer.meaning.fusion import DEFAULT_FUSION, Fusion, FusionParams, shipped_fusion
 from streamer.meaning.reader import (
     BUCKETS,
+    COMMENT_FLOOR,
+    GATE_FEATURES,
     LONG_SHARE,
-    LONG_WORDS,
     READER_LABELS,
     SentenceReader,
+    comment_features,
     line_features,
-    line_words,
     reader_from_arrays,
     shipped_reader,
 )
@@ -93,28 +94,75 @@ def test_wrong_shapes_say_how_to_rebuild() -> None:
         SentenceReader(np.zeros((3, 7)), np.zeros(7), np.zeros(3))
     good = _one_hot_reader("wdoor", "fear")
     arrays = {"weights": good.weights, "bias": good.bias, "idf": good.idf}
-    with pytest.raises(ConfigError, match=r"half of the long-line reader.*kansei train"):
+    with pytest.raises(ConfigError, match=r"part of the long-line reader.*kansei train"):
         reader_from_arrays({**arrays, "long_weights": good.weights})
+    with pytest.raises(ConfigError, match=r"part of the long-line reader.*kansei train"):
+        reader_from_arrays({**arrays, "long_weights": good.weights, "long_bias": good.bias})
+    gate = {"gate_weights": good.idf, "comment_gate": np.zeros(len(GATE_FEATURES) + 1)}
+    reader_from_arrays({**arrays, "long_weights": good.weights, "long_bias": good.bias, **gate})
     with pytest.raises(ConfigError, match="kansei train"):
-        reader_from_arrays({**arrays, "long_weights": np.zeros((3, 7)), "long_bias": good.bias})
+        reader_from_arrays({**arrays, "long_weights": np.zeros((3, 7)), "long_bias": good.bias,
+                            **gate})
+    with pytest.raises(ConfigError, match="kansei train"):
+        reader_from_arrays({**arrays, "long_weights": good.weights, "long_bias": good.bias,
+                            **gate, "comment_gate": np.zeros(3)})
 
 
-def _words(n: int) -> str:
-    return " ".join(["the door"] + ["and"] * (n - 2))
+def _gated(main: SentenceReader, other: SentenceReader, feature: str,
+           logit: float = 300.0) -> SentenceReader:
+    # ``other`` as the long-line reader, and a comment gate sure of a line with ``feature``
+    # (its hashed weight; TF-IDF values are L2-normalised, so a line of one feature gets it
+    # whole) and sure of the others being chat
+    gate_weights = np.zeros(BUCKETS, np.float16)
+    gate_weights[_bucket(feature)] = logit
+    gate = np.zeros(len(GATE_FEATURES) + 1)
+    gate[-1] = -10.0
+    return SentenceReader(main.weights, main.bias, main.idf, other.weights, other.bias,
+                          gate_weights, gate)
 
 
-def test_a_long_line_is_read_partly_by_the_long_line_reader() -> None:
-    # issue 22, step 10: a comment-length line mixes in the reader fitted on GoEmotions alone
+def test_a_comment_is_read_partly_by_the_long_line_reader_as_the_gate_grades_it() -> None:
+    # issue 22, steps 10 and 13: a line the comment gate calls a comment mixes in the reader
+    # fitted on GoEmotions alone, by LONG_SHARE x its grade; a chat line is the main reader's
     main = _one_hot_reader("wdoor", "neutral", 8.0)
     other = _one_hot_reader("wdoor", "fear", 8.0)
-    both = SentenceReader(main.weights, main.bias, main.idf, other.weights, other.bias)
-    assert line_words(_words(LONG_WORDS)) == LONG_WORDS
-    assert line_words("what?! no way... ok") == 4  # punctuation is not a word
-    short, long = _words(LONG_WORDS - 1), _words(LONG_WORDS)
-    assert list(both.logits(short)) == list(main.logits(short))  # a chat line: main alone
-    mixed = (1 - LONG_SHARE) * main.logits(long) + LONG_SHARE * other.logits(long)
-    assert both.logits(long) == pytest.approx(mixed, rel=1e-6)
-    assert both.read(short).top == "neutral" and both.read(long).top == "fear"
+    both = _gated(main, other, "wreddit")
+    chat, comment = "the door", "reddit"
+    assert both.comment(chat) == 0.0 and both.comment(comment) == pytest.approx(1.0)
+    assert list(both.logits(chat)) == list(main.logits(chat))
+    assert both.read(chat).comment == 0.0 and both.read(chat).top == "neutral"
+    # a grade between 0 and 1: the gate's probability halfway from COMMENT_FLOOR to 1
+    halfway = (1.0 + COMMENT_FLOOR) / 2.0
+    # "the door reddit": three words and their bigrams, "reddit" one of some 30 features
+    index = line_features("the door reddit")
+    values = np.asarray([1.0 + np.log(c) for c in index.values()])
+    weight = float(values[list(index).index(_bucket("wreddit"))] / np.sqrt(values @ values))
+    target = np.log(halfway / (1.0 - halfway))
+    partial = _gated(main, other, "wreddit", float(np.float16((target + 10.0) / weight)))
+    grade = partial.comment("the door reddit")
+    assert 0.3 < grade < 0.7
+    share = np.float32(LONG_SHARE * grade)
+    mixed = ((np.float32(1) - share) * main.logits("the door reddit")
+             + share * other.logits("the door reddit"))
+    assert partial.logits("the door reddit") == pytest.approx(mixed, rel=1e-6)
+    assert partial.read("the door reddit").comment == grade
+
+
+def test_the_shipped_gate_tells_a_short_comment_from_a_chat_line() -> None:
+    # issue 22, step 13: the 16-word rule read these comments as chat; the gate reads them as
+    # comments, and chat as chat though typed with a capital and a full stop
+    reader = shipped_reader()
+    comments = ["Sorry for your loss, he sounds like a great guy.",
+                "Wow, that is a really good point.",
+                "I honestly don't understand why people keep defending this."]
+    chat = ["lmao chat is wild today", "that boss fight was insane",
+            "That boss fight was insane.", "Who else is here from the raid?", "gg ez",
+            "このボス強すぎる"]
+    assert all(len(line.split()) < 16 for line in comments)
+    assert all(reader.comment(line) > 0.5 for line in comments)
+    assert all(reader.comment(line) == 0.0 for line in chat)
+    assert comment_features("Wow, that is a really good point.") == pytest.approx(
+        (np.log(8.0), 7 / 16, 2 / 9, 0.0))  # seven words, a comma and a full stop
 
 
 LEXICON = {"happiness": 0.5, "surprise": 0.0, "fear": 0.0, "anger": 0.0, "disgust": 0.0,
@@ -272,24 +320,27 @@ def test_a_clear_lexicon_reading_is_kept_and_a_sure_situation_lifts_the_calm_rul
     assert flat.strength == pytest.approx(0.2 * (1 - damping / 7))
 
 
-def test_a_long_line_the_reader_is_sure_of_shows_though_the_rules_calm_it() -> None:
-    # issue 22, step 10: a comment-length question or statement shows when the reader is sure
-    # of an emotion (GoEmotions' questions mostly carry one); a chat-length one keeps the
-    # rules' calm factor
-    fusion = Fusion(_one_hot_reader("wdoor", "fear", 100.0))
-    short, long = _words(LONG_WORDS - 1) + "?", _words(LONG_WORDS) + "?"
+def test_a_comment_the_reader_is_sure_of_shows_though_the_rules_calm_it() -> None:
+    # issue 22, steps 10 and 13: a comment's question or statement shows when the reader is
+    # sure of an emotion (GoEmotions' questions mostly carry one), lifted by the gate's grade;
+    # a chat line keeps the rules' calm factor
+    sure_reader = _one_hot_reader("wdoor", "fear", 100.0)
+    fusion = Fusion(_gated(sure_reader, sure_reader, "wreddit"))
+    chat, comment = "the door?", "the door reddit?"
     k = DEFAULT_FUSION
-    calm_short = fusion.fuse(short, LEXICON, strength=0.2)
-    calm_long = fusion.fuse(long, LEXICON, strength=0.2)
-    assert calm_short.strength == pytest.approx(0.2 * (1 - calm_short.model["neutral"]))
-    sure = max(calm_long.model[e] for e in EMOTIONS)
+    calm_chat = fusion.fuse(chat, LEXICON, strength=0.2)
+    calm_comment = fusion.fuse(comment, LEXICON, strength=0.2)
+    assert calm_chat.strength == pytest.approx(0.2 * (1 - calm_chat.model["neutral"]))
+    assert fusion.reader.comment(comment) == pytest.approx(1.0)
+    sure = max(calm_comment.model[e] for e in EMOTIONS)
     assert sure > 0.9
-    assert calm_long.strength == pytest.approx(
+    assert calm_comment.strength == pytest.approx(
         min(2.0, k.long_lift * (sure - k.long_lift_floor) / (1 - k.long_lift_floor)))
-    assert calm_long.strength > 1.0
-    unsure = fusion.fuse(_words(LONG_WORDS).replace("door", "table"), LEXICON, strength=0.2)
-    assert unsure.strength < 0.2  # the reader flat: no lift, long or not
-    off = Fusion(fusion.reader, FusionParams(long_lift=0.0)).fuse(long, LEXICON, strength=0.2)
+    assert calm_comment.strength > 1.0
+    unsure = fusion.fuse("the table reddit?", LEXICON, strength=0.2)
+    assert unsure.strength < 0.2  # the reader flat: no lift, comment or not
+    off = Fusion(fusion.reader, FusionParams(long_lift=0.0)).fuse(comment, LEXICON,
+                                                                 strength=0.2)
     assert off.strength < 0.2
 
 

@@ -15,7 +15,13 @@ import numpy as np
 import pytest
 
 from streamer.cli import main
-from streamer.meaning.reader import READER_FILE, READER_LABELS, reader_from_arrays
+from streamer.meaning.reader import (
+    BUCKETS,
+    GATE_FEATURES,
+    READER_FILE,
+    READER_LABELS,
+    reader_from_arrays,
+)
 from streamer.meaning.train import (
     CHAT_TRAIN,
     CHAT_WEIGHT,
@@ -212,6 +218,33 @@ def test_the_long_line_reader_is_fitted_on_the_comments_alone() -> None:
     index, values = tfidf(line_features(line), reader.idf)
     long = values @ reader.long_weights[index].astype(np.float32) + reader.long_bias
     assert READER_LABELS[int(np.argmax(long))] == "happiness"  # the comments' reading
+
+
+@pytest.mark.slow  # fits a 2^18-feature regression three times: seconds
+def test_the_comment_gate_learns_the_comments_from_the_chat_lines(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    # issue 22, step 13: a two-class fit of the comments against the chat lines, its hashed
+    # weights over the reader's features and its GATE_FEATURES weights and bias
+    from streamer.meaning import reader as module
+
+    chat = [Example("so scared of the dark", "fear"), Example("i love this", "happiness"),
+            Example("what game is this", "neutral"), Example("go away", "anger")] * 3
+    comments = [Example("The dark has always scared me, honestly.", "fear", comment=True),
+                Example("I hate this, and I hate that they did it.", "anger", comment=True),
+                Example("Nobody asked, but this is a great point.", "happiness",
+                        comment=True)] * 3
+    assert "gate_weights" not in train_arrays(chat, max_iter=30)
+    arrays = train_arrays(chat + comments, max_iter=30)
+    assert arrays["gate_weights"].shape == (BUCKETS,)
+    assert arrays["gate_weights"].dtype == np.float16
+    assert arrays["comment_gate"].shape == (len(GATE_FEATURES) + 1,)
+    assert arrays["comment_gate"].dtype == np.float64
+    reader = reader_from_arrays(arrays)
+    monkeypatch.setattr(module, "COMMENT_FLOOR", 0.0)  # the gate's probability itself
+    low = max(reader.comment(e.text) for e in chat)
+    assert low < 0.5 < min(reader.comment(e.text) for e in comments)
+    # a chat line closed by a full stop was trained on as chat too
+    assert reader.comment("so scared of the dark.") < 0.5
 
 
 def _made_up_lines(count: int) -> list[Example]:
