@@ -252,14 +252,17 @@ class ThreadWorker:
     :meth:`hold` s the worker while it makes and sends a frame and then :meth:`release` s
     it until the window's end; outside it the analysis thread waits at its next
     :func:`~streamer.pieces.checkpoint` (a few tokens away), without the lock. A wait
-    lasts :data:`HOLD_LIMIT` at most; after one that times out (no frames: the engine
-    rests, or stopped) the gate stays open until the next :meth:`hold`.
+    lasts ``hold_limit`` (:data:`HOLD_LIMIT`) real seconds at most; after one that times out
+    (no frames: the engine rests, or stopped) the gate stays open until the next
+    :meth:`hold`.
     """
 
     def __init__(self, threads: int = 1, switch_interval: float | None = 0.0005,
                  frame_share: float | None = BUDGET_SHARE,
-                 now: Callable[[], float] = time.perf_counter) -> None:
+                 now: Callable[[], float] = time.perf_counter,
+                 hold_limit: float = HOLD_LIMIT) -> None:
         self._threads = threads
+        self._hold_limit = hold_limit
         self._switch_interval = switch_interval
         self.frame_share = frame_share
         self._previous_interval: float | None = None
@@ -298,7 +301,7 @@ class ThreadWorker:
         self._released.clear()
         if self._now() < self._until:
             return  # released between the two reads
-        if not self._released.wait(HOLD_LIMIT):
+        if not self._released.wait(self._hold_limit):
             self._until = math.inf  # no frames come: do not wait at every checkpoint
 
     def hold(self) -> None:

@@ -13,7 +13,7 @@ import threading
 from collections.abc import Iterator
 from contextlib import contextmanager
 from types import FrameType
-from typing import Any
+from typing import Any, Final
 
 import pytest
 from fixtures.doubles import KeywordAnalyser, ListOutput
@@ -100,9 +100,14 @@ async def _finished(future: asyncio.Future[Any]) -> Any:
     return await asyncio.wait_for(future, 10)
 
 
+#: A wait that only a release ends in the test's time: with HOLD_LIMIT (50 ms of real time)
+#: a loaded machine could end it before the test looks (the held job then ran on).
+HELD: Final = 60.0
+
+
 async def test_a_held_thread_worker_waits_at_a_checkpoint_until_released() -> None:
     clock = _Clock()
-    worker = ThreadWorker(now=clock)
+    worker = ThreadWorker(now=clock, hold_limit=HELD)
     worker.start()
     try:
         analyser = _Stepper(5)
@@ -121,7 +126,7 @@ async def test_a_held_thread_worker_waits_at_a_checkpoint_until_released() -> No
 
 async def test_past_the_window_the_analysis_waits_for_the_next_frame() -> None:
     clock = _Clock()
-    worker = ThreadWorker(now=clock)
+    worker = ThreadWorker(now=clock, hold_limit=HELD)
     worker.start()
     try:
         analyser = _Stepper(3)
@@ -141,7 +146,7 @@ async def test_past_the_window_the_analysis_waits_for_the_next_frame() -> None:
 
 async def test_a_release_after_the_window_still_lets_the_analysis_go_a_little() -> None:
     clock = _Clock()
-    worker = ThreadWorker(now=clock)
+    worker = ThreadWorker(now=clock, hold_limit=HELD)
     worker.start()
     try:
         analyser = _Stepper(3)
