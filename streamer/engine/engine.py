@@ -197,6 +197,9 @@ class Engine:
         self._waiting = AnalysisQueue(self.reject, max_waiting=max_waiting, max_wait=max_wait)
         self._running = 0
         self._dispatching = False
+        #: Set once run() has closed the worker: an analysis that finishes after it (its
+        #: thread or child ends it) starts no other.
+        self._closed = False
         self._finished: tuple[TextEvent, AcceptedEvent | None] | None = None
         self._next_analyser: Analyser | None = None
         self._params_from: Sender = ("api", "")
@@ -335,6 +338,8 @@ class Engine:
     def _dispatch(self) -> None:
         if self._dispatching:
             return  # an inline worker finished inside run(): the loop below goes on
+        if self._closed:
+            return  # stopped: the waiting texts stay waiting
         self._dispatching = True
         try:
             self._apply_params(self._last_t)
@@ -696,10 +701,12 @@ class Engine:
         if not math.isfinite(self._start):
             raise ConfigError("clock returned a non-finite time")
         self.worker.start()
+        self._closed = False
         self._watch_outputs()
         try:
             await self._frame_clock.run(self.tick, self._start, resting=self._resting)
         finally:
+            self._closed = True
             self.worker.close()
 
     def stop(self) -> None:

@@ -129,6 +129,45 @@ async def test_engine_starts_texts_only_in_the_window_after_a_frame() -> None:
     await task
 
 
+class _Closing(_Worker):
+    """A hand-finished worker that counts the jobs it is given after it was closed (a real
+    one raises: its pool is gone)."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.closed = False
+        self.after_close: list[str] = []
+
+    def run(self, analyser: Any, text: str, done: Callable[[Any], None]) -> None:
+        if self.closed:
+            self.after_close.append(text)
+        super().run(analyser, text, done)
+
+    def close(self) -> None:
+        self.closed = True
+
+
+async def test_an_analysis_that_finishes_after_the_engine_stopped_starts_no_other() -> None:
+    """Stopping, the engine closes its worker; an analysis still running hands its result
+    back after that (the thread finishes it), and the texts waiting behind it are not
+    given to the closed worker (measured: "ThreadWorker.run before start" and its traceback
+    at a Ctrl-C on a busy machine)."""
+    clock, out, worker = FakeClock(), ListOutput(), _Closing()
+    engine = Engine(KeywordAnalyser(), clock=clock, outputs=[out], worker=worker,
+                    animation=AnimationConfig(idle=False))
+    task = asyncio.create_task(engine.run())
+    await clock.step()
+    for i in range(2):
+        engine.submit(TextEvent(f"happy {i}", source="osc", client=str(i)))
+    assert [job[0] for job in worker.jobs] == ["happy 0"], "one at a time: one waits"
+    engine.stop()
+    await clock.step()
+    await task
+    assert worker.closed
+    worker.finish()  # the running analysis ends after the close
+    assert worker.after_close == [], "a text was given to the closed worker"
+
+
 async def test_process_worker_analyses_in_a_child_with_the_engines_params() -> None:
     worker = ProcessWorker(functools.partial(WhereAnalyser))
     clock, out = FakeClock(), ListOutput()
