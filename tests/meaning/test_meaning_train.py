@@ -114,60 +114,42 @@ def test_the_calm_training_lines_teach_calm_chat_facts_against_felt_situations()
     assert not other & {e.text.lower() for e in lines}
 
 
+def _a_new_batch(name: str, at_least: int, neutral: tuple[float, float],
+                 each: tuple[float, float]) -> None:
+    """A batch of chat training lines written for styles no other file names: many, no line
+    twice, calm and the emotions in the shares given, no line of another training file or
+    of a measured set (counted only: a failure must not print the held-out sets' lines)."""
+    lines = _lines(name)
+    assert len(lines) >= at_least
+    batch = {e.text.lower() for e in lines}
+    assert len(batch) == len(lines)  # no line twice
+    share = {label: sum(e.label == label for e in lines) / len(lines) for label in READER_LABELS}
+    assert neutral[0] <= share["neutral"] <= neutral[1]
+    assert all(each[0] <= share[label] <= each[1] for label in READER_LABELS if label != "neutral")
+    for other in (*[n for n in CHAT_TRAIN if n != name], *MEASURED):
+        assert len(batch & {e.text.lower() for e in _lines(other)}) == 0, other
+
+
 def test_the_variety_lines_are_many_balanced_and_new() -> None:
     # issue 22: felt lines in styles nobody here had written were read as calm; this file
     # holds lines in some seventy more styles, about 30 % calm, the emotions even
     # (model card, step 9).
     assert CHAT_TRAIN[-3] == "reader_chat_variety_train.tsv"
-    lines = _lines("reader_chat_variety_train.tsv")
-    assert len(lines) >= 1200
-    assert len({e.text.lower() for e in lines}) == len(lines)  # no line twice
-    share = {label: sum(e.label == label for e in lines) / len(lines) for label in READER_LABELS}
-    assert 0.22 <= share["neutral"] <= 0.32
-    assert all(0.11 <= share[label] <= 0.14 for label in READER_LABELS if label != "neutral")
-    variety = {e.text.lower() for e in lines}
-    assert not variety & {e.text.lower() for name in CHAT_TRAIN if name != CHAT_TRAIN[-3]
-                          for e in _lines(name)}
-    for name in MEASURED:
-        # a count only: a failure must not print the held-out sets' lines
-        assert len(variety & {e.text.lower() for e in _lines(name)}) == 0, name
+    _a_new_batch(CHAT_TRAIN[-3], 1200, (0.22, 0.32), (0.11, 0.14))
 
 
 def test_the_breadth_lines_are_many_balanced_and_new() -> None:
     # issue 22: a second batch in some eighty more styles no other file names, about 33 %
     # calm, the emotions even (model card, step 12)
     assert CHAT_TRAIN[-2] == "reader_chat_breadth_train.tsv"
-    lines = _lines("reader_chat_breadth_train.tsv")
-    assert len(lines) >= 1500
-    breadth = {e.text.lower() for e in lines}
-    assert len(breadth) == len(lines)  # no line twice
-    share = {label: sum(e.label == label for e in lines) / len(lines) for label in READER_LABELS}
-    assert 0.26 <= share["neutral"] <= 0.34
-    assert all(0.105 <= share[label] <= 0.13 for label in READER_LABELS if label != "neutral")
-    for name in CHAT_TRAIN:
-        if name != CHAT_TRAIN[-2]:
-            assert len(breadth & {e.text.lower() for e in _lines(name)}) == 0, name
-    for name in MEASURED:
-        # a count only: a failure must not print the held-out sets' lines
-        assert len(breadth & {e.text.lower() for e in _lines(name)}) == 0, name
+    _a_new_batch(CHAT_TRAIN[-2], 1500, (0.26, 0.34), (0.105, 0.13))
 
 
 def test_the_range_lines_are_many_balanced_and_new() -> None:
     # issue 22: a third batch in some eighty more styles and writing voices no other file
     # names, about 32 % calm, the emotions even (model card, step 13)
     assert CHAT_TRAIN[-1] == "reader_chat_range_train.tsv"
-    lines = _lines("reader_chat_range_train.tsv")
-    assert len(lines) >= 1500
-    ranged = {e.text.lower() for e in lines}
-    assert len(ranged) == len(lines)  # no line twice
-    share = {label: sum(e.label == label for e in lines) / len(lines) for label in READER_LABELS}
-    assert 0.26 <= share["neutral"] <= 0.34
-    assert all(0.105 <= share[label] <= 0.13 for label in READER_LABELS if label != "neutral")
-    for name in CHAT_TRAIN[:-1]:
-        assert len(ranged & {e.text.lower() for e in _lines(name)}) == 0, name
-    for name in MEASURED:
-        # a count only: a failure must not print the held-out sets' lines
-        assert len(ranged & {e.text.lower() for e in _lines(name)}) == 0, name
+    _a_new_batch(CHAT_TRAIN[-1], 1500, (0.26, 0.34), (0.105, 0.13))
 
 
 def test_no_chat_training_line_is_a_line_figures_are_measured_on() -> None:
