@@ -31,7 +31,7 @@ pack spawns near the river at night", reader_chat_calm_train.tsv) from felt situ
 calm one stays below the threshold, a felt one is lifted to full size. The constants were
 tuned on dev sets only (GoEmotions dev, the bundled chat dev set and the reader's chat,
 styles and situations dev sets; docs/model-card.md, last in step 8 and, for comments, steps
-10 and 13, with the reader's logits sharpened by :data:`streamer.meaning.train.SHARPNESS`).
+10 and 14, with the reader's logits sharpened by :data:`streamer.meaning.train.SHARPNESS`).
 A learned fusion (a logistic regression over these inputs and the rules' cues, trained on
 out-of-fold reader probabilities) was measured and not kept (docs/model-card.md, "A learned
 fusion").

@@ -74,7 +74,7 @@ MAX_READ_CHARS: Final = 600
 #: comments: half of GoEmotions' have fewer than 12 words, as many chat lines do. Capitals
 #: and a closing full stop are left out on purpose: they told the comments from the chat
 #: training lines best, but chat typed with a phone's capital and a full stop then read as
-#: comments (docs/model-card.md, step 13).
+#: comments (docs/model-card.md, step 14).
 GATE_FEATURES: Final = ("log(1 + words)", "words / 16, at most 2.5", "punctuation share",
                         "not ASCII")
 #: The gate's probability from which a line is read as a comment, the grade rising to 1 at

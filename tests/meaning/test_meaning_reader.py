@@ -122,7 +122,7 @@ def _gated(main: SentenceReader, other: SentenceReader, feature: str,
 
 
 def test_a_comment_is_read_partly_by_the_long_line_reader_as_the_gate_grades_it() -> None:
-    # issue 22, steps 10 and 13: a line the comment gate calls a comment mixes in the reader
+    # issue 22, steps 10 and 14: a line the comment gate calls a comment mixes in the reader
     # fitted on GoEmotions alone, by LONG_SHARE x its grade; a chat line is the main reader's
     main = _one_hot_reader("wdoor", "neutral", 8.0)
     other = _one_hot_reader("wdoor", "fear", 8.0)
@@ -321,7 +321,7 @@ def test_a_clear_lexicon_reading_is_kept_and_a_sure_situation_lifts_the_calm_rul
 
 
 def test_a_comment_the_reader_is_sure_of_shows_though_the_rules_calm_it() -> None:
-    # issue 22, steps 10 and 13: a comment's question or statement shows when the reader is
+    # issue 22, steps 10 and 14: a comment's question or statement shows when the reader is
     # sure of an emotion (GoEmotions' questions mostly carry one), lifted by the gate's grade;
     # a chat line keeps the rules' calm factor
     sure_reader = _one_hot_reader("wdoor", "fear", 100.0)
