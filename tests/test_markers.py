@@ -249,7 +249,8 @@ born = subprocess.Popen(SLEEP)
 time.sleep(0.3)
 lowered = (nice(0), nice(older.pid), nice(born.pid), group(session.pid))
 lowering.restore()
-print(before, *lowered, nice(0), nice(older.pid), nice(born.pid), group(session.pid))
+print(before, *lowered, nice(0), nice(older.pid), nice(born.pid), group(session.pid),
+      ",".join(lowering.refused) or "-")
 for p in (older, session, born):
     p.kill()
 """
@@ -267,13 +268,19 @@ def test_lowering_takes_the_processes_started_before_and_puts_them_back() -> Non
     out = subprocess.run([sys.executable, "-c", LOWERING], capture_output=True, text=True,
                          check=True, timeout=60,
                          env={**os.environ, "PYTHONPATH": str(ROOT / "tests")}).stdout
+    *figures, refused = out.split()
     before, me, older, born, group, me_after, older_after, born_after, group_after = map(
-        int, out.split())
+        int, figures)
     low = min(before + markers.BESIDE_NICE, 19)
     assert (me, older, born) == (low, low, low), out
     grouped = Path("/proc/self/autogroup").is_file()
+    # "try again" (another worker changed a group within the kernel's tenth of a second) is
+    # asked again; only a refusal for good (no right to, as in some containers) leaves the
+    # group as it was, and is said
+    assert "EAGAIN" not in refused, out
+    lowered_group = grouped and refused == "-"
     if grouped:
-        assert group == markers.BESIDE_NICE, out  # a new session's group starts at 0
+        assert group == (markers.BESIDE_NICE if lowered_group else 0), out
     if os.geteuid() == 0:
         assert (me_after, older_after, born_after) == (before, before, before), out
         assert group_after == (0 if grouped else -1), out
