@@ -249,8 +249,10 @@ born = subprocess.Popen(SLEEP)
 time.sleep(0.3)
 lowered = (nice(0), nice(older.pid), nice(born.pid), group(session.pid))
 lowering.restore()
+own, apart = markers._autogroup(os.getpid()), markers._autogroup(session.pid)
 print(before, *lowered, nice(0), nice(older.pid), nice(born.pid), group(session.pid),
-      ",".join(lowering.refused) or "-")
+      ",".join(lowering.refused) or "-", int(own is not None and apart is not None
+                                                and own[0] != apart[0]))
 for p in (older, session, born):
     p.kill()
 """
@@ -268,7 +270,7 @@ def test_lowering_takes_the_processes_started_before_and_puts_them_back() -> Non
     out = subprocess.run([sys.executable, "-c", LOWERING], capture_output=True, text=True,
                          check=True, timeout=60,
                          env={**os.environ, "PYTHONPATH": str(ROOT / "tests")}).stdout
-    *figures, refused = out.split()
+    *figures, refused, apart = out.split()
     before, me, older, born, group, me_after, older_after, born_after, group_after = map(
         int, figures)
     low = min(before + markers.BESIDE_NICE, 19)
@@ -278,7 +280,7 @@ def test_lowering_takes_the_processes_started_before_and_puts_them_back() -> Non
     # asked again; only a refusal for good (no right to, as in some containers) leaves the
     # group as it was, and is said
     assert "EAGAIN" not in refused, out
-    lowered_group = grouped and refused == "-"
+    lowered_group = grouped and refused == "-" and apart == "1"  # its own group to lower
     if grouped:
         assert group == (markers.BESIDE_NICE if lowered_group else 0), out
     if os.geteuid() == 0:
@@ -286,6 +288,53 @@ def test_lowering_takes_the_processes_started_before_and_puts_them_back() -> Non
         assert group_after == (0 if grouped else -1), out
     else:
         assert (me_after, older_after, born_after) == (low, low, low), out
+
+
+BESIDE = """
+import os, sys, time
+from pathlib import Path
+from fixtures import markers
+
+gate, slot = Path(sys.argv[1]), Path(sys.argv[2])
+with markers._try_slot((slot,)) as held, markers._lowered(gate, held):
+    print(os.getpriority(os.PRIO_PROCESS, 0), flush=True)
+    time.sleep(30)
+"""
+
+
+@pytest.mark.skipif(os.name != "posix", reason="flock is POSIX")
+def test_a_timing_test_starts_once_the_tests_beside_it_are_lowered(tmp_path: Path) -> None:
+    """A test already running in a beside slot when a timing test takes the gate notices it
+    only at its next look, and then lowers its processes: the timing test waits until it
+    says it is lowered, rather than share the cores meanwhile."""
+    import subprocess
+    import sys
+    import time
+
+    gate, slot = tmp_path / "gate", tmp_path / "beside0"
+    beside = subprocess.Popen([sys.executable, "-c", BESIDE, str(gate), str(slot)],
+                              stdout=subprocess.PIPE, text=True,
+                              env={**os.environ, "PYTHONPATH": str(ROOT / "tests")})
+    try:
+        assert beside.stdout is not None
+        before = int(beside.stdout.readline())  # running, at its own priority
+        assert not markers._low_mark(slot).exists()
+        with markers._flock(gate, True):  # a timing test's turn
+            assert markers._beside_lowered((slot,), timeout=30)
+            now = os.getpriority(os.PRIO_PROCESS, beside.pid)
+            assert now == min(before + markers.BESIDE_NICE, 19), (before, now)
+        # and once the timing test is over, it says so
+        for _ in range(200):
+            if not markers._low_mark(slot).exists():
+                break
+            time.sleep(0.05)
+        assert not markers._low_mark(slot).exists()
+        assert beside.poll() is None  # still running, put back
+    finally:
+        beside.kill()
+        beside.wait()
+    # a free slot is not waited for
+    assert markers._beside_lowered((slot,), timeout=0)
 
 
 LONG_TESTS = """
