@@ -489,6 +489,12 @@ def test_waits_tests_run_beside_the_timing_tests_which_run_on_one_worker(
     waits = spans["waits0"]
     assert waits[0] < last and waits[1] > first, f"the waits test waited: {spans}"
     assert workers["waits0"] != workers["timed0"]
+    # beside them it is lowered, as a test in a slot is (its work, a model's load or a
+    # server's start, would else take the timing tests' core)
+    nice = {line.split()[0].split("@")[0]: int(line.split()[3])
+            for line in log.read_text().splitlines()}
+    assert first < waits[1] < last, spans  # it noted its priority while they ran
+    assert nice["waits0"] == min(nice["timed0"] + markers.BESIDE_NICE, 19), nice
     rest = [spans[f"other{n}"] for n in range(4)] + [spans[f"plain{n}"] for n in range(3)]
     assert _most_at_once(rest, (first, last)) <= 1, spans
 
