@@ -16,7 +16,7 @@ from typing import Any
 import pytest
 from chatpeers import said_all, said_until
 from fixtures.eventsub_peer import CLIENT_ID, running_peer, sample_event
-from fixtures.serve_process import ROOT, messages_for
+from fixtures.serve_process import ROOT, messages_until
 from fixtures.streamerbot_peer import StreamerbotPeer
 from fixtures.youtube_peer import KEY, message
 from fixtures.youtube_peer import running_peer as running_youtube
@@ -88,7 +88,8 @@ hold = 2
                                   {**sample_event(
                                       "channel.channel_points_custom_reward_redemption.add"),
                                    "id": "red-all"})
-                    msgs = await messages_for(ws, 4.0)
+                    msgs = await messages_until(ws, lambda got: {"youtube", "twitch"} <= {
+                        m.get("source") for m in got if m.get("type") == "analysis"}, then=0.5)
             finally:
                 proc.terminate()
                 await proc.wait()

@@ -20,7 +20,7 @@ from typing import Any
 import pytest
 from chatpeers import Ngircd, make_certificate, ngircd, twitch_chat
 from conftest import ROOT
-from fixtures.serve_process import messages_for
+from fixtures.serve_process import messages_until
 from test_chat_servers import Reports, _say, sic
 from websockets.asyncio.client import connect
 
@@ -75,7 +75,7 @@ async def test_kansei_serve_chat_moves_the_face(ngircd: Ngircd, tmp_path: Path) 
         async with connect(url) as ws, sic(ngircd, "erin", "#live") as erin:
             assert json.loads(await ws.recv())["type"] == "hello"
             await _say(erin, "#live", "I am so happy and joyful today")
-            messages = await messages_for(ws, 2.0)
+            messages = await messages_until(ws, _analyses(1))
         proc.send_signal(signal.SIGTERM)
         assert await asyncio.wait_for(proc.wait(), 15) == 0
     finally:
@@ -200,6 +200,11 @@ _JA_PRIVMSG = (
 )
 
 
+def _analyses(count: int) -> Any:
+    """Whether ``count`` analyses have come (the awaited lines were read)."""
+    return lambda messages: sum(m.get("type") == "analysis" for m in messages) >= count
+
+
 async def _serve_chat(args: list[str], seen: list[str]) -> tuple[asyncio.subprocess.Process,
                                                                  str]:
     proc = await asyncio.create_subprocess_exec(
@@ -239,7 +244,7 @@ async def test_a_japanese_twitch_line_with_utf8_tags_moves_the_face(tmp_path: Pa
             async with connect(url) as ws:
                 assert json.loads(await ws.recv())["type"] == "hello"
                 gate.set()
-                messages = await messages_for(ws, 2.0)
+                messages = await messages_until(ws, _analyses(1))
         finally:
             await _stop(proc)
     (analysis,) = [m for m in messages if m["type"] == "analysis"]
@@ -259,7 +264,7 @@ async def test_japanese_and_mixed_lines_through_ngircd(ngircd: Ngircd) -> None:
         async with connect(url) as ws, sic(ngircd, "yuki", "#live") as yuki:
             assert json.loads(await ws.recv())["type"] == "hello"
             await _say(yuki, "#live", "草ｗｗｗ KEKW", "ムカつく！")
-            messages = await messages_for(ws, 2.0)
+            messages = await messages_until(ws, _analyses(2), then=0.5)
     finally:
         await _stop(proc)
     analyses = {m["text"]: m for m in messages if m["type"] == "analysis"}

@@ -276,7 +276,7 @@ async def test_kansei_serve_events_approves_once_and_a_named_reward_fires_its_tr
     WebSocket ``trigger`` message, the face moved); a second start reuses the kept token."""
     import sys
 
-    from fixtures.serve_process import ROOT, messages_for
+    from fixtures.serve_process import ROOT, messages_until
     from websockets.asyncio.client import connect
 
     config = config_dir / "serve.toml"
@@ -317,7 +317,8 @@ hold = 2
                 peer.notify("channel.channel_points_custom_reward_redemption.add",
                             {**_event("channel.channel_points_custom_reward_redemption.add"),
                              "id": f"red-{start}"})
-                msgs = await messages_for(ws, 1.5)
+                msgs = await messages_until(
+                    ws, lambda got: any(m.get("type") == "trigger" for m in got))
             triggers = [m for m in msgs if m.get("type") == "trigger"]
             assert [(t["name"], t["fired"], t["source"]) for t in triggers] == [
                 ("hug", True, "twitch")]
