@@ -152,6 +152,19 @@ def test_the_range_lines_are_many_balanced_and_new() -> None:
     _a_new_batch(CHAT_TRAIN[-1], 1500, (0.26, 0.34), (0.105, 0.13))
 
 
+def test_the_reach_lines_are_many_balanced_and_new() -> None:
+    # issue 22: a fourth batch in some eighty-five more styles and voices no other file names,
+    # about 31 % calm, the emotions even with fear and anger a little ahead, the weakest on
+    # hidden sets (model card, step 15). Measured and not yet trained on (it cost GoEmotions
+    # dev balanced accuracy and calm): kept apart from every training file and measured set
+    # so that it can be added to CHAT_TRAIN as it is.
+    _a_new_batch("reader_chat_reach_train.tsv", 1500, (0.24, 0.32), (0.105, 0.13))
+    lines = _lines("reader_chat_reach_train.tsv")
+    count = {label: sum(e.label == label for e in lines) for label in READER_LABELS}
+    assert min(count["fear"], count["anger"]) >= max(
+        count[label] for label in READER_LABELS if label not in ("fear", "anger", "neutral"))
+
+
 def test_no_chat_training_line_is_a_line_figures_are_measured_on() -> None:
     for name in CHAT_TRAIN:
         trained = {e.text.lower() for e in _lines(name)}
