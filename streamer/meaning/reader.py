@@ -83,9 +83,10 @@ GATE_FEATURES: Final = ("log(1 + words)", "words / 16, at most 2.5", "punctuatio
 #: read GoEmotions dev 0.7 to 1.8 better than the 16-word rule did: step 14).
 COMMENT_FLOOR: Final = 0.8
 #: The long-line reader's share of a comment's logits at grade 1 (the rest is the main
-#: reader's: the two disagree usefully, and their average reads GoEmotions dev better than
-#: either).
-LONG_SHARE: Final = 0.7
+#: reader's: the two disagree usefully, and their mix reads GoEmotions dev better than
+#: either). With the chat lines of step 16 the main reader leans further from GoEmotions'
+#: calm comments, and a larger share keeps them calm (docs/model-card.md, step 16).
+LONG_SHARE: Final = 0.85
 
 _TOKEN: Final = re.compile(r"[^\W_]+(?:'[^\W_]+)*|[^\w\s]")
 _RUN: Final = re.compile(r"(.)\1{2,}")
