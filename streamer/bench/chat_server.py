@@ -6,7 +6,8 @@ It speaks just enough: ``CAP LS`` (offering ``twitch.tv/tags``, ``twitch.tv/comm
 server), ``CAP REQ`` (ACK), ``CAP END``, ``PASS``, ``NICK`` (then Twitch's welcome and MOTD),
 ``JOIN`` (then the JOIN echo, NAMES and ROOMSTATE, then the script), ``PING`` -> ``PONG``.
 A script line ``@@PAUSE 0.5`` waits that long; ``@@SYNC`` waits until the client has read
-everything sent before it (it answers a ``PING`` sent after it).
+everything sent before it (it answers a ``PING`` sent after it); ``@@HOLD`` waits until the
+test sets :attr:`ReplayServer.hold` (it has seen what the lines before did).
 Every line a client sends is kept in :attr:`ReplayServer.received`, so tests can check that
 a read-only client sent nothing else.
 
@@ -37,6 +38,7 @@ from typing import Final
 from irctokens.line import tokenise
 
 __all__ = [
+    "HOLD",
     "HOSTILE_MODES",
     "PAUSE",
     "SYNC",
@@ -58,6 +60,10 @@ PAUSE: Final = "@@PAUSE"
 #: line before it: the client has read them all, however slowly (a server-side pause is not
 #: a pause on a client still working off a backlog).
 SYNC: Final = "@@SYNC"
+#: A script line ``@@HOLD`` waits until :attr:`ReplayServer.hold` is set: a test that must
+#: see the effect of the lines before (a viewer showing them) before the next come, however
+#: long the client takes to work them off.
+HOLD: Final = "@@HOLD"
 #: How often an unanswered sync ``PING`` is sent again (a client over its inbound budget
 #: may drop one; a client answers at most one ``PING`` a second).
 SYNC_RETRY: Final = 0.5
@@ -200,6 +206,8 @@ class ReplayServer:
     answer_cap: bool = True
     #: the script starts once this is set (a test gets its viewer ready first)
     gate: asyncio.Event | None = None
+    #: a ``@@HOLD`` line waits for this (the script goes on at once without it)
+    hold: asyncio.Event | None = None
     received: list[str] = field(default_factory=list)
     #: (loop time, line) of every line written to a client, for latency measurements
     stamps: list[tuple[float, str | bytes]] = field(default_factory=list)
@@ -304,6 +312,14 @@ class ReplayServer:
                 self._send(client, batch)
                 batch = []
                 await self._sync(client)
+                due = loop.time()
+                continue
+            if line == HOLD:
+                self._send(client, batch)
+                batch = []
+                await client.writer.drain()
+                if self.hold is not None:
+                    await self.hold.wait()
                 due = loop.time()
                 continue
             if line.startswith(PAUSE):

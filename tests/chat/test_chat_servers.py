@@ -23,7 +23,7 @@ from fixtures.waiting import until
 
 from adapters.chat import LOG_LINES_PER_MINUTE, ChatInput, ChatSettings
 from streamer.animation import AnimationConfig
-from streamer.bench.chat_server import HOST, PAUSE, SYNC, HostileServer, ReplayServer
+from streamer.bench.chat_server import HOLD, HOST, PAUSE, SYNC, HostileServer, ReplayServer
 from streamer.chat.policy import PolicyConfig, Rates
 from streamer.chat.targets import ChatTarget, parse_target
 from streamer.contract.frame import TextEvent
@@ -321,6 +321,32 @@ async def test_a_dropped_connection_is_made_again_with_backoff() -> None:
         assert chat.connections[0].connections >= 3
     retry = [line for line in reports.lines if "retrying in" in line]
     assert all("connection lost" in line for line in retry)
+
+
+async def test_a_hold_in_the_script_waits_for_the_test() -> None:
+    """``@@HOLD`` sends what came before it and nothing more until the test sets ``hold``
+    (it has seen what those lines did), then the rest."""
+    before, after = ":a!a@h PRIVMSG #kanseitest :before", ":b!b@h PRIVMSG #kanseitest :after"
+    hold = asyncio.Event()
+    async with ReplayServer(lambda: [before, HOLD, after], hold=hold) as server:
+        reader, writer = await asyncio.open_connection("127.0.0.1", server.port)
+        try:
+            writer.write(b"NICK justinfan1\r\nJOIN #kanseitest\r\n")
+            seen: list[str] = []
+
+            async def read_until(text: str) -> None:
+                while not any(text in line for line in seen):
+                    raw = await asyncio.wait_for(reader.readline(), 10)
+                    assert raw, f"closed before {text!r}: {seen}"
+                    seen.append(raw.decode())
+
+            await read_until(":before")
+            # the replay sent its batch and waits: "after" was never written
+            assert not any(":after" in str(line) for _, line in server.stamps)
+            hold.set()
+            await read_until(":after")
+        finally:
+            writer.close()
 
 
 async def test_bad_server_input_is_dropped_while_the_clock_keeps_ticking(

@@ -14,7 +14,7 @@ from chatpeers import twitch_chat
 from conftest import ROOT
 from playwright.async_api import async_playwright
 
-from streamer.bench.chat_server import ReplayServer
+from streamer.bench.chat_server import HOLD, ReplayServer
 from streamer.contract.frame import AcceptedEvent, TextEvent
 from streamer.pipeline import Pipeline
 from streamer.wire import messages
@@ -36,13 +36,14 @@ def _space_cached(pipeline: Pipeline) -> None:
 
 @pytest.mark.usefixtures("_space_cached")
 async def test_the_viewer_lists_the_chat_lines_that_moved_the_face() -> None:
-    # The clears come a second later: by then the earlier lines have shown (a clear of the
-    # whole chat takes back whatever has not). No RECONNECT: one session.
+    # The clears come once the earlier lines have shown (a clear of the whole chat takes back
+    # whatever has not: on a loaded machine a second was not always enough). No RECONNECT:
+    # one session.
     chat = twitch_chat()[:-1]
     at = next(i for i, line in enumerate(chat) if "display-name=Spammer" in line)
-    script = [*chat[:at], "@@PAUSE 1", *chat[at:], CALM, HOSTILE]
-    gate = asyncio.Event()
-    async with ReplayServer(lambda: script, gate=gate) as server:
+    script = [*chat[:at], HOLD, *chat[at:], CALM, HOSTILE]
+    gate, hold = asyncio.Event(), asyncio.Event()
+    async with ReplayServer(lambda: script, gate=gate, hold=hold) as server:
         proc = await asyncio.create_subprocess_exec(
             sys.executable, "-m", "streamer", "serve", "--ws", "127.0.0.1:0", "--chat",
             f"irc://127.0.0.1:{server.port}/#kanseitest", cwd=ROOT,
@@ -63,8 +64,18 @@ async def test_the_viewer_lists_the_chat_lines_that_moved_the_face() -> None:
                 await page.wait_for_selector("#status.connected", timeout=30_000)
                 assert await page.locator("#chat").is_hidden(), "no chat yet: no chat box"
                 gate.set()
+                # the seven lines before the clears that move the face shown (no bot, no
+                # command; the deleted message gone), the last of them a sub's
                 await page.wait_for_function(
-                    "document.querySelectorAll('#chatlog li').length >= 8", timeout=30_000)
+                    "() => { const users = [...document.querySelectorAll('#chatlog .chat-user')]"
+                    ".map(e => e.textContent); return users.length >= 7 &&"
+                    " users.includes('TestChannel') && !users.includes('Troll'); }",
+                    timeout=60_000)
+                hold.set()
+                await page.wait_for_function(
+                    "document.querySelectorAll('#chatlog li').length >= 8 &&"
+                    " document.querySelector('#chatlog li').textContent.includes('Mallory')",
+                    timeout=60_000)
                 await asyncio.sleep(0.5)
                 items = await page.locator("#chatlog li").all_inner_texts()
                 users = await page.locator("#chatlog .chat-user").all_inner_texts()
