@@ -14,6 +14,7 @@ import signal
 import ssl
 import subprocess
 import sys
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -200,7 +201,7 @@ _JA_PRIVMSG = (
 )
 
 
-def _analyses(count: int) -> Any:
+def _analyses(count: int) -> Callable[[list[dict[str, Any]]], bool]:
     """Whether ``count`` analyses have come (the awaited lines were read)."""
     return lambda messages: sum(m.get("type") == "analysis" for m in messages) >= count
 
