@@ -13,6 +13,8 @@ one for the whole module: on a machine shared with other work, the frame rate of
 follows the machine's load from one second to the next (a server that had 60 fps just
 before an attack that costs it nothing can have 55 during it), so only a baseline measured
 over the same seconds tells the attack's cost from the machine's.
+
+A window that misses the 0.95 is measured once more (``WINDOWS``).
 """
 
 from __future__ import annotations
@@ -20,6 +22,7 @@ from __future__ import annotations
 import time
 from collections.abc import Iterator
 from pathlib import Path
+from typing import Any
 
 import pytest
 from attack.battery import attacks as attack
@@ -29,6 +32,12 @@ from streamer.pipeline import Pipeline
 #: Seconds of each attack: over 4 s the two viewers' rates differed by up to 7 % at load 6-9
 #: whatever the attack (the RECONNECT row included); over 8 s by less.
 SECONDS = 8.0
+#: Windows of SECONDS an attack may take to show the frame rate held, the attack going on
+#: between them. A loaded machine alone (the tests beside the timing block, even lowered)
+#: has put the two rates 8 % apart in one window, with the attack costing nothing measurable
+#: (its server spent 0.02 core more than the baseline on the PING flood); an attack that costs
+#: frames costs them in every window, so it fails the second as it failed the first.
+WINDOWS = 2
 
 
 @pytest.fixture(scope="module")
@@ -53,16 +62,22 @@ def test_a_hostile_irc_server_changes_nothing(control: attack.Server, tmp_path: 
         before = srv.frames_between(t + 0.25, time.monotonic())[0]
         srv.reset_peak()
         rss0 = srv.rss()
-        start = time.monotonic()
-        result = attack.irc_hostile(attack.Context(srv, SECONDS, tmp_path))
-        end = time.monotonic()
-        time.sleep(0.6)  # the watcher's report for the last moments
-        fps = srv.frames_between(start + 0.25, end)[0]
-        baseline = control.frames_between(start + 0.25, end)[0]
+        windows: list[tuple[float, float, dict[str, Any]]] = []
+        for _ in range(WINDOWS):
+            start = time.monotonic()
+            result = attack.irc_hostile(attack.Context(srv, SECONDS, tmp_path))
+            end = time.monotonic()
+            time.sleep(0.6)  # the watcher's report for the last moments
+            windows.append((srv.frames_between(start + 0.25, end)[0],
+                            control.frames_between(start + 0.25, end)[0], result))
+            if windows[-1][0] >= 0.95 * windows[-1][1]:
+                break
         rss1 = srv.rss()
+        result = windows[0][2]
         assert before > 20, "the viewer was not getting frames before the attack"
-        assert fps >= 0.95 * baseline, (
-            f"{fps:.1f} fps vs {baseline:.1f} without attack meanwhile ({result})")
+        fps, baseline, _ = windows[-1]
+        assert fps >= 0.95 * baseline, "; ".join(
+            f"{f:.1f} fps vs {b:.1f} without attack meanwhile ({r})" for f, b, r in windows)
         assert srv.alive()
         if mode == "reconnect":
             assert 2 <= result["connections"] <= 6, f"reconnects back off: {result}"

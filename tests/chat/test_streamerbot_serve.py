@@ -240,11 +240,18 @@ async def test_the_frame_clock_keeps_ticking_under_a_flood_of_events() -> None:
                     # The peer shares the test's event loop: it must not hold the frame
                     # clock itself (a real Streamer.bot is another process).
                     await asyncio.sleep(0)
-            await _until(lambda: chat.connections[0].lines >= 1000, 30.0)
+            bot = chat.bots[0]
+            # Every message of the flood is read: handled, or dropped unparsed and counted by
+            # the inbound budget (500 a second, and 0.1 s of handling a second, so how many
+            # are handled depends on the machine's speed, not only on the count).
+            await _until(lambda: bot.core.lines + bot.inbound.dropped >= 2000, 30.0)
             await asyncio.sleep(0.3)
+            taken, dropped = chat.connections[0].lines, bot.inbound.dropped
     finally:
         engine.stop()
         await run
+    assert taken == bot.core.lines and taken + dropped == 2000 and taken > 0, (
+        taken, dropped)
     gaps = [b.t - a.t for a, b in zip(out.frames, out.frames[1:], strict=False)]
     assert len(out.frames) > 20 and max(gaps) < 0.25, "the frame clock kept ticking"
 
