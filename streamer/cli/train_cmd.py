@@ -3,18 +3,24 @@
 Needs GoEmotions' Ekman folder (``--goemotions DIR``: train.tsv, dev.tsv, labels.txt, plain
 or .gz; the source checkout has a copy in ``tests/data/goemotions``) and nothing beyond the
 run-time dependencies (numpy, scipy). Prints progress, the reader's own dev figures and the
-SHA-256 of the arrays, and says whether they are the shipped ones, bit for bit.
+SHA-256 of the arrays, and says whether they are the shipped ones, bit for bit. Where numpy
+would use kernels wider than the shipped weights were built with (AVX-512), the training runs
+in a child process with them turned off (:mod:`streamer.meaning.kernels`), its output passed
+through.
 """
 
 from __future__ import annotations
 
 import argparse
+import codecs
+import os
+import subprocess
 import sys
 import time
 from importlib import resources
 from importlib.resources.abc import Traversable
 from pathlib import Path
-from typing import Any
+from typing import Any, Final
 
 from streamer.cli.commands import HelpFormatter, summary
 
@@ -55,7 +61,47 @@ def _figures(name: str, f1: dict[str, float]) -> str:
     return f"  {name}: macro-F1 {100 * f1['macro']:.1f}  ({classes})"
 
 
+#: Set in the child that trains with numpy's kernels pinned, so it never starts another.
+_PINNED: Final = "KANSEI_TRAIN_PINNED"
+
+
+def _kernels_to_pin() -> list[str]:
+    """numpy's kernels in this process that the shipped weights were not built with."""
+    from streamer.meaning.kernels import wider_kernels
+
+    return [] if os.environ.get(_PINNED) else wider_kernels()
+
+
+def _run_pinned(args: argparse.Namespace, wider: list[str]) -> int:
+    """Train in a child whose numpy uses no kernel wider than AVX2, passing its output on."""
+    from streamer.meaning.kernels import pinned_environment
+
+    print(f"kansei: numpy here uses {', '.join(wider)} kernels, which round differently "
+          "from the AVX2 ones the shipped weights were built with; training in a child "
+          "process with them turned off", file=sys.stderr, flush=True)
+    env = {**pinned_environment(), _PINNED: "1", "PYTHONIOENCODING": "utf-8"}
+    command = [sys.executable, "-m", "streamer", "train", "--goemotions",
+               str(args.goemotions), "--out", str(args.out)]
+    text = codecs.getincrementaldecoder("utf-8")("replace")
+    with subprocess.Popen(command, env=env, stdout=subprocess.PIPE) as child:
+        assert child.stdout is not None
+        try:
+            # Passed on as it comes (and through sys.stdout, which a caller may have
+            # replaced); the progress lines go to the inherited stderr directly.
+            while chunk := os.read(child.stdout.fileno(), 4096):
+                sys.stdout.write(text.decode(chunk))
+                sys.stdout.flush()
+        except KeyboardInterrupt:
+            # The console gave the child the same Ctrl-C: let it end before we do.
+            child.wait()
+            raise
+    return child.returncode
+
+
 def run(args: argparse.Namespace) -> int:
+    wider = _kernels_to_pin()
+    if wider:
+        return _run_pinned(args, wider)
     from streamer.meaning.reader import READER_FILE, reader_from_arrays
     from streamer.meaning.train import (
         arrays_digest,

@@ -15,8 +15,8 @@ the GoEmotions comments alone (``Example.comment``), and the comment gate that d
 lines it reads a two-class logistic regression of the comments against the chat lines over
 the same features and :data:`~streamer.meaning.reader.GATE_FEATURES` (:func:`_fit_gate`).
 Everything is ordered and deterministic, and the arrays are written to a zip with fixed
-timestamps, so the same data gives the same file, byte for byte on the same platform (the
-tests rebuild the shipped one). Training needs numpy and scipy only, as the run time does.
+timestamps, so the same data gives the same file, byte for byte on x86-64 with numpy's
+kernels held to AVX2 (:mod:`streamer.meaning.kernels`; the tests rebuild the shipped one). Training needs numpy and scipy only, as the run time does.
 """
 
 from __future__ import annotations

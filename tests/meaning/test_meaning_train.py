@@ -327,11 +327,20 @@ def test_the_fit_has_converged_where_it_stops() -> None:
 
 @pytest.mark.slow
 def test_kansei_train_rebuilds_the_shipped_weights(
-        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+        tmp_path: Path, capsys: pytest.CaptureFixture[str],
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    """Through the child that trains with numpy's kernels pinned (:mod:`streamer.meaning.kernels`),
+    as on a machine with AVX-512, whatever this one has: the child runs the same training as
+    an AVX2 machine runs in-process, and its output reaches the caller's stdout."""
+    from streamer.cli import train_cmd
+
+    monkeypatch.setattr(train_cmd, "_kernels_to_pin", lambda: ["AVX512_ANY"])
     out = tmp_path / "reader.npz"
     assert main(["train", "--goemotions", str(ROOT / "tests" / "data" / "goemotions"),
                  "--out", str(out)]) == 0
-    printed = capsys.readouterr().out
+    captured = capsys.readouterr()
+    printed = captured.out
+    assert "AVX512_ANY kernels" in captured.err
     assert "GoEmotions dev" in printed and "macro-F1" in printed
     shipped = resources.files("streamer.meaning.data").joinpath(READER_FILE).read_bytes()
     assert hashlib.sha256(out.read_bytes()).hexdigest() == hashlib.sha256(shipped).hexdigest()
@@ -361,8 +370,23 @@ def test_a_rebuild_onto_the_shipped_file_compares_with_what_was_there(
         arrays[weights].flat[0] += 1.0
     monkeypatch.setattr(train_module, "train_arrays", lambda examples, progress: arrays)
     monkeypatch.setattr(train_cmd, "_package_data", lambda: package)
+    monkeypatch.setattr(train_cmd, "_kernels_to_pin", list)  # the fit replaced: in-process
     out = package / READER_FILE
     assert main(["train", "--goemotions", str(ROOT / "tests" / "data" / "goemotions"),
                  "--out", str(out)]) == 0
     printed = capsys.readouterr().out
     assert f"byte for byte: {'no' if changed else 'yes'}" in printed
+
+
+def test_the_pinned_environment_turns_numpys_wider_kernels_off_in_a_fresh_process() -> None:
+    """Where numpy would use AVX-512 kernels (whose rounding gives other weights), the
+    environment ``kansei train`` gives its child turns them off, keeping what the user had
+    already turned off; the child's numpy then uses none of them."""
+    from streamer.meaning.kernels import DISABLE, pinned_environment
+
+    assert pinned_environment({DISABLE: "X86_V3"})[DISABLE].split()[0] == "X86_V3"
+    probe = ("from streamer.meaning.kernels import wider_kernels; "
+             "import numpy; print(wider_kernels(), numpy.ones(3).sum())")
+    out = subprocess.run([sys.executable, "-c", probe], cwd=ROOT, env=pinned_environment(),
+                         capture_output=True, text=True, check=True).stdout.strip()
+    assert out == "[] 3.0"
