@@ -16,7 +16,8 @@ lines it reads a two-class logistic regression of the comments against the chat 
 the same features and :data:`~streamer.meaning.reader.GATE_FEATURES` (:func:`_fit_gate`).
 Everything is ordered and deterministic, and the arrays are written to a zip with fixed
 timestamps, so the same data gives the same file, byte for byte on x86-64 with numpy's
-kernels held to AVX2 (:mod:`streamer.meaning.kernels`; the tests rebuild the shipped one). Training needs numpy and scipy only, as the run time does.
+kernels held to AVX2 (:mod:`streamer.meaning.kernels`; the tests rebuild the shipped one).
+Training needs numpy and scipy only, as the run time does.
 """
 
 from __future__ import annotations
