@@ -134,33 +134,45 @@ def test_the_variety_lines_are_many_balanced_and_new() -> None:
     # issue 22: felt lines in styles nobody here had written were read as calm; this file
     # holds lines in some seventy more styles, about 30 % calm, the emotions even
     # (model card, step 9).
-    assert CHAT_TRAIN[-4] == "reader_chat_variety_train.tsv"
-    _a_new_batch(CHAT_TRAIN[-4], 1200, (0.22, 0.32), (0.11, 0.14))
+    assert "reader_chat_variety_train.tsv" in CHAT_TRAIN
+    _a_new_batch("reader_chat_variety_train.tsv", 1200, (0.22, 0.32), (0.11, 0.14))
 
 
 def test_the_breadth_lines_are_many_balanced_and_new() -> None:
     # issue 22: a second batch in some eighty more styles no other file names, about 33 %
     # calm, the emotions even (model card, step 12)
-    assert CHAT_TRAIN[-3] == "reader_chat_breadth_train.tsv"
-    _a_new_batch(CHAT_TRAIN[-3], 1500, (0.26, 0.34), (0.105, 0.13))
+    assert "reader_chat_breadth_train.tsv" in CHAT_TRAIN
+    _a_new_batch("reader_chat_breadth_train.tsv", 1500, (0.26, 0.34), (0.105, 0.13))
 
 
 def test_the_range_lines_are_many_balanced_and_new() -> None:
     # issue 22: a third batch in some eighty more styles and writing voices no other file
     # names, about 32 % calm, the emotions even (model card, step 13)
-    assert CHAT_TRAIN[-2] == "reader_chat_range_train.tsv"
-    _a_new_batch(CHAT_TRAIN[-2], 1500, (0.26, 0.34), (0.105, 0.13))
+    assert "reader_chat_range_train.tsv" in CHAT_TRAIN
+    _a_new_batch("reader_chat_range_train.tsv", 1500, (0.26, 0.34), (0.105, 0.13))
 
 
 def test_the_reach_lines_are_many_balanced_and_new() -> None:
     # issue 22: a fourth batch in some eighty-five more styles and voices no other file names,
     # about 31 % calm, the emotions even with fear and anger a little ahead, the weakest on
     # hidden sets (model card, steps 15 and 16)
-    assert CHAT_TRAIN[-1] == "reader_chat_reach_train.tsv"
-    _a_new_batch(CHAT_TRAIN[-1], 1500, (0.24, 0.32), (0.105, 0.13))
-    lines = _lines(CHAT_TRAIN[-1])
+    assert "reader_chat_reach_train.tsv" in CHAT_TRAIN
+    _a_new_batch("reader_chat_reach_train.tsv", 1500, (0.24, 0.32), (0.105, 0.13))
+    lines = _lines("reader_chat_reach_train.tsv")
     count = {label: sum(e.label == label for e in lines) for label in READER_LABELS}
     assert min(count["fear"], count["anger"]) >= max(
+        count[label] for label in READER_LABELS if label not in ("fear", "anger", "neutral"))
+
+
+def test_the_voices_lines_are_many_balanced_and_new() -> None:
+    # issue 22: a fifth batch in some ninety more styles and voices no other file names,
+    # about 29 % calm, the emotions even with fear and anger a little ahead, the feeling
+    # often in the situation rather than in a word (model card, step 17)
+    assert CHAT_TRAIN[-1] == "reader_chat_voices_train.tsv"
+    _a_new_batch(CHAT_TRAIN[-1], 1800, (0.26, 0.32), (0.105, 0.135))
+    lines = _lines(CHAT_TRAIN[-1])
+    count = {label: sum(e.label == label for e in lines) for label in READER_LABELS}
+    assert min(count["fear"], count["anger"]) > max(
         count[label] for label in READER_LABELS if label not in ("fear", "anger", "neutral"))
 
 

@@ -28,25 +28,25 @@ class Floor:
 
 FLOORS: dict[str, Floor] = {
     # Each floor is some 4-6 points (5-10 lines) under the shipped figures (top-1, balanced,
-    # calm, visible; docs/model-card.md "Figures", model card step 16), so that a regression
+    # calm, visible; docs/model-card.md "Figures", model card step 17), so that a regression
     # of a few lines fails and a line's noise does not; calm stays at issue 22's 90 % or
     # near it (the bundled set: a few neutral statements of game talk are shown for many
     # more felt situations). The history of each set's figures is in the model card and
     # docs/quality-japanese.md, not here.
-    # 97.9, 98.0, 93.3, 96.2 %
+    # 97.5, 97.6, 91.9, 95.8 %
     "bundled:chat-dev": Floor(375, 0.93, 0.93, 0.9, 0.91),
-    # 22 styles no training file covers: 81.3, 81.3, 96.1, 67.3 %
-    "bundled:reader-chat-styles-dev": Floor(201, 0.76, 0.76, 0.92, 0.6),
-    # situations in 17 styles no training file covers: 87.0, 87.0, 97.1, 74.5 %
-    "bundled:reader-chat-situations-dev": Floor(260, 0.82, 0.82, 0.94, 0.68),
+    # 22 styles no training file covers: 84.0, 84.0, 96.1, 66.7 %
+    "bundled:reader-chat-styles-dev": Floor(201, 0.79, 0.79, 0.92, 0.6),
+    # situations in 17 styles no training file covers: 88.0, 88.0, 98.5, 79.7 %
+    "bundled:reader-chat-situations-dev": Floor(260, 0.83, 0.83, 0.94, 0.73),
     # 99.2, 99.2, 100, 99.2 %, 1 of 132 emotional lines refused; issue 23's targets are
     # 80 / 80 / 85 / 65 % and <= 5 % refused
     "bundled:chat-ja-dev": Floor(164, 0.95, 0.95, 0.95, 0.93, refused=0.05),
     # 2ch, Niconico, superchats, games, keigo, romaji, emoji, kaomoji, Kansai dialect,
-    # half-width: 98.0, 98.0, 96.8, 97.3 %
+    # half-width: 98.3, 98.3, 96.8, 97.3 %
     "bundled:chat-ja-styles-dev": Floor(358, 0.93, 0.93, 0.9, refused=0.05),
     # dialects other than Kansai, sports, cooking, mahjong, alerts (the emotion mostly in the
-    # situation): 64.8, 64.8, 100, 51.2 %
+    # situation): 64.0, 64.0, 96.9, 52.0 %
     "bundled:chat-ja-situations-dev": Floor(157, 0.6, 0.6, 0.95, 0.45, refused=0.32),
 }
 
