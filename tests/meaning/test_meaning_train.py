@@ -176,6 +176,14 @@ def test_the_voices_lines_are_many_balanced_and_new() -> None:
         count[label] for label in READER_LABELS if label not in ("fear", "anger", "neutral"))
 
 
+def test_the_scenes_lines_are_many_balanced_new_and_kept_out_of_the_training() -> None:
+    # issue 22: a sixth batch in some eighty more styles, measured and not trained on: it
+    # took the calm share of bundled chat dev and GoEmotions dev down (model card, step 18)
+    name = "reader_chat_scenes_train.tsv"
+    assert name not in CHAT_TRAIN
+    _a_new_batch(name, 1800, (0.26, 0.32), (0.105, 0.135))
+
+
 def test_no_chat_training_line_is_a_line_figures_are_measured_on() -> None:
     for name in CHAT_TRAIN:
         trained = {e.text.lower() for e in _lines(name)}
