@@ -1,12 +1,13 @@
 """Which of numpy's SIMD kernels a training may use, so that its bytes do not depend on the CPU.
 
-numpy picks, when it is imported, the widest kernels the CPU has for ``exp``, ``log`` and its
-sums (its "dispatch targets"). Kernels of different widths round differently in the last
-bits, so a fit run with AVX-512 kernels ends a few ULPs away from the same fit run with AVX2
-ones, and the weights are other bytes. The shipped weights are built with at most AVX2
-(numpy's ``X86_V3``), which every x86-64 CPU made since 2015 has: training turns the wider
-targets off with ``NPY_DISABLE_CPU_FEATURES``, which numpy reads only when it is imported,
-so in a fresh process (:func:`pinned_environment`).
+numpy picks, when it is imported, the widest kernels the CPU has for its element-wise
+functions (``exp`` and ``log`` among them; its "dispatch targets"). Kernels of different
+widths may round differently in the last bit, so the same fit run with AVX-512 kernels gives
+other weights, byte for byte, than with AVX2 ones (on an AMD EPYC with AVX-512 the shipped
+bytes came back only with the wider targets off). The shipped weights are built with at most
+AVX2 (numpy's ``X86_V3``), which most x86-64 CPUs of the last ten years have: training turns
+the wider targets off with ``NPY_DISABLE_CPU_FEATURES``, which numpy reads only when it is
+imported, so in a fresh process (:func:`pinned_environment`).
 """
 
 from __future__ import annotations
