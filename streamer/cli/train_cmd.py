@@ -12,7 +12,6 @@ through.
 from __future__ import annotations
 
 import argparse
-import codecs
 import os
 import subprocess
 import sys
@@ -82,14 +81,14 @@ def _run_pinned(args: argparse.Namespace, wider: list[str]) -> int:
     env = {**pinned_environment(), _PINNED: "1", "PYTHONIOENCODING": "utf-8"}
     command = [sys.executable, "-m", "streamer", "train", "--goemotions",
                str(args.goemotions), "--out", str(args.out)]
-    text = codecs.getincrementaldecoder("utf-8")("replace")
-    with subprocess.Popen(command, env=env, stdout=subprocess.PIPE) as child:
+    with subprocess.Popen(command, env=env, stdout=subprocess.PIPE, encoding="utf-8",
+                          errors="replace") as child:
         assert child.stdout is not None
         try:
-            # Passed on as it comes (and through sys.stdout, which a caller may have
-            # replaced); the progress lines go to the inherited stderr directly.
-            while chunk := os.read(child.stdout.fileno(), 4096):
-                sys.stdout.write(text.decode(chunk))
+            # Passed on line by line through sys.stdout, which a caller may have replaced;
+            # the progress lines go to the inherited stderr directly.
+            for line in child.stdout:
+                sys.stdout.write(line)
                 sys.stdout.flush()
         except KeyboardInterrupt:
             # The console gave the child the same Ctrl-C: let it end before we do.
