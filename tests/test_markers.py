@@ -345,6 +345,17 @@ def test_long():
 """
 
 
+def test_the_tests_that_compare_their_own_runs_priorities_take_no_beside_slot(
+        request: pytest.FixtureRequest) -> None:
+    """A test of :data:`~fixtures.markers.UNLOWERED` waits for the timing block rather than
+    run lowered beside it; the test next to it in this module may take a slot."""
+    assert markers.UNLOWERED["test_markers.py"]
+    for name in markers.UNLOWERED["test_markers.py"]:
+        assert not markers.slot_allowed("test_markers.py", name), name
+    assert markers.takes_slot(request.node)
+    assert markers.slot_allowed("test_markers.py", request.node.name)
+
+
 def test_a_long_test_runs_beside_the_timing_tests_under_xdist(
         pytester: pytest.Pytester, monkeypatch: pytest.MonkeyPatch) -> None:
     """A long test (a training), collected last, is handed out first after the timing
