@@ -82,6 +82,10 @@ SHARPNESS: Final = 1.3
 #: logistic regression's at twice this) and its L-BFGS iterations.
 GATE_C: Final = 0.5
 GATE_ITER: Final = 30
+#: Naive-Bayes scaling of the weights' prior (:func:`nb_scale`): the count smoothing and the
+#: power of the log-count ratio (tuned on GoEmotions dev: docs/model-card.md, step 19).
+NB_SMOOTHING: Final = 1.0
+NB_POWER: Final = 0.5
 #: The chat line files the reader learns from (streamer/meaning/data), in this order.
 CHAT_TRAIN: Final = ("reader_chat_train.tsv", "reader_chat_styles_train.tsv",
                       "reader_chat_situations_train.tsv", "reader_chat_ja_train.tsv",
@@ -236,7 +240,7 @@ def train_arrays(examples: Sequence[Example], c: float = C,
         progress(f"{name}: logistic regression (C={c}, {part.nnz:,} non-zeros, "
                  f"{max_iter} iterations)")
         coef, intercept = fit_softmax(part, y[rows], weight[rows] * balance[y[rows]], c,
-                                      max_iter)
+                                      max_iter, scale=nb_scale(part, y[rows], weight[rows]))
         weights = np.zeros((BUCKETS, len(READER_LABELS)), np.float16)
         weights[active] = (sharpness * coef).astype(np.float16)
         return weights, (sharpness * intercept).astype(np.float32)
@@ -249,6 +253,26 @@ def train_arrays(examples: Sequence[Example], c: float = C,
         out["gate_weights"], out["comment_gate"] = _fit_gate(
             examples, x, active, idf.astype(np.float64), weight, progress)
     return out
+
+
+def nb_scale(x: Any, y: npt.NDArray[np.int64], weight: npt.NDArray[np.float64],
+             classes: int = len(READER_LABELS)) -> npt.NDArray[np.float64]:
+    """Each weight's scale in :func:`fit_softmax` (features x classes): ``|r| ** NB_POWER`` of
+    the feature's naive-Bayes log-count ratio for the class, ``r = log((a + f_in) / (a +
+    f_out))`` with ``f`` the weighted share of the lines in and out of the class that have the
+    feature and ``a`` :data:`NB_SMOOTHING` (NB-SVM, Wang and Manning 2012, as a prior on the
+    weights). A feature that tells a class apart may take a large weight for it; one as
+    common in and out of it is held near zero."""
+    present = x.copy()
+    present.data[:] = 1.0
+    onehot = np.zeros((x.shape[0], classes))
+    onehot[np.arange(x.shape[0]), y] = weight
+    counts = np.asarray(present.T.astype(np.float64) @ onehot)
+    inside = counts + NB_SMOOTHING
+    outside = counts.sum(axis=1, keepdims=True) - counts + NB_SMOOTHING
+    ratio: npt.NDArray[np.float64] = (np.log(inside / inside.sum(axis=0))
+                                      - np.log(outside / outside.sum(axis=0)))
+    return np.power(np.abs(ratio), NB_POWER)
 
 
 def _closed(text: str) -> str:
@@ -301,9 +325,12 @@ def _fit_gate(examples: Sequence[Example], x: Any, active: npt.NDArray[np.int64]
 
 def fit_softmax(x: Any, y: npt.NDArray[np.int64], sample_weight: npt.NDArray[np.float64],
                 c: float, max_iter: int, classes: int = len(READER_LABELS),
+                scale: npt.NDArray[np.float64] | None = None,
                 ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
-    """Multinomial logistic regression: minimise ``sum_i w_i CE_i + |W|^2 / 2c`` (biases not
-    penalised; divided by ``sum w`` for scale) by L-BFGS (:func:`_lbfgs_direction`, a line
+    """Multinomial logistic regression: minimise ``sum_i w_i CE_i + |V|^2 / 2c`` over the
+    weights ``W = scale * V`` (element-wise; ``scale`` features x classes, all ones by
+    default: :func:`nb_scale` gives each weight its own prior; biases not penalised; divided
+    by ``sum w`` for scale) by L-BFGS (:func:`_lbfgs_direction`, a line
     search on the weak Wolfe conditions) for ``max_iter`` iterations from zero weights and the
     weighted log class priors as biases. Its initial inverse Hessian is the inverse of the
     Hessian's diagonal at the start, not a multiple of the identity: the features' curvatures
@@ -319,6 +346,9 @@ def fit_softmax(x: Any, y: npt.NDArray[np.int64], sample_weight: npt.NDArray[np.
     k = classes
     n, features = x.shape
     size = features * k
+    if scale is None:
+        scale = np.ones((features, k))
+    s2 = scale * scale
     xt = x.T.tocsr()
     share = sample_weight / sample_weight.sum()
     reg = 1.0 / (c * sample_weight.sum())
@@ -339,17 +369,18 @@ def fit_softmax(x: Any, y: npt.NDArray[np.int64], sample_weight: npt.NDArray[np.
     prior = np.log(np.maximum(np.bincount(y, weights=share, minlength=k), 1e-12))
     theta = np.concatenate([np.zeros(size), prior - prior.mean()])
     w = theta[:size].reshape(features, k)  # views of theta
-    z = product(x, w) + theta[size:]
+    z = product(x, scale * w) + theta[size:]
     loss, p = data_loss(z)
     residual = (p - onehot) * share[:, None]
-    gradient = np.concatenate([(product(xt, residual) + reg * w).ravel(), residual.sum(axis=0)])
+    gradient = np.concatenate([(scale * product(xt, residual) + reg * w).ravel(),
+                               residual.sum(axis=0)])
     # the diagonal of the Hessian at the start (every line at the class priors): a feature's
     # curvature is its weighted square sum, so a rare feature gets its long step at once
     start = np.exp(theta[size:])
     start /= start.sum()
     spread = start * (1.0 - start)
     squares = np.asarray(xt.multiply(xt) @ share.astype(np.float32), dtype=np.float64)
-    inverse = 1.0 / np.concatenate([(squares[:, None] * spread + reg).ravel(), spread])
+    inverse = 1.0 / np.concatenate([(squares[:, None] * spread * s2 + reg).ravel(), spread])
     memory: list[tuple[npt.NDArray[np.float64], npt.NDArray[np.float64], float]] = []
     for _ in range(max_iter):
         direction = _lbfgs_direction(gradient, memory, inverse)
@@ -359,7 +390,7 @@ def fit_softmax(x: Any, y: npt.NDArray[np.int64], sample_weight: npt.NDArray[np.
             direction = _lbfgs_direction(gradient, memory, inverse)
             slope = _dot(gradient, direction)
         dw = direction[:size]
-        moved = product(x, dw.reshape(features, k)) + direction[size:]
+        moved = product(x, scale * dw.reshape(features, k)) + direction[size:]
         ww, wd, dd = _dot(theta[:size], theta[:size]), _dot(theta[:size], dw), _dot(dw, dw)
 
         def along(step: float, z: _Array = z, moved: _Array = moved, ww: float = ww,
@@ -374,14 +405,15 @@ def fit_softmax(x: Any, y: npt.NDArray[np.int64], sample_weight: npt.NDArray[np.
 
         step, (z, loss, residual) = _wolfe_step(along, loss + 0.5 * reg * ww, slope, 1.0)
         theta += step * direction
-        new = np.concatenate([(product(xt, residual) + reg * w).ravel(), residual.sum(axis=0)])
+        new = np.concatenate([(scale * product(xt, residual) + reg * w).ravel(),
+                              residual.sum(axis=0)])
         s, change = step * direction, new - gradient
         curvature = _dot(s, change)
         if curvature > 1e-12:
             memory.append((s, change, 1.0 / curvature))
             del memory[:-_MEMORY]
         gradient = new
-    return theta[:size].reshape(features, k).copy(), theta[size:].copy()
+    return scale * theta[:size].reshape(features, k), theta[size:].copy()
 
 
 _Array = npt.NDArray[np.float64]

@@ -31,6 +31,7 @@ from streamer.meaning.train import (
     arrays_digest,
     chat_train,
     fit_softmax,
+    nb_scale,
     read_labelled,
     train_arrays,
     write_arrays,
@@ -316,7 +317,26 @@ def test_the_fit_is_the_same_bytes_whatever_the_number_of_blas_threads() -> None
 
 
 @pytest.mark.slow  # fits a 12,000-feature regression three times: seconds
-def test_the_fit_has_converged_where_it_stops() -> None:
+def test_a_feature_that_tells_a_class_apart_may_weigh_more_for_it() -> None:
+    # issue 22, step 19: the naive-Bayes prior (nb_scale) lets a feature that only one
+    # class's lines have take a larger weight for that class than one every line has
+    from scipy.sparse import csr_matrix
+
+    # features: 0 in every line, 1 in the fear lines only, 2 in half the lines of each class
+    rows = [[0, 1], [0, 1, 2], [0], [0, 2]] + [[0], [0, 2]] * 6
+    y = np.asarray([2, 2, 0, 0] + [0, 5] * 6)
+    x = csr_matrix((np.ones(sum(map(len, rows))), np.concatenate(rows),
+                    np.cumsum([0] + [len(r) for r in rows])), shape=(len(rows), 3))
+    scale = nb_scale(x, y, np.ones(len(rows)))
+    fear = READER_LABELS.index("fear")
+    assert scale.shape == (3, len(READER_LABELS))
+    assert scale[1, fear] > 2 * scale[0, fear] > 0.0
+    assert scale[1, fear] > scale[1, READER_LABELS.index("happiness")]
+    assert np.all(np.isfinite(scale)) and np.all(scale >= 0.0)
+
+
+@pytest.mark.parametrize("scaled", [False, True])
+def test_the_fit_has_converged_where_it_stops(scaled: bool) -> None:
     # the figures must not depend on the path an optimiser took: a third of MAX_ITER gets
     # within 1e-4 of the optimum on lines of common and rare words (scipy's L-BFGS-B was
     # 1 % above it there: its rare words' weights move slowly without the diagonal scaling)
@@ -334,15 +354,34 @@ def test_the_fit_has_converged_where_it_stops() -> None:
     y = np.asarray([READER_LABELS.index(e.label) for e in examples])
     weight = np.ones(len(examples))
 
+    # the shipped fit scales each weight's prior (nb_scale); its penalty is on coef / scale
+    scale = nb_scale(x, y, weight) if scaled else np.ones((x.shape[1], len(READER_LABELS)))
+
     def objective(iterations: int) -> float:
-        coef, intercept = fit_softmax(x, y, weight, 4.0, iterations)
+        coef, intercept = fit_softmax(x, y, weight, 4.0, iterations,
+                                      scale=scale if scaled else None)
         z = np.asarray(x @ coef, dtype=np.float64) + intercept
         z -= z.max(axis=1, keepdims=True)
         loss = np.log(np.exp(z).sum(axis=1)) - z[np.arange(len(y)), y]
-        return float(loss.mean()) + float(np.sum(coef * coef)) / (2 * 4.0 * len(y))
+        v = np.divide(coef, scale, out=np.zeros_like(coef), where=scale > 0)
+        return float(loss.mean()) + float(np.sum(v * v)) / (2 * 4.0 * len(y))
 
     optimum = objective(2 * MAX_ITER)
     assert 0.0 <= objective(MAX_ITER // 3) - optimum < 1e-4 * optimum
+
+    def gradient(coef: np.ndarray, intercept: np.ndarray) -> float:
+        # the objective's gradient in the penalised weights (coef / scale), computed here
+        z = np.asarray(x @ coef, dtype=np.float64) + intercept
+        z -= z.max(axis=1, keepdims=True)
+        p = np.exp(z)
+        p /= p.sum(axis=1, keepdims=True)
+        p[np.arange(len(y)), y] -= 1.0
+        v = np.divide(coef, scale, out=np.zeros_like(coef), where=scale > 0)
+        return float(np.linalg.norm(scale * np.asarray(x.T @ p) / len(y) + v / (4.0 * len(y))))
+
+    coef, intercept = fit_softmax(x, y, weight, 4.0, MAX_ITER, scale=scale if scaled else None)
+    start = gradient(np.zeros_like(coef), intercept)
+    assert gradient(coef, intercept) < 1e-3 * start
 
 
 @pytest.mark.slow
