@@ -10,7 +10,7 @@ regression over the same features and :data:`GATE_FEATURES`, fitted on the GoEmo
 comments against the chat training lines) is also read by a second regression over the same features
 fitted on GoEmotions alone, and the two logits are mixed (:data:`LONG_SHARE`, graded from
 :data:`COMMENT_FLOOR`). The weights ship as numpy arrays (``data/reader.npz``, sources and
-licences in ``data/reader.md``), read by numpy only.
+licences in the manual's model card, ``docs/model-card.md``), read by numpy only.
 
 :func:`line_features` is the one definition of the features, used by training and here, so a
 rebuilt model reads exactly as the shipped one. Scoring a chat line costs some tens of

@@ -91,7 +91,8 @@ CHAT_TRAIN: Final = ("reader_chat_train.tsv", "reader_chat_styles_train.tsv",
                       "reader_chat_situations_train.tsv", "reader_chat_ja_train.tsv",
                       "reader_chat_calm_train.tsv", "reader_chat_variety_train.tsv",
                       "reader_chat_breadth_train.tsv", "reader_chat_range_train.tsv",
-                      "reader_chat_reach_train.tsv", "reader_chat_voices_train.tsv")
+                      "reader_chat_reach_train.tsv", "reader_chat_voices_train.tsv",
+                      "reader_chat_scenes_train.tsv", "reader_chat_ja_scenes_train.tsv")
 _FIXED_TIME: Final = (1980, 1, 1, 0, 0, 0)
 
 

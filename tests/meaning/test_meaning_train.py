@@ -88,6 +88,18 @@ def test_the_japanese_training_lines_are_balanced_and_japanese() -> None:
     assert sum(is_japanese(e.text) for e in lines) >= 0.9 * len(lines)
 
 
+def test_the_japanese_scenes_lines_are_many_balanced_japanese_and_new() -> None:
+    # issue 22, step 20: Japanese lines in some eighty more styles and voices, the feeling
+    # often in the situation; none a line of another file or of a measured set
+    from streamer.text.japanese import is_japanese
+
+    name = "reader_chat_ja_scenes_train.tsv"
+    assert name in CHAT_TRAIN
+    _a_new_batch(name, 1400, (0.25, 0.31), (0.105, 0.15))
+    lines = _lines(name)
+    assert sum(is_japanese(e.text) for e in lines) >= 0.9 * len(lines)
+
+
 def test_the_situations_lines_are_many_and_lean_on_the_weakest_classes() -> None:
     # issue 22: fear and anger were the weakest classes; calm chat must stay calm
     lines = _lines("reader_chat_situations_train.tsv")
@@ -169,19 +181,20 @@ def test_the_voices_lines_are_many_balanced_and_new() -> None:
     # issue 22: a fifth batch in some ninety more styles and voices no other file names,
     # about 29 % calm, the emotions even with fear and anger a little ahead, the feeling
     # often in the situation rather than in a word (model card, step 17)
-    assert CHAT_TRAIN[-1] == "reader_chat_voices_train.tsv"
-    _a_new_batch(CHAT_TRAIN[-1], 1800, (0.26, 0.32), (0.105, 0.135))
-    lines = _lines(CHAT_TRAIN[-1])
+    name = "reader_chat_voices_train.tsv"
+    assert name in CHAT_TRAIN
+    _a_new_batch(name, 1800, (0.26, 0.32), (0.105, 0.135))
+    lines = _lines(name)
     count = {label: sum(e.label == label for e in lines) for label in READER_LABELS}
     assert min(count["fear"], count["anger"]) > max(
         count[label] for label in READER_LABELS if label not in ("fear", "anger", "neutral"))
 
 
-def test_the_scenes_lines_are_many_balanced_new_and_kept_out_of_the_training() -> None:
-    # issue 22: a sixth batch in some eighty more styles, measured and not trained on: it
-    # took the calm share of bundled chat dev and GoEmotions dev down (model card, step 18)
+def test_the_scenes_lines_are_many_balanced_and_new() -> None:
+    # issue 22: a sixth batch in some eighty more styles; left out at step 18 (it took the
+    # calm shares down), trained on since the naive-Bayes prior of step 20 (model card)
     name = "reader_chat_scenes_train.tsv"
-    assert name not in CHAT_TRAIN
+    assert name in CHAT_TRAIN
     _a_new_batch(name, 1800, (0.26, 0.32), (0.105, 0.135))
 
 

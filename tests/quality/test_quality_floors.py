@@ -28,26 +28,26 @@ class Floor:
 
 FLOORS: dict[str, Floor] = {
     # Each floor is some 4-6 points (5-10 lines) under the shipped figures (top-1, balanced,
-    # calm, visible; docs/model-card.md "Figures", model card step 17), so that a regression
+    # calm, visible; docs/model-card.md "Figures", model card step 20), so that a regression
     # of a few lines fails and a line's noise does not; calm stays at issue 22's 90 % or
     # near it (the bundled set: a few neutral statements of game talk are shown for many
     # more felt situations). The history of each set's figures is in the model card and
     # docs/quality-japanese.md, not here.
-    # 97.5, 97.6, 91.9, 95.8 %
+    # 97.1, 97.3, 91.9, 95.4 %
     "bundled:chat-dev": Floor(375, 0.93, 0.93, 0.9, 0.91),
-    # 22 styles no training file covers: 84.0, 84.0, 96.1, 66.7 %
-    "bundled:reader-chat-styles-dev": Floor(201, 0.79, 0.79, 0.92, 0.6),
-    # situations in 17 styles no training file covers: 88.0, 88.0, 98.5, 79.7 %
-    "bundled:reader-chat-situations-dev": Floor(260, 0.83, 0.83, 0.94, 0.73),
-    # 99.2, 99.2, 100, 99.2 %, 1 of 132 emotional lines refused; issue 23's targets are
+    # 22 styles no training file covers: 84.7, 84.7, 98.0, 68.7 %
+    "bundled:reader-chat-styles-dev": Floor(201, 0.79, 0.79, 0.92, 0.62),
+    # situations in 17 styles no training file covers: 91.1, 91.1, 98.5, 80.2 %
+    "bundled:reader-chat-situations-dev": Floor(260, 0.86, 0.86, 0.94, 0.75),
+    # 97.7, 97.5, 96.9, 97.7 %, 1 of 132 emotional lines refused; issue 23's targets are
     # 80 / 80 / 85 / 65 % and <= 5 % refused
     "bundled:chat-ja-dev": Floor(164, 0.95, 0.95, 0.95, 0.93, refused=0.05),
     # 2ch, Niconico, superchats, games, keigo, romaji, emoji, kaomoji, Kansai dialect,
-    # half-width: 98.3, 98.3, 96.8, 97.3 %
+    # half-width: 97.3, 97.3, 98.4, 96.6 %
     "bundled:chat-ja-styles-dev": Floor(358, 0.93, 0.93, 0.9, refused=0.05),
     # dialects other than Kansai, sports, cooking, mahjong, alerts (the emotion mostly in the
-    # situation): 64.0, 64.0, 96.9, 52.0 %
-    "bundled:chat-ja-situations-dev": Floor(157, 0.6, 0.6, 0.95, 0.45, refused=0.32),
+    # situation): 75.2, 75.3, 93.8, 66.4 %
+    "bundled:chat-ja-situations-dev": Floor(157, 0.7, 0.7, 0.9, 0.6, refused=0.32),
 }
 
 
