@@ -198,6 +198,20 @@ def test_the_scenes_lines_are_many_balanced_and_new() -> None:
     _a_new_batch(name, 1800, (0.26, 0.32), (0.105, 0.135))
 
 
+def test_step_21s_lines_are_many_balanced_new_and_kept_out_of_the_training() -> None:
+    # issue 22, step 21: an English and a Japanese batch measured and not trained on (the
+    # English one took the styles and situations sets down, the Japanese one two calm lines
+    # of the Japanese dev sets for two more felt lines on top: model card, step 21)
+    from streamer.text.japanese import is_japanese
+
+    for name in ("reader_chat_tones_train.tsv", "reader_chat_ja_voices_train.tsv"):
+        assert name not in CHAT_TRAIN
+    _a_new_batch("reader_chat_tones_train.tsv", 1800, (0.26, 0.32), (0.105, 0.135))
+    _a_new_batch("reader_chat_ja_voices_train.tsv", 1400, (0.25, 0.31), (0.105, 0.15))
+    lines = _lines("reader_chat_ja_voices_train.tsv")
+    assert sum(is_japanese(e.text) for e in lines) >= 0.9 * len(lines)
+
+
 def test_no_chat_training_line_is_a_line_figures_are_measured_on() -> None:
     for name in CHAT_TRAIN:
         trained = {e.text.lower() for e in _lines(name)}
