@@ -57,13 +57,15 @@ def test_the_wheel_installs_into_a_fresh_venv_and_serves_a_face(tmp_path: Path) 
     env[ENV_CACHE_DIR] = str(cache_root())
     env[ENV_WORDNET_DIR] = str(find_wordnet_dir(None))
     venv = tmp_path / "venv"
-    _run(sys.executable, "-m", "venv", venv, cwd=tmp_path, env=env)
+    # --without-pip, and this environment's pip installs into it (--python): ensurepip's own
+    # install of pip into the fresh environment took 4.6 s of CPU, for a pip used once.
+    _run(sys.executable, "-m", "venv", "--without-pip", venv, cwd=tmp_path, env=env)
     scripts = venv / ("Scripts" if os.name == "nt" else "bin")
     # --no-compile: pip would byte-compile every module of numpy, scipy, OpenCV... (the install
     # took 17 s of CPU with it, 10 s without); Python compiles the few that doctor and serve
     # import.
-    _run(scripts / "python", "-m", "pip", "install", "-q", "--disable-pip-version-check",
-         "--no-compile", wheels[0], cwd=tmp_path, env=env)
+    _run(sys.executable, "-m", "pip", "--python", scripts / "python", "install", "-q",
+         "--disable-pip-version-check", "--no-compile", wheels[0], cwd=tmp_path, env=env)
     kansei = scripts / ("kansei.exe" if os.name == "nt" else "kansei")
     located = _run(scripts / "python", "-c", "import streamer; print(streamer.__file__)",
                    cwd=tmp_path, env=env)
