@@ -12,6 +12,13 @@ import pytest
 from conftest import ROOT
 from fixtures import markers
 
+#: What the inner pytest runs load: the plugin they check, and none of the environment's other
+#: plugins, which these runs never use: Hypothesis's imports all of Hypothesis for its
+#: terminal summary, and pytest-benchmark loads in every worker (an inner run of two tests on
+#: four workers took 3.8 s of CPU with both, 2.2 s without).
+INNER = ("-p", "fixtures.markers", "-p", "no:cacheprovider", "-p", "no:hypothesispytest",
+         "-p", "no:benchmark")
+
 PEER_MODULE = '''
 import shutil
 import subprocess
@@ -122,7 +129,7 @@ def test_a_test_that_launches_a_peer_unmarked_fails(
     pytester.makepyfile(FAKE_PEER_TEST.format(peer=str(peer)))
     pytester.makeini("[pytest]\nmarkers =\n    peers: x\n")
     monkeypatch.setenv("PYTHONPATH", os.pathsep.join([str(ROOT / "tests"), str(ROOT)]))
-    result = pytester.runpytest_subprocess("-p", "fixtures.markers", "-p", "no:cacheprovider")
+    result = pytester.runpytest_subprocess(*INNER)
     result.assert_outcomes(passed=1, failed=1)
     result.stdout.fnmatch_lines(["*launches peers programs but is not marked peers*"])
 
@@ -204,8 +211,7 @@ def test_a_timing_test_has_a_core_to_itself_under_xdist(
     pytester.makepyfile(_noting(log, '2.0 if name == "timed" else 0.3', ALONE_TESTS))
     pytester.makeini("[pytest]\nmarkers =\n    timing: x\n    browser: x\n")
     monkeypatch.setenv("PYTHONPATH", os.pathsep.join([str(ROOT / "tests"), str(ROOT)]))
-    result = pytester.runpytest_subprocess("-p", "fixtures.markers", "-p", "no:cacheprovider",
-                                           "-n", str(markers.BESIDE_SLOTS + 2))
+    result = pytester.runpytest_subprocess(*INNER, "-n", str(markers.BESIDE_SLOTS + 2))
     result.assert_outcomes(passed=9)
     spans = _spans(log)
     timed = spans.pop("timed")
@@ -369,8 +375,7 @@ def test_a_long_test_runs_beside_the_timing_tests_under_xdist(
         test_z_long=_noting(log, '1.0 if name == "long" else 3.0', LONG_TESTS))
     pytester.makeini("[pytest]\nmarkers =\n    timing: x\n    long: x\n")
     monkeypatch.setenv("PYTHONPATH", os.pathsep.join([str(ROOT / "tests"), str(ROOT)]))
-    result = pytester.runpytest_subprocess("-p", "fixtures.markers", "-p", "no:cacheprovider",
-                                           "-n", "2", "--dist", "loadgroup")
+    result = pytester.runpytest_subprocess(*INNER, "-n", "2", "--dist", "loadgroup")
     result.assert_outcomes(passed=12)
     spans, nice = _spans(log), _nice(log)
     timed = [spans.pop(f"timed{n}") for n in range(3)]
@@ -413,8 +418,7 @@ def test_timing_tests_in_a_row_on_one_worker_let_nothing_in_between(
             '_note("timed")', "pass")))
     pytester.makeini("[pytest]\nmarkers =\n    timing: x\n    browser: x\n")
     monkeypatch.setenv("PYTHONPATH", os.pathsep.join([str(ROOT / "tests"), str(ROOT)]))
-    result = pytester.runpytest_subprocess("-p", "fixtures.markers", "-p", "no:cacheprovider",
-                                           "-n", str(markers.BESIDE_SLOTS + 2),
+    result = pytester.runpytest_subprocess(*INNER, "-n", str(markers.BESIDE_SLOTS + 2),
                                            "--dist", "loadgroup")
     result.assert_outcomes(passed=15)
     spans = _spans(log)
@@ -447,8 +451,7 @@ def test_timing_tests_start_first_under_xdist(
             mark="@pytest.mark.timing", name="timed", count=1)))
     pytester.makeini("[pytest]\nmarkers =\n    timing: x\n")
     monkeypatch.setenv("PYTHONPATH", os.pathsep.join([str(ROOT / "tests"), str(ROOT)]))
-    result = pytester.runpytest_subprocess("-p", "fixtures.markers", "-p", "no:cacheprovider",
-                                           "-n", "2", "--dist", "loadgroup")
+    result = pytester.runpytest_subprocess(*INNER, "-n", "2", "--dist", "loadgroup")
     result.assert_outcomes(passed=13)
     spans = _spans(log)
     timed = spans.pop("timed0")
@@ -485,8 +488,7 @@ def test_waits_tests_run_beside_the_timing_tests_which_run_on_one_worker(
             mark="@pytest.mark.waits", name="waits", count=1)))
     pytester.makeini("[pytest]\nmarkers =\n    timing: x\n    waits: x\n")
     monkeypatch.setenv("PYTHONPATH", os.pathsep.join([str(ROOT / "tests"), str(ROOT)]))
-    result = pytester.runpytest_subprocess("-p", "fixtures.markers", "-p", "no:cacheprovider",
-                                           "-n", "2", "--dist", "loadgroup")
+    result = pytester.runpytest_subprocess(*INNER, "-n", "2", "--dist", "loadgroup")
     result.assert_outcomes(passed=11)
     spans: dict[str, tuple[float, float]] = {}
     workers: dict[str, str] = {}
@@ -558,8 +560,7 @@ def test_the_users_of_a_costly_session_fixture_share_one_worker(
         test_b=_noting(log, 0.05, SHARED_TESTS.format(name="b", count=4, fixture="through")),
         test_c=_noting(log, 0.05, BESIDE_TESTS.format(mark="", name="plain", count=12)))
     monkeypatch.setenv("PYTHONPATH", os.pathsep.join([str(ROOT / "tests"), str(ROOT)]))
-    result = pytester.runpytest_subprocess("-p", "fixtures.markers", "-p", "no:cacheprovider",
-                                           "-n", "3", "--dist", "loadgroup")
+    result = pytester.runpytest_subprocess(*INNER, "-n", "3", "--dist", "loadgroup")
     result.assert_outcomes(passed=22)
     workers = {tag.split("@")[0]: tag.split("@")[1]
                for tag, *_ in (line.split() for line in log.read_text().splitlines())}
