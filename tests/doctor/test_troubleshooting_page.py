@@ -18,7 +18,6 @@ import ast
 import itertools
 import re
 from collections.abc import Iterator
-from functools import cache
 from pathlib import Path
 
 import pytest
@@ -69,8 +68,11 @@ def _js_strings(path: Path) -> Iterator[str]:
         yield _JS_FIELD.sub(_WILD, next(g for g in match.groups() if g is not None))
 
 
-@cache
-def _patterns() -> tuple[re.Pattern[str], ...]:
+@pytest.fixture(scope="module")
+def patterns() -> tuple[re.Pattern[str], ...]:
+    """Every source string as a pattern. A module fixture, not a cache of each worker: the
+    tests that use it then run on one worker (tests/fixtures/markers.py), and the source is
+    parsed once (1.6 s of CPU), not in each of the four workers that ran some of them."""
     texts: set[str] = set()
     for folder in ("streamer", "adapters"):
         for path in (ROOT / folder).rglob("*.py"):
@@ -120,9 +122,10 @@ def test_the_page_quotes_many_messages() -> None:
 
 
 @pytest.mark.parametrize("message", MESSAGES)
-def test_each_quoted_message_is_one_the_code_prints(message: str) -> None:
+def test_each_quoted_message_is_one_the_code_prints(
+        message: str, patterns: tuple[re.Pattern[str], ...]) -> None:
     body = _unwrap(message)
-    assert any(p.fullmatch(body) for p in _patterns()), f"not in the source: {message}"
+    assert any(p.fullmatch(body) for p in patterns), f"not in the source: {message}"
 
 
 @pytest.mark.parametrize("invented", [
@@ -132,12 +135,13 @@ def test_each_quoted_message_is_one_the_code_prints(message: str) -> None:
     "WARNING streamer.nowhere: something odd",
     "bad_text: this text made the engine sad",
 ])
-def test_an_invented_message_is_caught(invented: str) -> None:
+def test_an_invented_message_is_caught(invented: str,
+                                       patterns: tuple[re.Pattern[str], ...]) -> None:
     try:
         body = _unwrap(invented)
     except AssertionError:
         return  # an unknown logger is caught too
-    assert not any(p.fullmatch(body) for p in _patterns())
+    assert not any(p.fullmatch(body) for p in patterns)
 
 
 def test_the_page_explains_kansei_doctor_and_leaves_room_for_the_adapters() -> None:
