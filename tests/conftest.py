@@ -10,6 +10,7 @@ from __future__ import annotations
 import os
 import subprocess
 import sys
+from fnmatch import fnmatch
 from pathlib import Path
 
 import pytest
@@ -42,6 +43,7 @@ def pytest_sessionstart(session: pytest.Session) -> None:
     config = session.config
     if hasattr(config, "workerinput") or not getattr(config.option, "numprocesses", None):
         return
+    _rewrite_ahead(config)
     from streamer.errors import DictionaryError
     from streamer.meaning.cache import entry_path, inspect_entry
     from streamer.meaning.default import DEFAULT_SPACE, default_space_params
@@ -61,3 +63,46 @@ def pytest_sessionstart(session: pytest.Session) -> None:
               for mode in missing]
     for build in builds:
         build.wait()
+
+
+def _rewrite_ahead(config: pytest.Config) -> None:
+    """Under pytest-xdist, the controller writes the assertion-rewritten bytecode of the test
+    files, conftests and fixture plugins before the workers start. On a clean clone every
+    worker rewrote and compiled all of them itself, the four side by side (3.4 s of CPU
+    each); now they read the controller's, as on a second run. It is pytest's own rewrite
+    (the same code, the same cache file); with a pytest whose internals moved, the workers
+    rewrite as before."""
+    if sys.dont_write_bytecode:
+        return
+    try:
+        from _pytest.assertion.rewrite import (
+            PYC_TAIL,
+            _read_pyc,
+            _rewrite_test,
+            _write_pyc,
+            assertstate_key,
+            get_cache_dir,
+        )
+        state = config.stash[assertstate_key]
+    except (ImportError, KeyError):
+        return
+    tests = ROOT / "tests"
+    patterns = [*config.getini("python_files"), "conftest.py"]
+    plugins = {tests / (name.replace(".", "/") + ".py") for name in pytest_plugins}
+    skipped = {"node_modules", "_build", "__pycache__"}
+    for path in sorted(tests.rglob("*.py")):
+        folders = path.relative_to(tests).parts[:-1]
+        if any(f in skipped or f.startswith(".") for f in folders):
+            continue
+        if path not in plugins and not any(fnmatch(path.name, p) for p in patterns):
+            continue
+        cache = get_cache_dir(path)
+        pyc = cache / (path.name[:-3] + PYC_TAIL)
+        if _read_pyc(path, pyc, state.trace) is not None:
+            continue
+        try:
+            cache.mkdir(exist_ok=True)
+            source_stat, code = _rewrite_test(path, config)
+        except (OSError, SyntaxError):
+            continue  # the worker that imports it says why
+        _write_pyc(state, code, source_stat, pyc)
