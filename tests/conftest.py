@@ -96,13 +96,15 @@ def _rewrite_ahead(config: pytest.Config) -> None:
             continue
         if path not in plugins and not any(fnmatch(path.name, p) for p in patterns):
             continue
-        cache = get_cache_dir(path)
-        pyc = cache / (path.name[:-3] + PYC_TAIL)
-        if _read_pyc(path, pyc, state.trace) is not None:
-            continue
         try:
+            cache = get_cache_dir(path)
+            pyc = cache / (path.name[:-3] + PYC_TAIL)
+            if _read_pyc(path, pyc, state.trace) is not None:
+                continue
             cache.mkdir(exist_ok=True)
             source_stat, code = _rewrite_test(path, config)
+            _write_pyc(state, code, source_stat, pyc)
         except (OSError, SyntaxError):
             continue  # the worker that imports it says why
-        _write_pyc(state, code, source_stat, pyc)
+        except Exception:  # pytest private helpers, whose signatures may move
+            return  # the workers rewrite as before
