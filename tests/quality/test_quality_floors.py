@@ -46,7 +46,7 @@ FLOORS: dict[str, Floor] = {
     # half-width: 97.3, 97.3, 98.4, 96.6 %
     "bundled:chat-ja-styles-dev": Floor(358, 0.93, 0.93, 0.9, refused=0.05),
     # dialects other than Kansai, sports, cooking, mahjong, alerts (the emotion mostly in the
-    # situation): 75.2, 75.3, 93.8, 66.4 %
+    # situation): 76.0, 76.1, 93.8, 66.4 %
     "bundled:chat-ja-situations-dev": Floor(157, 0.7, 0.7, 0.9, 0.6, refused=0.32),
 }
 
