@@ -259,11 +259,12 @@ def train_arrays(examples: Sequence[Example], c: float = C,
 def nb_scale(x: Any, y: npt.NDArray[np.int64], weight: npt.NDArray[np.float64],
              classes: int = len(READER_LABELS)) -> npt.NDArray[np.float64]:
     """Each weight's scale in :func:`fit_softmax` (features x classes): ``|r| ** NB_POWER`` of
-    the feature's naive-Bayes log-count ratio for the class, ``r = log((a + f_in) / (a +
-    f_out))`` with ``f`` the weighted share of the lines in and out of the class that have the
-    feature and ``a`` :data:`NB_SMOOTHING` (NB-SVM, Wang and Manning 2012, as a prior on the
-    weights). A feature that tells a class apart may take a large weight for it; one as
-    common in and out of it is held near zero."""
+    the feature's naive-Bayes log-count ratio for the class, ``r = log(p_in / p_out)``, where
+    ``p_in`` is ``a +`` the weighted count of the class's lines that have the feature, over
+    its sum across the features, ``p_out`` the same for the other classes' lines, and ``a``
+    :data:`NB_SMOOTHING` (NB-SVM, Wang and Manning 2012, as a prior on the weights). A feature
+    that tells a class apart may take a large weight for it; one as common in and out of it
+    is held near zero."""
     present = x.copy()
     present.data[:] = 1.0
     onehot = np.zeros((x.shape[0], classes))

@@ -192,7 +192,7 @@ def test_the_voices_lines_are_many_balanced_and_new() -> None:
 
 def test_the_scenes_lines_are_many_balanced_and_new() -> None:
     # issue 22: a sixth batch in some eighty more styles; left out at step 18 (it took the
-    # calm shares down), trained on since the naive-Bayes prior of step 20 (model card)
+    # calm shares down), trained on since step 20, with step 19's naive-Bayes prior (model card)
     name = "reader_chat_scenes_train.tsv"
     assert name in CHAT_TRAIN
     _a_new_batch(name, 1800, (0.26, 0.32), (0.105, 0.135))
@@ -200,8 +200,8 @@ def test_the_scenes_lines_are_many_balanced_and_new() -> None:
 
 def test_step_21s_lines_are_many_balanced_new_and_kept_out_of_the_training() -> None:
     # issue 22, step 21: an English and a Japanese batch measured and not trained on (the
-    # English one took the styles and situations sets down, the Japanese one two calm lines
-    # of the Japanese dev sets for two more felt lines on top: model card, step 21)
+    # English one took the styles and situations sets down, the Japanese one a calm line of
+    # two Japanese dev sets for two more felt lines on top of two others: model card, step 21)
     from streamer.text.japanese import is_japanese
 
     for name in ("reader_chat_tones_train.tsv", "reader_chat_ja_voices_train.tsv"):
