@@ -32,6 +32,8 @@ Windows a mapped file cannot be replaced: ``kansei space build --force`` while a
 
 from __future__ import annotations
 
+import contextlib
+import gc
 import hashlib
 import json
 import logging
@@ -473,7 +475,8 @@ def load_or_build(
     # Fail before a build of half a minute, not after it: can an entry be written here?
     shutil.rmtree(_make_temporary(path), ignore_errors=True)
     start = time.perf_counter()
-    built = builder()
+    with _collector_paused():
+        built = builder()
     build_seconds = time.perf_counter() - start
     if not force and _stamp(path) not in (None, seen):
         # Another process (a second `kansei serve`, a test worker) cached this entry while we
@@ -486,6 +489,20 @@ def load_or_build(
     if check is not None:
         _checked(check, path, space, extras)  # a builder's bug: an error, not a loop
     return LoadedSpace(space, extras, meta, path, True, time.perf_counter() - start)
+
+
+@contextlib.contextmanager
+def _collector_paused() -> Iterator[None]:
+    # A build allocates millions of objects that live until it ends (the dictionary, its
+    # rows, the vocabulary) and next to no cycles: the cyclic collector would scan them
+    # again and again (1.7 s of a 17-s build of the default space).
+    collecting = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if collecting:
+            gc.enable()
 
 
 def _checked(check: Callable[[SemanticSpace, Mapping[str, np.ndarray]], None], path: Path,
