@@ -45,7 +45,10 @@ async def test_the_viewer_lists_the_chat_lines_that_moved_the_face() -> None:
     gate, hold = asyncio.Event(), asyncio.Event()
     async with ReplayServer(lambda: script, gate=gate, hold=hold) as server:
         proc = await asyncio.create_subprocess_exec(
-            sys.executable, "-m", "streamer", "serve", "--ws", "127.0.0.1:0", "--chat",
+            # 30 fps, not the default 60: nothing here counts frames, and every frame costs
+            # the page's Chromium and the server CPU for as long as the page is open.
+            sys.executable, "-m", "streamer", "serve", "--ws", "127.0.0.1:0", "--fps", "30",
+            "--chat",
             f"irc://127.0.0.1:{server.port}/#kanseitest", cwd=ROOT,
             stderr=asyncio.subprocess.PIPE, env={**os.environ, "PYTHONUNBUFFERED": "1"})
         assert proc.stderr is not None

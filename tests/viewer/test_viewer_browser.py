@@ -27,6 +27,13 @@ from streamer.vocab import AU_NAMES
 CHROMIUM = "/usr/bin/chromium"
 CHROMIUM_ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking"]
 STARTUP_TIMEOUT = 120.0
+#: A viewer tab's size where no assertion depends on it. An open viewer costs Chromium CPU
+#: every second, and more the bigger its canvas (1000x700: ~0.29 of a core at 30 fps;
+#: 720x450: ~0.24): the face is redrawn whenever it moves a quarter of a device pixel.
+#: Still wider than 700 px, so the panel sits beside the face as on a desktop.
+SMALL = {"width": 720, "height": 450}
+#: The size of the tests that count changed pixels of the face.
+FULL = {"width": 1000, "height": 700}
 
 
 class Server:
@@ -144,7 +151,15 @@ class Page:
 
 @pytest.fixture
 def viewer(browser: Any, server: Server) -> Iterator[Page]:
-    page = Page(browser, server.url, viewport={"width": 1000, "height": 700})
+    page = Page(browser, server.url, viewport=SMALL)
+    yield page
+    page.close()
+
+
+@pytest.fixture
+def full_viewer(browser: Any, server: Server) -> Iterator[Page]:
+    """The viewer at the size its pixel counts were set for."""
+    page = Page(browser, server.url, viewport=FULL)
     yield page
     page.close()
 
@@ -153,7 +168,8 @@ def changed_pixels(a: np.ndarray, b: np.ndarray) -> int:
     return int((np.abs(a.astype(np.int16) - b.astype(np.int16)).max(axis=2) > 40).sum())
 
 
-def test_typing_words_changes_the_face(viewer: Page) -> None:
+def test_typing_words_changes_the_face(full_viewer: Page) -> None:
+    viewer = full_viewer
     assert viewer.page.locator("#status").get_attribute("class") == "status connected"
     viewer.page.wait_for_function(
         "() => /live · \\d+ fps/.test(document.getElementById('status').textContent)",
@@ -317,9 +333,10 @@ def test_a_pose_that_draws_the_same_picture_is_not_drawn_again(viewer: Page) -> 
     assert same == [True, True, True, False, False, True, False, False]
 
 
-def test_a_face_at_rest_is_drawn_only_when_its_picture_changes(viewer: Page) -> None:
+def test_a_face_at_rest_is_drawn_only_when_its_picture_changes(full_viewer: Page) -> None:
     """At rest the face still drifts (head, gaze) by hundredths of a pixel a frame: some
     frames are kept as they were; a frame that changes the picture is drawn at once."""
+    viewer = full_viewer
     viewer.wait_frames(5)
     before = viewer.page.evaluate(
         "() => { const s = window.kanseiViewer.state; return [s.frames, s.draws, s.kept]; }")
@@ -408,7 +425,7 @@ def test_javascript_face_matches_the_python_face(viewer: Page) -> None:
 def test_viewer_reconnects_after_a_server_restart(browser: Any) -> None:
     first = Server()
     port = first.port
-    page = Page(browser, first.url, viewport={"width": 800, "height": 600})
+    page = Page(browser, first.url, viewport=SMALL)
     try:
         first.stop()
         # The class and the text read at one moment: the next attempt soon says "connecting".

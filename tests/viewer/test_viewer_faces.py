@@ -19,7 +19,7 @@ import numpy as np
 import pytest
 import test_viewer_browser as shared
 from conftest import ROOT
-from test_viewer_browser import Page, Server
+from test_viewer_browser import SMALL, Page, Server
 
 from streamer.contract.frame import Frame
 from streamer.contract.ports import EngineInfo
@@ -43,7 +43,7 @@ def server() -> Iterator[Server]:
 @pytest.fixture(params=list(FACES))
 def styled(request: Any, browser: Any, server: Server) -> Iterator[tuple[str, Page]]:
     url = f"{server.url}?face={request.param}"
-    page = Page(browser, url, viewport={"width": 900, "height": 700})
+    page = Page(browser, url, viewport=SMALL)
     page.page.wait_for_function("() => window.kanseiViewer.state.model !== null")
     yield request.param, page
     page.close()
@@ -131,7 +131,7 @@ def test_frames_move_the_drawn_head(browser: Any, server: Server) -> None:
 
 
 def test_an_unknown_face_falls_back_with_a_message(browser: Any, server: Server) -> None:
-    page = Page(browser, f"{server.url}?face=nosuch", viewport={"width": 900, "height": 600})
+    page = Page(browser, f"{server.url}?face=nosuch", viewport=SMALL)
     try:
         page.page.wait_for_function("() => window.kanseiViewer.state.model !== null")
         assert page.state("face") == "default"
@@ -143,7 +143,7 @@ def test_an_unknown_face_falls_back_with_a_message(browser: Any, server: Server)
 def test_the_viewer_shows_the_face_the_server_was_started_with(browser: Any) -> None:
     anime = Server(0, "--face", "anime")
     try:
-        page = Page(browser, anime.url, viewport={"width": 900, "height": 600})
+        page = Page(browser, anime.url, viewport=SMALL)
         try:
             page.page.wait_for_function(
                 "() => window.kanseiViewer.state.face === 'anime'"
@@ -153,7 +153,7 @@ def test_the_viewer_shows_the_face_the_server_was_started_with(browser: Any) -> 
         finally:
             page.close()
         # A URL that names a style wins over the server's.
-        page = Page(browser, f"{anime.url}?face=default", viewport={"width": 900, "height": 600})
+        page = Page(browser, f"{anime.url}?face=default", viewport=SMALL)
         try:
             assert page.state("face") == "default"
         finally:
@@ -207,7 +207,7 @@ def test_the_panel_scrolls_to_the_last_bar_at_any_height(
 def test_keyboard_alone_reaches_every_control_and_sends_words(
     browser: Any, server: Server
 ) -> None:
-    page = Page(browser, server.url, viewport={"width": 1000, "height": 800})
+    page = Page(browser, server.url, viewport=SMALL)
     try:
         page.page.wait_for_selector("#removal")
         seen = []
@@ -333,7 +333,7 @@ def test_replay_says_replay_and_explains_the_disabled_text_box(
 
 
 def test_say_it_aloud_moves_the_mouth_through_the_words(browser: Any, server: Server) -> None:
-    page = Page(browser, server.url, viewport={"width": 1000, "height": 800})
+    page = Page(browser, server.url, viewport=SMALL)
     try:
         page.page.wait_for_selector("#speak")
         page.page.check("#speak")

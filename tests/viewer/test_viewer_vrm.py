@@ -68,9 +68,23 @@ def browser() -> Iterator[Any]:
         b.close()
 
 
-def open_avatar(browser: Any, url: str) -> Page:
-    # Small: SwiftShader draws every pixel on the (shared) CPU.
-    page = Page(browser, url, viewport={"width": 760, "height": 480})
+#: The render rate of the avatar pages whose tests time nothing: SwiftShader at the full
+#: 60 renders a second costs Chromium ~1.35 of a core while the page is open, at 15 ~0.46.
+#: wait_expression's 300 ms still spans four renders.
+CAPPED = 15
+#: The avatar pages' size. Small: SwiftShader draws every pixel on the (shared) CPU.
+AVATAR_VIEWPORT = {"width": 760, "height": 480}
+
+
+def capped(url: str, fps: int | None = CAPPED) -> str:
+    """``url`` with the avatar's render rate capped at ``fps`` (None: the full rate)."""
+    if fps is None:
+        return url
+    return f"{url}{'&' if '?' in url else '?'}fps={fps}"
+
+
+def open_avatar(browser: Any, url: str, fps: int | None = CAPPED) -> Page:
+    page = Page(browser, capped(url, fps), viewport=AVATAR_VIEWPORT)
     try:
         page.page.wait_for_function(LOADED, timeout=60000)
     except playwright_api.TimeoutError:
@@ -195,12 +209,12 @@ def test_the_avatar_loads_when_its_script_runs_after_the_servers_hello(
         browser: Any, server: Server) -> None:
     # On a busy machine the avatar module can run after the WebSocket's hello came; it
     # loaded nothing then, for good (seen as a 60 s load timeout in a loaded suite run).
-    context = browser.new_context(viewport={"width": 760, "height": 480})
+    context = browser.new_context(viewport=AVATAR_VIEWPORT)
     try:
         page = context.new_page()
         held: list[Any] = []
         page.route("**/avatar.js", held.append)
-        page.goto(server.url, wait_until="commit")
+        page.goto(capped(server.url), wait_until="commit")
         page.wait_for_function("() => window.kanseiViewer && window.kanseiViewer.state.hello")
         assert len(held) == 1
         held[0].continue_()
@@ -212,7 +226,7 @@ def test_the_avatar_loads_when_its_script_runs_after_the_servers_hello(
 
 def test_slow_frames_lower_the_render_rate_and_never_freeze(browser: Any,
                                                             server: Server) -> None:
-    page = open_avatar(browser, server.url)
+    page = open_avatar(browser, server.url, fps=None)  # the rate is what it tests
     try:
         # The first frames (shaders compiling) may have stepped the rate down; cheap frames
         # bring it back to full.
@@ -236,7 +250,7 @@ def test_slow_frames_lower_the_render_rate_and_never_freeze(browser: Any,
 
 
 def test_the_render_rate_can_be_capped(browser: Any, server: Server) -> None:
-    page = open_avatar(browser, f"{server.url}?fps=4")
+    page = open_avatar(browser, f"{server.url}?fps=4", fps=None)
     try:
         start = page.page.evaluate("() => [window.kanseiAvatar.state.frames, performance.now()]")
         page.page.wait_for_timeout(3000)
@@ -271,7 +285,7 @@ def b64(data: bytes) -> str:
                                      glb({"asset": {"version": "2.0"}}, b"")])
 def test_a_file_that_is_not_a_vrm_says_so(browser: Any, plain_server: Server,
                                           config_dir: Path, payload: bytes) -> None:
-    page = Page(browser, plain_server.url)
+    page = Page(browser, plain_server.url, viewport=AVATAR_VIEWPORT)
     try:
         page.page.set_input_files("#avatar-file", files=[
             {"name": "notes.vrm", "mimeType": "application/octet-stream", "buffer": payload}])
@@ -286,7 +300,7 @@ def test_a_file_that_is_not_a_vrm_says_so(browser: Any, plain_server: Server,
 
 def test_an_oversize_file_says_so(browser: Any, plain_server: Server,
                                   config_dir: Path) -> None:
-    page = Page(browser, plain_server.url)
+    page = Page(browser, plain_server.url, viewport=AVATAR_VIEWPORT)
     try:
         drop(page, "huge.vrm", "[new Uint8Array(64 * 1024 * 1024 + 1)]")
         text = message(page)
@@ -308,10 +322,10 @@ def drop_model(page: Any, model: Path, name: str) -> None:
 
 def test_a_dropped_model_is_kept_in_the_config_directory_for_next_time(
         browser: Any, plain_server: Server, config_dir: Path, model: Path) -> None:
-    context = browser.new_context()
+    context = browser.new_context(viewport=AVATAR_VIEWPORT)
     try:
         first = context.new_page()
-        first.goto(plain_server.url)
+        first.goto(capped(plain_server.url))
         drop_model(first, model, "My Model.vrm")
         first.wait_for_function(LOADED, timeout=60000)
         first.wait_for_function("() => window.kanseiAvatar.state.message.includes("
@@ -375,7 +389,7 @@ def test_a_model_kept_in_the_config_directory_is_picked_by_name(
 
 
 def test_vrm_0x_models_load_too(browser: Any, plain_server: Server) -> None:
-    page = Page(browser, plain_server.url)
+    page = Page(browser, capped(plain_server.url), viewport=AVATAR_VIEWPORT)
     try:
         page.page.set_input_files("#avatar-file", files=[
             {"name": "old.vrm", "mimeType": "model/gltf-binary", "buffer": build_vrm("0.0")}])
