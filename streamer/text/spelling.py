@@ -32,8 +32,7 @@ correction is an affect word (the caller reads such a typo before trying a split
 from __future__ import annotations
 
 import threading
-from collections import defaultdict
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
 from functools import lru_cache
 from importlib import resources
@@ -110,9 +109,10 @@ class SpellingIndex:
     glue: frozenset[str]
     #: the listed words outside the index (real words, never corrected)
     unindexed: frozenset[str]
-    #: symspellpy's tables: indexed word -> count, delete -> words, longest word
+    #: symspellpy's tables: indexed word -> count, delete -> words (a dict, or a table read
+    #: from disk that makes each delete's list when asked), longest word
     words: dict[str, int]
-    deletes: dict[str, list[str]]
+    deletes: Mapping[str, list[str]]
     max_length: int
 
 
@@ -153,8 +153,10 @@ class Speller:
         self._unindexed: frozenset[str]
         if index is not None:
             # As symspellpy's own load_pickle restores them (a file of ours is data, not code).
+            # Its lookups only test and read the deletes (``in``, ``[]``); only adding words
+            # needs the defaultdict it builds, and nothing is added to a kept index.
             self._index._words = index.words
-            self._index._deletes = defaultdict(list, index.deletes)
+            self._index._deletes = index.deletes
             self._index._max_length = index.max_length
             self._glue = index.glue
             self._candidates = set(index.candidates)
