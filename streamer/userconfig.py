@@ -1,4 +1,6 @@
-"""The user's own config folder: where per-user state such as tokens is kept.
+"""The user's own config folder: where per-user state such as tokens is kept; and the cache
+folder (:func:`cache_root`), where what is built once is kept (the spaces, the speller's
+index, the pronouncing dictionary's compact copy).
 
 ``platformdirs`` gives the folder the OS expects (``%APPDATA%\\kansei-face`` on Windows,
 ``~/Library/Application Support/kansei-face`` on macOS, ``~/.config/kansei-face`` on Linux);
@@ -17,9 +19,9 @@ import platformdirs
 
 from streamer.errors import ConfigError
 
-__all__ = ["APP_NAME", "MIN_TOKEN_BYTES", "REMOTE_TOKEN", "TOKEN_ENV", "check_token",
-           "config_dir", "make_token", "read_secret", "secret_path", "token_elsewhere",
-           "write_secret"]
+__all__ = ["APP_NAME", "ENV_CACHE_DIR", "MIN_TOKEN_BYTES", "REMOTE_TOKEN", "TOKEN_ENV",
+           "cache_root", "check_token", "config_dir", "make_token", "read_secret",
+           "secret_path", "token_elsewhere", "write_secret"]
 
 APP_NAME: Final = "kansei-face"
 #: Longest secret read back (a token file that grew is not a token).
@@ -30,6 +32,8 @@ REMOTE_TOKEN: Final = "remote-token"
 TOKEN_ENV: Final = "KANSEI_TOKEN"
 #: Shortest remote token taken: 128 bits, as :func:`make_token` makes.
 MIN_TOKEN_BYTES: Final = 16
+#: The environment variable that overrides the cache folder.
+ENV_CACHE_DIR: Final = "KANSEI_CACHE_DIR"
 
 
 def config_dir() -> Path:
@@ -39,6 +43,15 @@ def config_dir() -> Path:
     # appauthor=False: no "<author>\<app>" nesting on Windows; roaming: a Windows user's
     # settings follow them (the documented %APPDATA%\kansei-face).
     return Path(platformdirs.user_config_dir(APP_NAME, appauthor=False, roaming=True))
+
+
+def cache_root() -> Path:
+    """``$KANSEI_CACHE_DIR`` or the per-user cache directory of kansei-face."""
+    override = os.environ.get(ENV_CACHE_DIR)
+    if override:
+        return Path(override).expanduser()
+    # appauthor=False: %LOCALAPPDATA%\kansei-face\Cache on Windows, not kansei-face twice.
+    return Path(platformdirs.user_cache_dir(APP_NAME, appauthor=False))
 
 
 def secret_path(name: str) -> Path:

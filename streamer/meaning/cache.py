@@ -48,12 +48,12 @@ from pathlib import Path
 from typing import Any, Final
 
 import numpy as np
-import platformdirs
 
 from streamer import checks
 from streamer.errors import ConfigError, SpaceCacheError
 from streamer.meaning.rows import SparseRows
 from streamer.meaning.space import SemanticSpace
+from streamer.userconfig import ENV_CACHE_DIR, cache_root
 
 __all__ = [
     "CACHE_FORMAT",
@@ -72,22 +72,12 @@ __all__ = [
     "save_space",
 ]
 
-ENV_CACHE_DIR: Final = "KANSEI_CACHE_DIR"
 #: Bump when the on-disk layout changes; old entries are then simply never found.
 CACHE_FORMAT: Final = 1
 _META: Final = "meta.json"
 _CORE_ARRAYS: Final = ("m_data", "m_indices", "m_indptr", "basis", "eigenvalues", "headwords")
 
 logger = logging.getLogger(__name__)
-
-
-def cache_root() -> Path:
-    """``$KANSEI_CACHE_DIR`` or the per-user cache directory of kansei-face."""
-    override = os.environ.get(ENV_CACHE_DIR)
-    if override:
-        return Path(override).expanduser()
-    # appauthor=False: %LOCALAPPDATA%\kansei-face\Cache on Windows, not kansei-face twice.
-    return Path(platformdirs.user_cache_dir("kansei-face", appauthor=False))
 
 
 def cache_key(params: Mapping[str, Any]) -> str:

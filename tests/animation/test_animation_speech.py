@@ -3,11 +3,14 @@
 from __future__ import annotations
 
 import itertools
+import json
+import logging
+import zlib
 from pathlib import Path
 
 import pytest
 
-from streamer.animation import AnimationConfig, Animator, Target
+from streamer.animation import AnimationConfig, Animator, Target, kept_lexicon, pronunciation
 from streamer.animation.articulation import parse_phone_table, phone_table
 from streamer.animation.pronunciation import (
     LETTERS_PATH,
@@ -72,6 +75,77 @@ def test_the_compact_table_answers_as_a_dict_would() -> None:
     for absent in ("", "b", "reads", "zebras", "zz", "'"):
         assert absent not in table and table.get(absent) is None
     assert len(Pronunciations({})) == 0 and Pronunciations({}).get("a") is None
+    accented = Pronunciations({"café": "K AE0 F EY1", "cafe": "K AE1 F", "zoë": "Z OW1 IY0"})
+    assert dict(accented) == {"café": "K AE0 F EY1", "cafe": "K AE1 F", "zoë": "Z OW1 IY0"}
+
+
+def _dictionary(folder: Path) -> Path:
+    path = folder / "cmudict.dict"
+    path.write_text("hello HH AH0 L OW1\nread R EH1 D\nread(2) R IY1 D\nzoë Z OW1 IY0\n"
+                    "abc EY1 B IY1 S IY1 # letters\n", encoding="utf-8")
+    return path
+
+
+def test_the_dictionary_is_kept_compact_in_the_cache_and_read_back(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    source = _dictionary(tmp_path)
+    cache = tmp_path / "cache"
+    parsed = pronunciation._kept_cmudict(source, cache)
+    assert dict(parsed) == dict(pronunciation.load_cmudict(source))
+    kept = kept_lexicon.copy_path(cache, source)
+    assert kept is not None and list(cache.iterdir()) == [kept]
+
+    def no_parse(path: Path) -> Pronunciations:
+        raise AssertionError("parsed again")
+
+    monkeypatch.setattr(pronunciation, "load_cmudict", no_parse)
+    assert dict(pronunciation._kept_cmudict(source, cache)) == dict(parsed)
+
+
+@pytest.mark.parametrize("damage", ["truncated", "a byte changed", "another key",
+                                    "a phone line fewer", "not ours", "nested too deep"])
+def test_a_copy_that_is_not_ours_is_parsed_again_and_replaced(
+        tmp_path: Path, damage: str, caplog: pytest.LogCaptureFixture) -> None:
+    source = _dictionary(tmp_path)
+    cache = tmp_path / "cache"
+    expected = dict(pronunciation._kept_cmudict(source, cache))
+    path = kept_lexicon.copy_path(cache, source)
+    assert path is not None
+    raw = path.read_bytes()
+    head, _, body = raw.partition(b"\n")
+    fields = json.loads(head)
+    if damage == "truncated":
+        raw = raw[:-5]
+    elif damage == "a byte changed":
+        raw = raw.replace(b"HH", b"HX")
+    elif damage == "another key":
+        raw = json.dumps({**fields, "key": "0" * 20}).encode() + b"\n" + body
+    elif damage == "a phone line fewer":  # a CRC-32 of its own: the line count is checked
+        body = body.removesuffix(b"\n").rpartition(b"\n")[0] + b"\n"
+        fields["crc32"] = zlib.crc32(body)
+        raw = json.dumps(fields).encode() + b"\n" + body
+    elif damage == "not ours":
+        raw = b"\x80\x04 a pickle, perhaps"
+    elif damage == "nested too deep":
+        raw = b"[" * 500 + b"]" * 500 + b"\n" + body
+    path.write_bytes(raw)
+    with caplog.at_level(logging.WARNING, logger="streamer.animation"):
+        assert dict(pronunciation._kept_cmudict(source, cache)) == expected
+    assert "parsing the dictionary again" in caplog.text
+    assert kept_lexicon.read_copy(cache, source) is not None, "replaced"
+
+
+def test_a_changed_dictionary_gets_a_new_copy_and_a_folder_not_written_costs_the_parse(
+        tmp_path: Path) -> None:
+    source = _dictionary(tmp_path)
+    cache = tmp_path / "cache"
+    pronunciation._kept_cmudict(source, cache)
+    source.write_text("hello HH EH1 L OW0\n", encoding="utf-8")
+    assert dict(pronunciation._kept_cmudict(source, cache)) == {"hello": "HH EH1 L OW0"}
+    blocked = tmp_path / "file-not-folder"
+    blocked.write_text("x", encoding="utf-8")
+    assert dict(pronunciation._kept_cmudict(source, blocked / "cache")) == {
+        "hello": "HH EH1 L OW0"}
 
 
 @pytest.mark.parametrize(
