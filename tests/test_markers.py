@@ -362,6 +362,17 @@ def test_the_tests_that_compare_their_own_runs_priorities_take_no_beside_slot(
     assert markers.slot_allowed("test_markers.py", request.node.name)
 
 
+def test_the_tests_that_take_no_beside_slot_are_handed_out_last(
+        request: pytest.FixtureRequest) -> None:
+    """Handed out while the timing tests run, such a test holds its worker idle until they
+    end; last, it finds them over, and every test before it could run in a slot meanwhile."""
+    items = request.session.items
+    unlowered = [i for i, item in enumerate(items) if not markers.takes_slot(item)]
+    assert unlowered == list(range(len(items) - len(unlowered), len(items)))
+    assert markers.takes_slot(request.node)
+    assert request.node in items[:len(items) - len(unlowered)]
+
+
 def test_a_long_test_runs_beside_the_timing_tests_under_xdist(
         pytester: pytest.Pytester, monkeypatch: pytest.MonkeyPatch) -> None:
     """A long test (a training), collected last, is handed out first after the timing
