@@ -7,6 +7,7 @@ import itertools
 import os
 import stat
 from pathlib import Path
+from typing import cast
 
 import pytest
 from conftest import ROOT
@@ -371,6 +372,24 @@ def test_the_tests_that_take_no_beside_slot_are_handed_out_last(
     assert unlowered == list(range(len(items) - len(unlowered), len(items)))
     assert markers.takes_slot(request.node)
     assert request.node in items[:len(items) - len(unlowered)]
+
+
+def test_the_waits_tests_are_spread_through_the_builds_and_slow_tests() -> None:
+    """Handed out all at once after the timing and long tests, the waits tests left the cores
+    half idle while the timing block began; spread, each comes after its share of the slow
+    tests, the timing, long and other tests keeping their places."""
+    ranks = {"timed0": 0, "timed1": 0, "long": 1, "waits0": 2, "waits1": 2, "waits2": 2,
+             **{f"slow{n}": 4 for n in range(9)}, "fast": 5, "unlowered": 6}
+    names = sorted(ranks, key=lambda name: ranks[name])
+    spread = markers._spread_waits(cast(list[pytest.Item], names),
+                                   lambda item: ranks[cast(str, item)])
+    assert cast(list[str], spread) == [
+        "timed0", "timed1", "long", "slow0", "slow1", "waits0", "slow2", "slow3", "slow4",
+        "waits1", "slow5", "slow6", "slow7", "waits2", "slow8", "fast", "unlowered"]
+    without_slow = [name for name in names if ranks[name] != 4]
+    kept = markers._spread_waits(cast(list[pytest.Item], without_slow),
+                                 lambda item: ranks[cast(str, item)])
+    assert cast(list[str], kept) == without_slow
 
 
 def test_a_long_test_runs_beside_the_timing_tests_under_xdist(
