@@ -17,15 +17,14 @@ words as phones (:meth:`Pronunciations.from_texts`).
 
 from __future__ import annotations
 
-import contextlib
 import hashlib
 import json
 import logging
-import os
-import tempfile
 import zlib
 from pathlib import Path
 from typing import Final
+
+from streamer.keptfiles import prune, write_atomically
 
 __all__ = ["FORMAT", "KEPT", "MAX_BYTES", "copy_path", "read_copy", "write_copy"]
 
@@ -114,28 +113,8 @@ def write_copy(directory: Path, source: Path, words: str, phones: str) -> None:
             "words": len(texts[0]), "crc32": zlib.crc32(body)}
     blob = json.dumps(head, sort_keys=True).encode("utf-8") + b"\n" + body
     try:
-        directory.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=directory)
-        try:
-            with os.fdopen(fd, "wb") as fh:
-                fh.write(blob)
-            os.replace(tmp, path)
-        except BaseException:
-            with contextlib.suppress(OSError):
-                os.unlink(tmp)
-            raise
+        write_atomically(path, blob)
     except OSError as exc:
         logger.info("cannot keep the pronouncing dictionary's copy in %s: %s", directory, exc)
         return
-    _prune(directory, keep=path)
-
-
-def _prune(directory: Path, keep: Path) -> None:
-    try:
-        found = [p for p in directory.glob(f"{_PREFIX}*{_SUFFIX}") if p != keep]
-        found.sort(key=lambda p: p.stat().st_mtime, reverse=True)
-    except OSError:
-        return
-    for old in found[KEPT - 1:]:
-        with contextlib.suppress(OSError):
-            old.unlink()
+    prune(directory, f"{_PREFIX}*{_SUFFIX}", keep=path, kept=KEPT)

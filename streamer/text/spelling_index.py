@@ -27,12 +27,9 @@ built again, and the file replaced.
 
 from __future__ import annotations
 
-import contextlib
 import hashlib
 import json
 import logging
-import os
-import tempfile
 from collections.abc import Iterable, Iterator, Mapping
 from importlib import metadata
 from pathlib import Path
@@ -40,6 +37,7 @@ from typing import Any, Final
 
 import numpy as np
 
+from streamer.keptfiles import prune, write_atomically
 from streamer.text.spelling import SpellingIndex, index_settings
 
 __all__ = ["FORMAT", "KEPT", "MAX_BYTES", "Deletes", "index_key", "index_path", "read_index",
@@ -259,31 +257,9 @@ def write_index(directory: Path, key: str, index: SpellingIndex) -> None:
         return
     path = index_path(directory, key)
     try:
-        directory.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=directory)
-        try:
-            with os.fdopen(fd, "wb") as fh:
-                fh.write(blob)
-            os.replace(tmp, path)
-        except BaseException:
-            with contextlib.suppress(OSError):
-                os.unlink(tmp)
-            raise
+        write_atomically(path, blob)
     except OSError as exc:
         logger.info("cannot keep the speller index in %s: %s", directory, exc)
         return
-    _prune(directory, keep=path)
-
-
-def _prune(directory: Path, keep: Path) -> None:
-    """Remove the oldest index files beyond :data:`KEPT`, and those of format 1 (JSON)."""
-    try:
-        found = [p for p in directory.glob(f"{_PREFIX}*{_SUFFIX}") if p != keep]
-        found.sort(key=lambda p: p.stat().st_mtime, reverse=True)
-        found[:KEPT - 1] = []
-        found += directory.glob(f"{_PREFIX}*.json")
-    except OSError:
-        return
-    for old in found:
-        with contextlib.suppress(OSError):
-            old.unlink()
+    # format 1's files (JSON) go too
+    prune(directory, f"{_PREFIX}*{_SUFFIX}", keep=path, kept=KEPT, stale=[f"{_PREFIX}*.json"])
