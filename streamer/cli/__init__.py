@@ -11,7 +11,6 @@ one line on stderr, never as a traceback.
 from __future__ import annotations
 
 import argparse
-import gc
 import importlib
 import logging
 import sys
@@ -20,6 +19,7 @@ from typing import Any, Final, NoReturn
 
 from streamer import __version__
 from streamer.cli.commands import COMMANDS
+from streamer.collector import collector_paused
 from streamer.errors import KanseiError
 from streamer.logs import REDACTED_LOGGERS, STATUS_LOGGER, RedactSecrets
 from streamer.suggest import closest
@@ -147,19 +147,12 @@ def _unrecognized(parser: argparse.ArgumentParser, args: argparse.Namespace,
 def _process_parser(words: Sequence[str]) -> argparse.ArgumentParser:
     """:func:`build_parser` (which imports the command's modules) with the collector off.
 
-    The imports make some 90,000 objects that live as long as the process; collecting while
-    they are made walked them again and again (a full collection among them), 0.07 s of
-    CPU of each start. After them, they are frozen out of its reach (what little garbage
-    they left, some 700 objects, is kept). Only for the process's own command line: a
-    caller of :func:`main` with arguments (the tests) keeps its collector as it is."""
-    enabled = gc.isenabled()
-    gc.disable()
-    try:
+    The imports make some 90,000 objects that live as long as the process
+    (:mod:`streamer.collector`); after them, they are frozen out of its reach (what little
+    garbage they left, some 700 objects, is kept). Only for the process's own command line:
+    a caller of :func:`main` with arguments (the tests) keeps its collector as it is."""
+    with collector_paused(freeze=True):
         return build_parser(words)
-    finally:
-        gc.freeze()
-        if enabled:
-            gc.enable()
 
 
 def main(argv: Sequence[str] | None = None) -> int:

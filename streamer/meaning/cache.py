@@ -32,8 +32,6 @@ Windows a mapped file cannot be replaced: ``kansei space build --force`` while a
 
 from __future__ import annotations
 
-import contextlib
-import gc
 import hashlib
 import json
 import logging
@@ -50,6 +48,7 @@ from typing import Any, Final
 import numpy as np
 
 from streamer import checks
+from streamer.collector import collector_paused
 from streamer.errors import ConfigError, SpaceCacheError
 from streamer.meaning.rows import SparseRows
 from streamer.meaning.space import SemanticSpace
@@ -465,7 +464,7 @@ def load_or_build(
     # Fail before a build of half a minute, not after it: can an entry be written here?
     shutil.rmtree(_make_temporary(path), ignore_errors=True)
     start = time.perf_counter()
-    with _collector_paused():
+    with collector_paused():  # what a build makes lives until it ends: streamer.collector
         built = builder()
     build_seconds = time.perf_counter() - start
     if not force and _stamp(path) not in (None, seen):
@@ -479,20 +478,6 @@ def load_or_build(
     if check is not None:
         _checked(check, path, space, extras)  # a builder's bug: an error, not a loop
     return LoadedSpace(space, extras, meta, path, True, time.perf_counter() - start)
-
-
-@contextlib.contextmanager
-def _collector_paused() -> Iterator[None]:
-    # A build allocates millions of objects that live until it ends (the dictionary, its
-    # rows, the vocabulary) and next to no cycles: the cyclic collector would scan them
-    # again and again (1.7 s of a 17-s build of the default space).
-    collecting = gc.isenabled()
-    gc.disable()
-    try:
-        yield
-    finally:
-        if collecting:
-            gc.enable()
 
 
 def _checked(check: Callable[[SemanticSpace, Mapping[str, np.ndarray]], None], path: Path,

@@ -34,7 +34,6 @@ Parsing all four data files takes a few seconds; callers cache what they derive 
 
 from __future__ import annotations
 
-import gc
 import json
 import os
 import re
@@ -45,6 +44,7 @@ from importlib import metadata
 from pathlib import Path
 from typing import Final
 
+from streamer.collector import collector_paused
 from streamer.errors import DictionaryError
 
 __all__ = [
@@ -539,15 +539,8 @@ def load_wordnet(source: Path | str | None = None) -> WordNet:
 
 
 def _parse(directory: Path) -> WordNet:
-    # The parse allocates millions of long-lived objects and no cycles; the cyclic
-    # collector would rescan them again and again (a third of the parse time).
-    collecting = gc.isenabled()
-    gc.disable()
-    try:
+    with collector_paused():  # millions of long-lived objects: streamer.collector
         return _parse_files(directory)
-    finally:
-        if collecting:
-            gc.enable()
 
 
 def _parse_files(directory: Path) -> WordNet:
