@@ -75,7 +75,7 @@
     const part = (v) => (v && typeof v === "object" && !Array.isArray(v) ? v : {});
     state.motion = { head: part(msg.head), gaze: part(msg.gaze), visemes: part(msg.visemes) };
     state.frames++;
-    state.dirty = true;
+    invalidate();
     countRate();
   }
 
@@ -404,6 +404,17 @@
   }
 
   // ---- drawing ---------------------------------------------------------------------------
+  // An animation frame is asked for only when there is something to draw (a frame came, the
+  // face or the canvas's size changed): an open viewer that redrew on every display frame
+  // cost a browser source ~0.08 of a core with nothing to show.
+  let drawAsked = false;
+  function invalidate() {
+    state.dirty = true;
+    if (drawAsked) return;
+    drawAsked = true;
+    window.requestAnimationFrame(tick);
+  }
+
   function resize() {
     const dpr = window.devicePixelRatio || 1;
     const rect = canvas.getBoundingClientRect();
@@ -418,7 +429,7 @@
   }
 
   function tick() {
-    window.requestAnimationFrame(tick);
+    drawAsked = false;
     resize();
     if (!state.model || !state.dirty) return;
     state.dirty = false;
@@ -480,15 +491,18 @@
         state.model = model;
         state.au = window.KanseiFace.cleanAu(model, {});
         buildBars();
-        state.dirty = true;
         state.drawn = null;
+        invalidate();
       })
       .catch((err) => { $("message").textContent = `cannot load the face model: ${err.message}`; });
   }
   showFace(FACE);
 
-  window.addEventListener("resize", () => { state.dirty = true; });
-  window.requestAnimationFrame(tick);
+  // The canvas's box changes with the window and the panel; the pixel ratio with the zoom
+  // (which Chromium and Firefox announce as a resize).
+  window.addEventListener("resize", invalidate);
+  if (typeof ResizeObserver === "function") new ResizeObserver(invalidate).observe(canvas);
+  invalidate();
   connect();
 
   // For tests and embedding pages.

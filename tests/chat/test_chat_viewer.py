@@ -12,6 +12,7 @@ import sys
 import pytest
 from chatpeers import twitch_chat
 from conftest import ROOT
+from fixtures.browsers import launch
 from playwright.async_api import async_playwright
 
 from streamer.bench.chat_server import HOLD, ReplayServer
@@ -19,10 +20,8 @@ from streamer.contract.frame import AcceptedEvent, TextEvent
 from streamer.pipeline import Pipeline
 from streamer.wire import messages
 
-CHROMIUM = "/usr/bin/chromium"
 #: axe-core, a test dependency (.ci/install: npm ci --prefix tests).
 AXE = ROOT / "tests" / "node_modules" / "axe-core" / "axe.min.js"
-CHROMIUM_ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking"]
 HOSTILE = ("@display-name=<b>Mallory</b>;id=x-1 :mallory!m@h PRIVMSG #kanseitest "
            ":<img src=x onerror=alert(1)> so happy")
 #: A calm line (gain below the calm bound): it moves nothing, so it is not listed.
@@ -61,7 +60,7 @@ async def test_the_viewer_lists_the_chat_lines_that_moved_the_face() -> None:
                 if line.startswith("kansei: meaning model ready"):  # loaded after listening
                     break
             async with async_playwright() as p:
-                browser = await p.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS)
+                browser = await launch(p)
                 page = await browser.new_page()
                 await page.goto(http)
                 await page.wait_for_selector("#status.connected", timeout=30_000)
@@ -118,7 +117,7 @@ async def test_the_chat_list_shows_every_platforms_and_bots_lines_with_their_sou
     lines = [("twitch", "Aki"), ("youtube", "Mika"), ("kick", "Kay"), ("trovo", "Tro"),
              ("sammi", "SAMMI"), ("ws", "typed on the control page"), ("osc", "x")]
     async with async_playwright() as p:
-        browser = await p.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS)
+        browser = await launch(p)
         page = await browser.new_page()
         await page.set_content(page_html)
         await page.add_script_tag(path=str(ROOT / "web_viewer" / "chatlog.js"))
@@ -145,7 +144,7 @@ async def test_the_chat_list_shows_a_long_line_its_analysis_message_cut() -> Non
          "mix": {"happiness": 90.0, "sadness": 10.0}})))
     assert msg["truncated"] and len(json.dumps(msg)) < 2_000
     async with async_playwright() as p:
-        browser = await p.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS)
+        browser = await launch(p)
         page = await browser.new_page()
         await page.set_content('<section id="chat" hidden><ol id="chatlog"></ol></section>')
         await page.add_script_tag(path=str(ROOT / "web_viewer" / "chatlog.js"))

@@ -18,14 +18,13 @@ import cv2
 import numpy as np
 import pytest
 from conftest import ROOT
+from fixtures.browsers import CHROMIUM_ARGS, DESKTOP_CHROMIUM, chromium_path, launch
 from playwright import sync_api as playwright_api
 
 from streamer.face.geometry import sample_curve
 from streamer.face.model import default_model
 from streamer.vocab import AU_NAMES
 
-CHROMIUM = "/usr/bin/chromium"
-CHROMIUM_ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking"]
 STARTUP_TIMEOUT = 120.0
 #: A viewer tab's size where no assertion depends on it. An open viewer costs Chromium CPU
 #: every second, and more the bigger its canvas (1000x700: ~0.29 of a core at 30 fps;
@@ -109,7 +108,7 @@ def server() -> Iterator[Server]:
 @pytest.fixture(scope="module")
 def browser() -> Iterator[Any]:
     with playwright_api.sync_playwright() as p:
-        b = p.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS)
+        b = launch(p)
         yield b
         b.close()
 
@@ -189,6 +188,25 @@ def test_typing_words_changes_the_face(full_viewer: Page) -> None:
     )
     assert width > 20
     assert viewer.errors == []
+
+
+def test_the_desktop_chromium_shows_the_viewer_too(browser: Any, server: Server) -> None:
+    """The other tests drive Debian's headless shell (fixtures/browsers.py); the desktop
+    browser, headless, draws the same viewer and a typed line moves its face."""
+    desktop = browser.browser_type.launch(executable_path=chromium_path(DESKTOP_CHROMIUM),
+                                          args=CHROMIUM_ARGS)
+    try:
+        viewer = Page(desktop, server.url, viewport=SMALL)
+        before = viewer.canvas()
+        viewer.say("joy merry")
+        viewer.page.wait_for_function("() => window.kanseiViewer.state.au.AU12 > 0.3",
+                                      timeout=15000)
+        viewer.wait_frames(15)
+        assert changed_pixels(before, viewer.canvas()) > 0.01 * before.shape[0] * before.shape[1]
+        assert viewer.errors == []
+        viewer.close()
+    finally:
+        desktop.close()
 
 
 def test_understood_and_unknown_words_are_listed(viewer: Page) -> None:

@@ -29,11 +29,11 @@ def server() -> Iterator[Server]:
 
 @pytest.fixture(scope="module")
 def browser() -> Iterator[Any]:
+    from fixtures.browsers import launch
     from playwright import sync_api as playwright_api
-    from test_viewer_browser import CHROMIUM, CHROMIUM_ARGS
 
     with playwright_api.sync_playwright() as p:
-        b = p.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS)
+        b = launch(p)
         yield b
         b.close()
 

@@ -12,14 +12,12 @@ from typing import Any
 import cv2
 import numpy as np
 import pytest
+from fixtures.browsers import GL_ARGS, launch
 from fixtures.vrm_builder import build_vrm, glb
 from playwright import sync_api as playwright_api
-from test_viewer_browser import CHROMIUM, Page, Server
+from test_viewer_browser import Page, Server
 from test_viewer_faces import axe_violations
 
-# WebGL in headless Chromium without a GPU: SwiftShader, the software renderer.
-GL_ARGS = ["--headless", "--no-sandbox", "--use-gl=angle", "--use-angle=swiftshader",
-           "--enable-unsafe-swiftshader", "--disable-background-networking"]
 # The mouth of the test face (vrm_builder._geometry): 0.03 m below the head bone.
 MOUTH = (0.0, 0.9 + 0.1 + 0.15 + 0.2 + 0.1 + 0.05 - 0.08, 0.1)
 NOT_A_VRM = "is not a VRM model"
@@ -63,7 +61,7 @@ def kept_files(config_dir: Path) -> list[str]:
 @pytest.fixture(scope="module")
 def browser() -> Iterator[Any]:
     with playwright_api.sync_playwright() as p:
-        b = p.chromium.launch(executable_path=CHROMIUM, args=GL_ARGS)
+        b = launch(p, GL_ARGS)
         yield b
         b.close()
 
