@@ -39,11 +39,12 @@ pytest_plugins = ["fixtures.meaning", "fixtures.pipeline", "fixtures.default_mod
 def pytest_sessionstart(session: pytest.Session) -> None:
     """Under pytest-xdist, the controller builds the spaces the session fixtures load before
     the workers start (both at once, one process each), so that two workers never build the
-    same space side by side (the cache would keep one of them; the other's minute is lost)."""
+    same space side by side (the cache would keep one of them; the other's minute is lost).
+    While they build, it rewrites the test files ahead (:func:`_rewrite_ahead`): the paper
+    space is done in half the default's time, and the core it leaves would idle."""
     config = session.config
     if hasattr(config, "workerinput") or not getattr(config.option, "numprocesses", None):
         return
-    _rewrite_ahead(config)
     from streamer.errors import DictionaryError
     from streamer.meaning.cache import entry_path, inspect_entry
     from streamer.meaning.default import DEFAULT_SPACE, default_space_params
@@ -53,6 +54,7 @@ def pytest_sessionstart(session: pytest.Session) -> None:
     try:
         directory = find_wordnet_dir(None)
     except DictionaryError:
+        _rewrite_ahead(config)
         return  # the tests that need the dictionary say so themselves
     missing = [mode for mode, path in (
         ("default", entry_path(DEFAULT_SPACE, default_space_params(directory))),
@@ -61,6 +63,7 @@ def pytest_sessionstart(session: pytest.Session) -> None:
     builds = [subprocess.Popen([sys.executable, "-m", "streamer", "space", "build",
                                 "--mode", mode, "--no-progress"], stdout=subprocess.DEVNULL)
               for mode in missing]
+    _rewrite_ahead(config)
     for build in builds:
         build.wait()
 
