@@ -14,6 +14,7 @@ from fnmatch import fnmatch
 from pathlib import Path
 
 import pytest
+from fixtures.heap import kept
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -34,6 +35,12 @@ if os.environ.pop("PYTHONDONTWRITEBYTECODE", None) is not None:
 # parallel run's grouping and order. timings: each test's wall and CPU time, when asked.
 pytest_plugins = ["fixtures.meaning", "fixtures.pipeline", "fixtures.default_model",
                   "fixtures.markers", "fixtures.timings", "pytester"]
+
+
+def pytest_collection_finish(session: pytest.Session) -> None:
+    """The collected suite lives as long as the process: out of the collector's reach
+    (fixtures/heap.py)."""
+    kept(session)
 
 
 def pytest_sessionstart(session: pytest.Session) -> None:
