@@ -62,6 +62,7 @@ def pytest_sessionstart(session: pytest.Session) -> None:
         directory = find_wordnet_dir(None)
     except DictionaryError:
         _rewrite_ahead(config)
+        _scan_ahead(config)
         return  # the tests that need the dictionary say so themselves
     missing = [mode for mode, path in (
         ("default", entry_path(DEFAULT_SPACE, default_space_params(directory))),
@@ -71,8 +72,28 @@ def pytest_sessionstart(session: pytest.Session) -> None:
                                 "--mode", mode, "--no-progress"], stdout=subprocess.DEVNULL)
               for mode in missing]
     _rewrite_ahead(config)
+    _scan_ahead(config)
     for build in builds:
         build.wait()
+
+
+def _test_sources() -> list[Path]:
+    """Every Python file of the suite (not the npm packages' or the manual's build)."""
+    tests = ROOT / "tests"
+    skipped = {"node_modules", "_build", "__pycache__"}
+    return [path for path in sorted(tests.rglob("*.py"))
+            if not any(f in skipped or f.startswith(".")
+                       for f in path.relative_to(tests).parts[:-1])]
+
+
+def _scan_ahead(config: pytest.Config) -> None:
+    """Under pytest-xdist, the controller scans the test files for the ``browser`` and
+    ``peers`` marks before the workers start (fixtures/markers.py: ``scan_ahead``), while
+    the spaces build; the workers read its answers instead of each parsing every file."""
+    from fixtures.markers import scan_ahead
+
+    factory: pytest.TempPathFactory = config._tmp_path_factory  # type: ignore[attr-defined]
+    scan_ahead(factory.getbasetemp(), _test_sources())
 
 
 def _rewrite_ahead(config: pytest.Config) -> None:
@@ -99,11 +120,7 @@ def _rewrite_ahead(config: pytest.Config) -> None:
     tests = ROOT / "tests"
     patterns = [*config.getini("python_files"), "conftest.py"]
     plugins = {tests / (name.replace(".", "/") + ".py") for name in pytest_plugins}
-    skipped = {"node_modules", "_build", "__pycache__"}
-    for path in sorted(tests.rglob("*.py")):
-        folders = path.relative_to(tests).parts[:-1]
-        if any(f in skipped or f.startswith(".") for f in folders):
-            continue
+    for path in _test_sources():
         if path not in plugins and not any(fnmatch(path.name, p) for p in patterns):
             continue
         try:

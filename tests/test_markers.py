@@ -91,6 +91,27 @@ def test_peer_and_browser_uses_are_found_per_test(tmp_path: Path) -> None:
     assert markers._Module(tmp_path / "importer.py").uses("test_imports_the_helper") == {"peers"}
 
 
+def test_the_controllers_scan_is_what_a_worker_finds_and_a_changed_file_is_scanned_again(
+        tmp_path: Path) -> None:
+    """Under xdist the controller scans the files once (``scan_ahead``); a worker reads its
+    answers for the files unchanged since (``read_scan``) and scans the others itself."""
+    (tmp_path / "peers_mod.py").write_text(PEER_MODULE)
+    module = tmp_path / "test_importer.py"
+    module.write_text("from peers_mod import _listen\n\n\ndef test_imports_the_helper():\n"
+                      "    _listen(1)\n\n\ndef test_plain():\n    pass\n")
+    shared = tmp_path / "shared"
+    shared.mkdir()
+    markers.scan_ahead(shared, [module])
+    read = markers.read_scan(shared)
+    assert read[str(module)]["test_imports_the_helper"] == {"peers"}
+    assert read[str(module)]["test_plain"] == frozenset()
+    assert read[str(module)] == {name: markers._Module(module).uses(name)
+                                 for name in markers._Module(module).defs}
+    module.write_text(module.read_text() + "\n# changed\n")
+    assert str(module) not in markers.read_scan(shared)
+    assert markers.read_scan(tmp_path / "nowhere") == {}
+
+
 def test_the_suites_browser_and_peer_fixtures_and_tests_are_found() -> None:
     found = {
         ("viewer/test_viewer_browser.py", "viewer"): {"browser"},  # a fixture

@@ -57,6 +57,19 @@ def _of(msgs: list[dict[str, Any]], kind: str) -> list[dict[str, Any]]:
     return [m for m in msgs if m["type"] == kind]
 
 
+async def _only(ws: ClientConnection, kind: str, timeout: float = 15.0,
+                then: float = 0.3) -> dict[str, Any]:
+    """The one message of ``kind`` the client gets: waited for (an analysis takes what the
+    machine's load lets it), then none more in the next ``then`` seconds."""
+    end = time.monotonic() + timeout
+    while True:
+        msg = json.loads(await asyncio.wait_for(ws.recv(), max(end - time.monotonic(), 0.01)))
+        if msg["type"] == kind:
+            break
+    assert _of(await _frames(ws, then), kind) == []
+    return msg
+
+
 @pytest.mark.parametrize("strategy", ["broadcast", "tasks"])
 async def test_client_gets_hello_then_frames_at_the_configured_rate(
     pipeline: Pipeline, strategy: str
@@ -237,10 +250,10 @@ async def test_params_message_changes_later_analyses(pipeline: Pipeline) -> None
     async with running(pipeline) as (_, server), connect(server.ws_url) as ws:
         await ws.recv()
         await ws.send(json.dumps({"type": "params", "k": 4, "removal": "none"}))
-        [params] = _of(await _frames(ws, 0.3), "params")
+        params = await _only(ws, "params")
         assert params["params"]["k"] == 4 and params["params"]["removal"] == "none"
         await ws.send(json.dumps({"type": "text", "text": "happy"}))
-        [analysis] = _of(await _frames(ws, 0.3), "analysis")
+        analysis = await _only(ws, "analysis")
         assert analysis["params"]["k"] == 4
         async with connect(server.ws_url) as late:
             assert json.loads(await late.recv())["params"]["k"] == 4
