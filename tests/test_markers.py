@@ -105,8 +105,10 @@ def test_the_controllers_scan_is_what_a_worker_finds_and_a_changed_file_is_scann
     read = markers.read_scan(shared)
     assert read[str(module)]["test_imports_the_helper"] == {"peers"}
     assert read[str(module)]["test_plain"] == frozenset()
-    assert read[str(module)] == {name: markers._Module(module).uses(name)
-                                 for name in markers._Module(module).defs}
+    scanned = markers._Module(module)
+    assert read[str(module)] == {name: scanned.uses(name)
+                                 for name in [*scanned.defs, *scanned.imported]}
+    assert read[str(module)]["_listen"] == {"peers"}  # imported from the peer module
     module.write_text(module.read_text() + "\n# changed\n")
     assert str(module) not in markers.read_scan(shared)
     assert markers.read_scan(tmp_path / "nowhere") == {}
