@@ -90,10 +90,9 @@ def _scan_ahead(config: pytest.Config) -> None:
     """Under pytest-xdist, the controller scans the test files for the ``browser`` and
     ``peers`` marks before the workers start (fixtures/markers.py: ``scan_ahead``), while
     the spaces build; the workers read its answers instead of each parsing every file."""
-    from fixtures.markers import scan_ahead
+    from fixtures.markers import scan_ahead, shared_folder
 
-    factory: pytest.TempPathFactory = config._tmp_path_factory  # type: ignore[attr-defined]
-    scan_ahead(factory.getbasetemp(), _test_sources())
+    scan_ahead(shared_folder(config), _test_sources())
 
 
 def _rewrite_ahead(config: pytest.Config) -> None:

@@ -60,7 +60,7 @@ async def test_the_viewer_lists_the_chat_lines_that_moved_the_face() -> None:
                 if line.startswith("kansei: meaning model ready"):  # loaded after listening
                     break
             async with async_playwright() as p:
-                browser = await launch(p)
+                browser = await launch(p.chromium)
                 page = await browser.new_page()
                 await page.goto(http)
                 await page.wait_for_selector("#status.connected", timeout=30_000)
@@ -117,7 +117,7 @@ async def test_the_chat_list_shows_every_platforms_and_bots_lines_with_their_sou
     lines = [("twitch", "Aki"), ("youtube", "Mika"), ("kick", "Kay"), ("trovo", "Tro"),
              ("sammi", "SAMMI"), ("ws", "typed on the control page"), ("osc", "x")]
     async with async_playwright() as p:
-        browser = await launch(p)
+        browser = await launch(p.chromium)
         page = await browser.new_page()
         await page.set_content(page_html)
         await page.add_script_tag(path=str(ROOT / "web_viewer" / "chatlog.js"))
@@ -144,7 +144,7 @@ async def test_the_chat_list_shows_a_long_line_its_analysis_message_cut() -> Non
          "mix": {"happiness": 90.0, "sadness": 10.0}})))
     assert msg["truncated"] and len(json.dumps(msg)) < 2_000
     async with async_playwright() as p:
-        browser = await launch(p)
+        browser = await launch(p.chromium)
         page = await browser.new_page()
         await page.set_content('<section id="chat" hidden><ol id="chatlog"></ol></section>')
         await page.add_script_tag(path=str(ROOT / "web_viewer" / "chatlog.js"))

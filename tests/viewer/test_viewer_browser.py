@@ -18,7 +18,7 @@ import cv2
 import numpy as np
 import pytest
 from conftest import ROOT
-from fixtures.browsers import CHROMIUM_ARGS, DESKTOP_CHROMIUM, chromium_path, launch
+from fixtures.browsers import DESKTOP_CHROMIUM, launch
 from playwright import sync_api as playwright_api
 
 from streamer.face.geometry import sample_curve
@@ -108,7 +108,7 @@ def server() -> Iterator[Server]:
 @pytest.fixture(scope="module")
 def browser() -> Iterator[Any]:
     with playwright_api.sync_playwright() as p:
-        b = launch(p)
+        b = launch(p.chromium)
         yield b
         b.close()
 
@@ -193,8 +193,7 @@ def test_typing_words_changes_the_face(full_viewer: Page) -> None:
 def test_the_desktop_chromium_shows_the_viewer_too(browser: Any, server: Server) -> None:
     """The other tests drive Debian's headless shell (fixtures/browsers.py); the desktop
     browser, headless, draws the same viewer and a typed line moves its face."""
-    desktop = browser.browser_type.launch(executable_path=chromium_path(DESKTOP_CHROMIUM),
-                                          args=CHROMIUM_ARGS)
+    desktop = launch(browser.browser_type, path=DESKTOP_CHROMIUM)
     try:
         viewer = Page(desktop, server.url, viewport=SMALL)
         before = viewer.canvas()

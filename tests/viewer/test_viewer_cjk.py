@@ -33,7 +33,7 @@ def browser() -> Iterator[Any]:
     from playwright import sync_api as playwright_api
 
     with playwright_api.sync_playwright() as p:
-        b = launch(p)
+        b = launch(p.chromium)
         yield b
         b.close()
 

@@ -61,7 +61,7 @@ def kept_files(config_dir: Path) -> list[str]:
 @pytest.fixture(scope="module")
 def browser() -> Iterator[Any]:
     with playwright_api.sync_playwright() as p:
-        b = launch(p, GL_ARGS)
+        b = launch(p.chromium, GL_ARGS)
         yield b
         b.close()
 
