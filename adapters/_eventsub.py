@@ -39,14 +39,10 @@ from streamer.chat.twitch import ChatLine
 from streamer.contract.ports import LinkState, LinkStatus
 from streamer.logs import RateLimitedLog
 
-__all__ = ["DEFAULT_API", "MAX_MESSAGE", "REFRESH_SECRET", "TOKEN_SECRET", "EventSubReader"]
+__all__ = ["MAX_MESSAGE", "EventSubReader"]
 
 log = logging.getLogger(__name__)
 
-DEFAULT_API: Final = "https://api.twitch.tv/helix/"
-#: Secrets (streamer.userconfig) holding the user token and its refresh token.
-TOKEN_SECRET: Final = "twitch-events-token"
-REFRESH_SECRET: Final = "twitch-events-refresh"
 #: Largest WebSocket message read (a notification is a few KiB).
 MAX_MESSAGE: Final = 1024 * 1024
 #: Largest HTTP answer read.

@@ -30,14 +30,10 @@ from streamer.chat.twitch import ChatLine
 from streamer.contract.frame import ActionEvent
 from streamer.logs import RateLimitedLog
 
-__all__ = ["MAX_MESSAGE", "PASSWORD_ENV", "PASSWORD_SECRET", "StreamerbotReader"]
+__all__ = ["MAX_MESSAGE", "StreamerbotReader"]
 
 log = logging.getLogger(__name__)
 
-#: Environment variable holding the WebSocket server's password (else the secret below).
-PASSWORD_ENV: Final = "KANSEI_STREAMERBOT_PASSWORD"
-#: Secret (streamer.userconfig) holding it.
-PASSWORD_SECRET: Final = "streamerbot-password"
 #: Largest message taken (a chat event is a few KB; GetActions of 5,000 actions ~1 MB).
 MAX_MESSAGE: Final = 2 * 1024 * 1024
 #: Seconds between looks at the core's deadlines.

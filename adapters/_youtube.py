@@ -26,16 +26,10 @@ from streamer.chat.events import ClearChat, ClearMessage
 from streamer.chat.twitch import ChatLine
 from streamer.logs import RateLimitedLog
 
-__all__ = ["DEFAULT_API", "KEY_ENV", "KEY_SECRET", "MAX_ANSWER", "YouTubeReader"]
+__all__ = ["MAX_ANSWER", "YouTubeReader"]
 
 log = logging.getLogger(__name__)
 
-#: Where the YouTube Data API is.
-DEFAULT_API: Final = "https://youtube.googleapis.com/"
-#: Environment variable holding the API key (else the secret file below).
-KEY_ENV: Final = "KANSEI_YOUTUBE_KEY"
-#: Secret (streamer.userconfig) holding the API key.
-KEY_SECRET: Final = "youtube-key"
 #: Largest answer read (a page of 2,000 messages is about 2.5 MB).
 MAX_ANSWER: Final = 4 * 1024 * 1024
 #: Seconds one request may take.

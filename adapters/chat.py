@@ -50,21 +50,25 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import MappingProxyType
-from typing import Any, Final, cast
+from typing import TYPE_CHECKING, Any, Final, cast
 
-from adapters._eventsub import DEFAULT_API as TWITCH_API
-from adapters._eventsub import REFRESH_SECRET, EventSubReader
-from adapters._eventsub import TOKEN_SECRET as EVENTS_TOKEN_SECRET
-from adapters._streamerbot import PASSWORD_ENV, PASSWORD_SECRET, StreamerbotReader
-from adapters._youtube import DEFAULT_API, KEY_ENV, KEY_SECRET, YouTubeReader
+from adapters._services import EVENTS_REFRESH_SECRET as REFRESH_SECRET
+from adapters._services import (
+    EVENTS_TOKEN_SECRET,
+    EVENTSUB_URL,
+    TWITCH_API,
+)
+from adapters._services import STREAMERBOT_PASSWORD_ENV as PASSWORD_ENV
+from adapters._services import STREAMERBOT_PASSWORD_SECRET as PASSWORD_SECRET
+from adapters._services import YOUTUBE_API as DEFAULT_API
+from adapters._services import YOUTUBE_KEY_ENV as KEY_ENV
+from adapters._services import YOUTUBE_KEY_SECRET as KEY_SECRET
 from streamer import checks
 from streamer.animation.mood import MoodConfig
 from streamer.chat import irc, twitch_auth
 from streamer.chat.backoff import Backoff
 from streamer.chat.bridge import clear_matcher, text_event
 from streamer.chat.commands import DEFAULT_PREFIX, parse_command, parse_correction
-from streamer.chat.eventsub import DEFAULT_URL as EVENTSUB_URL
-from streamer.chat.eventsub import SCOPES as EVENTSUB_SCOPES
 from streamer.chat.holdback import Holdback
 from streamer.chat.policy import (
     CELEBRATED,
@@ -75,10 +79,8 @@ from streamer.chat.policy import (
     Verdict,
     Weights,
 )
-from streamer.chat.streamerbot import Config as StreamerbotConfig
 from streamer.chat.targets import BOTS, TWITCH_SERVER, ChatTarget, parse_target
 from streamer.chat.twitch import ChatLine, chat_line
-from streamer.chat.youtube import Config as YouTubeConfig
 from streamer.contract.frame import TRIGGER_KEY, ActionEvent, TextEvent
 from streamer.contract.ports import Control, EventSink, LinkState, LinkStatus
 from streamer.contract.registry import AdapterSpec, BuildContext
@@ -86,6 +88,11 @@ from streamer.endpoint import Endpoint, is_loopback_host
 from streamer.errors import ConfigError, KanseiError
 from streamer.logs import LogBudget, RateLimitedLog, status
 from streamer.options import Option, Section
+
+if TYPE_CHECKING:  # the readers are imported when a target needs one: adapters._services
+    from adapters._eventsub import EventSubReader
+    from adapters._streamerbot import StreamerbotReader
+    from adapters._youtube import YouTubeReader
 
 __all__ = ["LOG_LINES_PER_MINUTE", "SPEC", "TOKEN_ENV", "WRITE_LIMIT", "ChatConnection",
            "ChatInput", "ChatSettings"]
@@ -727,6 +734,9 @@ class ChatInput:
                 self._tasks.append(asyncio.create_task(reader.run(), name=f"chat {target}"))
                 continue
             if target.streamerbot:
+                from adapters._streamerbot import StreamerbotReader
+                from streamer.chat.streamerbot import Config as StreamerbotConfig
+
                 s = self.settings
                 bot = StreamerbotReader(
                     str(target), target.url, StreamerbotConfig(s.streamerbot_password),
@@ -754,6 +764,9 @@ class ChatInput:
                 *(reader.link(now) for reader in self.event_readers))
 
     def _eventsub(self, target: ChatTarget, conn: ChatConnection) -> EventSubReader:
+        from adapters._eventsub import EventSubReader
+        from streamer.chat.eventsub import SCOPES as EVENTSUB_SCOPES
+
         s = self.settings
         if not s.twitch_client_id:
             raise ConfigError(_no_client_id(target))
@@ -797,6 +810,9 @@ class ChatInput:
 
     def _youtube(self, target: ChatTarget, conn: ChatConnection,
                  context: ssl.SSLContext | None) -> YouTubeReader:
+        from adapters._youtube import YouTubeReader
+        from streamer.chat.youtube import Config as YouTubeConfig
+
         s = self.settings
         if not s.youtube_key:
             raise ConfigError(f"--chat {target} needs a YouTube Data API key: set {KEY_ENV} "

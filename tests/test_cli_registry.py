@@ -53,6 +53,17 @@ def test_listing_commands_loads_no_adapter_or_model() -> None:
     assert next(iter(COMMANDS)) == "serve"
 
 
+def test_serve_imports_a_chat_services_reader_only_for_its_targets() -> None:
+    # adapters._services keeps their addresses and secrets' names: 60 ms of every start
+    readers = ("adapters._youtube", "adapters._eventsub", "adapters._streamerbot")
+    probe = ("import sys; from streamer.cli import build_parser; "
+             "build_parser(['serve', '--help']); from adapters.chat import ChatInput; "
+             f"print(sorted(m for m in sys.modules if m in {readers!r}))")
+    out = subprocess.run([sys.executable, "-c", probe], cwd=ROOT, capture_output=True,
+                         text=True, check=True).stdout
+    assert out.strip() == "[]"
+
+
 def test_status_lines_print_once_and_still_reach_log_capture(
         capsys: object, caplog: object) -> None:
     import logging

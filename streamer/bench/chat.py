@@ -153,7 +153,7 @@ async def _eventsub_phase(analyser: Any, seconds: float, idle: float) -> dict[st
     """Bursts of EventSub notifications (:mod:`streamer.bench.eventsub_server`) through the
     shipped policy; the bench's token is kept in a temporary config folder, never the
     user's."""
-    from adapters._eventsub import TOKEN_SECRET
+    from adapters._services import EVENTS_TOKEN_SECRET as TOKEN_SECRET
     from adapters.chat import ChatInput, ChatSettings
     from streamer.chat.targets import parse_target
     from streamer.userconfig import write_secret

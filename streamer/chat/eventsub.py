@@ -46,7 +46,6 @@ from typing import Any, Final
 from streamer.chat.twitch import ChatLine, strip_cheermotes
 
 __all__ = [
-    "DEFAULT_URL",
     "SCOPES",
     "SUBSCRIPTIONS",
     "Config",
@@ -64,7 +63,6 @@ __all__ = [
     "event_line",
 ]
 
-DEFAULT_URL: Final = "wss://eventsub.wss.twitch.tv/ws"
 #: Longest text taken from one event (Twitch chat allows 500 characters).
 _MAX_TEXT: Final = 2000
 #: More bits, viewers or months than this are read as this.

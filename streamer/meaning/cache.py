@@ -113,6 +113,8 @@ class LoadedSpace:
     path: Path
     built: bool
     load_seconds: float
+    #: What the caller's ``check`` made of the extras (see :func:`load_or_build`).
+    checked: Any = None
 
 
 def content_digest(meta: Mapping[str, Any]) -> str:
@@ -438,14 +440,16 @@ def load_or_build(
     force: bool = False,
     root: Path | None = None,
     mapped: Collection[str] = (),
-    check: Callable[[SemanticSpace, Mapping[str, np.ndarray]], None] | None = None,
+    check: Callable[[SemanticSpace, Mapping[str, np.ndarray]], Any] | None = None,
 ) -> LoadedSpace:
     """The cached space ``name`` for ``params``, building (and caching) it when needed.
 
     A corrupt entry is reported with a warning and rebuilt. ``force`` rebuilds regardless.
     The arrays named in ``mapped`` are memory-mapped (module docstring). ``check`` vets
     what the caller reads from the extras (their shapes, the rows they index): a
-    :class:`SpaceCacheError` or ``ValueError`` from it makes a loaded entry corrupt too.
+    :class:`SpaceCacheError` or ``ValueError`` from it makes a loaded entry corrupt too;
+    what it returns is the result's ``checked``, so that the caller does not read the extras
+    twice.
     """
     path = entry_path(name, params, root)
     seen = _stamp(path)
@@ -453,12 +457,12 @@ def load_or_build(
         start = time.perf_counter()
         try:
             space, extras, meta = load_space(path, mapped)
-            if check is not None:
-                _checked(check, path, space, extras)
+            checked = None if check is None else _checked(check, path, space, extras)
         except SpaceCacheError as exc:
             logger.warning("%s; rebuilding the space", exc)
         else:
-            return LoadedSpace(space, extras, meta, path, False, time.perf_counter() - start)
+            return LoadedSpace(space, extras, meta, path, False, time.perf_counter() - start,
+                               checked)
     elif not force and path.exists():
         logger.warning("cache entry %s is incomplete; rebuilding the space", path)
     # Fail before a build of half a minute, not after it: can an entry be written here?
@@ -475,15 +479,15 @@ def load_or_build(
         save_space(path, built, params, build_seconds)
     start = time.perf_counter()
     space, extras, meta = load_space(path, mapped)
-    if check is not None:
-        _checked(check, path, space, extras)  # a builder's bug: an error, not a loop
-    return LoadedSpace(space, extras, meta, path, True, time.perf_counter() - start)
+    # a builder's bug: an error, not a loop
+    checked = None if check is None else _checked(check, path, space, extras)
+    return LoadedSpace(space, extras, meta, path, True, time.perf_counter() - start, checked)
 
 
-def _checked(check: Callable[[SemanticSpace, Mapping[str, np.ndarray]], None], path: Path,
-             space: SemanticSpace, extras: Mapping[str, np.ndarray]) -> None:
+def _checked(check: Callable[[SemanticSpace, Mapping[str, np.ndarray]], Any], path: Path,
+             space: SemanticSpace, extras: Mapping[str, np.ndarray]) -> Any:
     try:
-        check(space, extras)
+        return check(space, extras)
     except SpaceCacheError as exc:
         raise SpaceCacheError(f"cache entry {path}: {exc}") from None
     except (ValueError, KeyError, TypeError, UnicodeDecodeError) as exc:

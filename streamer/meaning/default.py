@@ -64,7 +64,13 @@ from streamer.meaning.cache import (
 from streamer.meaning.densify_params import DensifyParams
 from streamer.meaning.items import SEED_WORDS
 from streamer.meaning.learn import learned_items
-from streamer.meaning.lexicon import BUNDLED_SPLITS, LexiconEntry, bundled_lexicon, data_lexicon
+from streamer.meaning.lexicon import (
+    BUNDLED_SPLITS,
+    LexiconEntry,
+    bundled_lexicon,
+    data_lexicon,
+    data_lexicon_bytes,
+)
 from streamer.meaning.progress import BuildProgress
 from streamer.meaning.rows import SparseRows
 from streamer.meaning.space import FloatArray, SemanticSpace, build_space, semantic_centre
@@ -230,21 +236,21 @@ class DefaultParams:
     propagation_rounds: int = PROPAGATION_ROUNDS
 
     def training_digest(self) -> str:
-        """SHA-256 over the training files' entries and the seeds (part of the cache key)."""
-        text = "\n".join(f"{e.word}\t{e.emotion}" for e in self.training_entries())
+        """SHA-256 over the training files' bytes and the seeds (part of the cache key; the
+        authored lexicon's part and the weights are keys of their own in :meth:`to_dict`).
+        The files are hashed as they are, not parsed: every start computes this key, and
+        parsing them took 35 ms of it."""
+        digest = hashlib.sha256()
+        for name in (*(name for name, _weight in self.training), self.affect):
+            digest.update(f"{name}\n".encode())
+            digest.update(data_lexicon_bytes(name))
         seeds = "\n".join(f"{k}:{' '.join(v)}" for k, v in SEED_WORDS.items())
-        return hashlib.sha256(f"{text}\n{seeds}".encode()).hexdigest()[:16]
+        digest.update(seeds.encode())
+        return digest.hexdigest()[:16]
 
     def affect_entries(self) -> list[LexiconEntry]:
         """The part of the authored affect lexicon the model learns from and steers."""
         return affect_entries(data_lexicon(self.affect).entries, self.affect_part)
-
-    def training_entries(self) -> list[LexiconEntry]:
-        """Every word the model learns from (training files and the authored lexicon)."""
-        entries: list[LexiconEntry] = []
-        for source, _weight in self.training_sources():
-            entries.extend(source)
-        return entries
 
     def training_sources(self) -> list[tuple[list[LexiconEntry], float]]:
         """Each training file's entries with its weight, the authored lexicon last."""
@@ -376,7 +382,7 @@ def load_default_space(
 
     # The basis (32 MB) is mapped: the fast scoring path never reads it (DefaultModel).
     return load_or_build(DEFAULT_SPACE, key, builder, force=force, mapped=("basis",),
-                         check=_check_extras)
+                         check=_extras)
 
 
 def _extras(space: SemanticSpace, extras: Mapping[str, np.ndarray]) -> tuple[
@@ -397,10 +403,6 @@ def _extras(space: SemanticSpace, extras: Mapping[str, np.ndarray]) -> tuple[
     if not np.all(np.isfinite(steering.targets)):
         raise ValueError("steering targets are not finite")
     return items, exceptions, steering
-
-
-def _check_extras(space: SemanticSpace, extras: Mapping[str, np.ndarray]) -> None:
-    _extras(space, extras)
 
 
 def _learn(
@@ -700,10 +702,7 @@ def load_default(
 ) -> DefaultModel:
     """The default model over its (cached) densified space."""
     loaded = load_default_space(source, progress=progress, force=force, params=params)
-    try:
-        items, exceptions, steering = _extras(loaded.space, loaded.extras)
-    except (KeyError, ValueError, UnicodeDecodeError) as exc:
-        raise SpaceCacheError(f"cached default items are unreadable: {exc}") from exc
+    items, exceptions, steering = loaded.checked  # vetted by the load
     model = DefaultModel(_compact(loaded.space), items, exceptions, steering=steering,
                          vocabulary_digest=f"default-{content_digest(loaded.meta)}")
     logger.info("default model loaded from %s in %.3f s", loaded.path, loaded.load_seconds)

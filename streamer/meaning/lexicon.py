@@ -34,6 +34,7 @@ __all__ = [
     "LexiconEntry",
     "bundled_lexicon",
     "data_lexicon",
+    "data_lexicon_bytes",
     "format_lexicon",
     "parse_lexicon",
     "read_lexicon",
@@ -141,10 +142,15 @@ def bundled_lexicon(split: str) -> Lexicon:
 
 def data_lexicon(filename: str) -> Lexicon:
     """A lexicon file shipped in ``streamer/meaning/data`` (e.g. ``empath_train.tsv``)."""
+    return parse_lexicon(data_lexicon_bytes(filename).decode("utf-8"), filename)
+
+
+def data_lexicon_bytes(filename: str) -> bytes:
+    """The bytes of a lexicon file shipped in ``streamer/meaning/data``."""
     data = resources.files("streamer.meaning.data").joinpath(filename)
     if not data.is_file():
         raise LexiconError(f"no bundled lexicon file {filename!r}")
-    return parse_lexicon(data.read_text("utf-8"), filename)
+    return data.read_bytes()
 
 
 def format_lexicon(entries: Iterable[LexiconEntry], header: str = "") -> str:

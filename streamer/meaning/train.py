@@ -495,7 +495,11 @@ def arrays_digest(arrays: Mapping[str, npt.NDArray[Any]]) -> str:
 
 
 def write_arrays(path: Path, arrays: Mapping[str, npt.NDArray[Any]]) -> None:
-    """An ``.npz`` numpy reads, with fixed timestamps and order (same arrays, same bytes)."""
+    """An ``.npz`` numpy reads, with fixed timestamps and order (same arrays, same bytes).
+
+    The members are stored, not deflated: every process that reads a line loads this file,
+    and inflating it cost 30 ms of CPU of each start (40 against 10 ms); the wheel, itself a
+    zip, deflates it anyway."""
     buffer = io.BytesIO()
     with zipfile.ZipFile(buffer, "w") as archive:
         for name in sorted(arrays):
@@ -503,8 +507,7 @@ def write_arrays(path: Path, arrays: Mapping[str, npt.NDArray[Any]]) -> None:
             np.lib.format.write_array(member, np.ascontiguousarray(arrays[name]),
                                       allow_pickle=False)
             info = zipfile.ZipInfo(f"{name}.npy", date_time=_FIXED_TIME)
-            info.compress_type = zipfile.ZIP_DEFLATED
-            archive.writestr(info, member.getvalue(), compresslevel=9)
+            archive.writestr(info, member.getvalue())
     path.write_bytes(buffer.getvalue())
 
 

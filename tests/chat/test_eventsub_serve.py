@@ -21,7 +21,8 @@ import pytest
 from chatpeers import said_all, said_until
 from fixtures.eventsub_peer import CLIENT_ID, EventSubPeer, running_peer, sample_event
 
-from adapters._eventsub import REFRESH_SECRET, TOKEN_SECRET
+from adapters._services import EVENTS_REFRESH_SECRET as REFRESH_SECRET
+from adapters._services import EVENTS_TOKEN_SECRET as TOKEN_SECRET
 from adapters.chat import ChatInput, ChatSettings
 from streamer.chat import eventsub as es
 from streamer.chat.policy import PolicyConfig, Rates

@@ -239,7 +239,7 @@ def test_bad_youtube_targets_are_refused(bad: str) -> None:
 
 async def test_the_key_comes_from_the_secret_file_or_the_environment(
         tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    from adapters._youtube import KEY_ENV
+    from adapters._services import YOUTUBE_KEY_ENV as KEY_ENV
     from adapters.chat import SPEC
     from streamer.contract.registry import BuildContext
 

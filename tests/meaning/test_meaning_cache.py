@@ -186,6 +186,19 @@ def test_the_callers_check_of_its_extras_makes_an_entry_corrupt(tmp_path, caplog
     np.testing.assert_array_equal(again.extras["blob"], np.arange(5))
 
 
+def test_what_the_check_makes_of_the_extras_comes_with_the_space(tmp_path) -> None:
+    # the default model reads its items and steering once, in its check, not twice
+    def check(space, extras) -> tuple[int, int]:
+        return space.matrix.shape[0], int(extras["blob"].sum())
+
+    builder = CountingBuilder()
+    built = load_or_build("t", PARAMS, builder, root=tmp_path, check=check)
+    loaded = load_or_build("t", PARAMS, builder, root=tmp_path, check=check)
+    assert built.built and not loaded.built and builder.calls == 1
+    assert built.checked == loaded.checked == (3, 10)
+    assert load_or_build("t", PARAMS, builder, root=tmp_path).checked is None
+
+
 def _default_extras(space, **changes) -> dict[str, np.ndarray]:
     extras = {
         "items": np.ones((6, space.rank)),
@@ -207,12 +220,12 @@ def _default_extras(space, **changes) -> dict[str, np.ndarray]:
     ({"exceptions": np.frombuffer(b'[1]', np.uint8)}, "exception lists"),
 ])
 def test_the_default_models_extras_are_checked_against_its_space(changes, message) -> None:
-    from streamer.meaning.default import _check_extras
+    from streamer.meaning.default import _extras
 
     space = CountingBuilder()().space
-    _check_extras(space, _default_extras(space))
+    _extras(space, _default_extras(space))
     with pytest.raises(ValueError, match=message):
-        _check_extras(space, _default_extras(space, **changes))
+        _extras(space, _default_extras(space, **changes))
 
 
 def test_an_entry_cached_by_another_process_during_the_build_is_kept(tmp_path) -> None:
