@@ -12,6 +12,7 @@ Importing ``a.b.c`` is an edge to ``a.b.c`` only: that Python also runs the pack
 from __future__ import annotations
 
 import ast
+import functools
 import re
 from collections.abc import Iterator, Mapping
 from pathlib import Path
@@ -36,6 +37,12 @@ def _modules() -> dict[str, Path]:
     return out
 
 
+@functools.cache
+def _tree(path: Path) -> ast.Module:
+    # each file parsed once per worker: seven tests read the same 200-odd files
+    return ast.parse(path.read_text(encoding="utf-8"), str(path))
+
+
 def _imported(tree: ast.AST, module: str, is_package: bool,
               known: Mapping[str, Path]) -> Iterator[tuple[str, int]]:
     """``(module imported, line)`` for every import of a project module in ``tree``."""
@@ -58,11 +65,13 @@ def _imported(tree: ast.AST, module: str, is_package: bool,
                     yield base, node.lineno
 
 
+@functools.cache
 def _graph() -> dict[str, dict[str, int]]:
+    # read once per worker (the tests only read it): the source does not change in a run
     known = _modules()
     graph: dict[str, dict[str, int]] = {}
     for module, path in known.items():
-        tree = ast.parse(path.read_text(encoding="utf-8"), str(path))
+        tree = _tree(path)
         edges = graph.setdefault(module, {})
         for target, line in _imported(tree, module, path.name == "__init__.py", known):
             if target != module:
@@ -175,7 +184,7 @@ PAIRS = "| Sans-I/O core | asyncio glue |"
 def _all_imports(path: Path) -> Iterator[tuple[str, int]]:
     """Every absolute module name ``path`` imports (the standard library's too), with its
     line."""
-    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"), str(path))):
+    for node in ast.walk(_tree(path)):
         if isinstance(node, ast.Import):
             for alias in node.names:
                 yield alias.name, node.lineno
