@@ -173,25 +173,118 @@ def _neighbours(
     weights: Mapping[str, float],
     synonym_weight: float,
 ) -> dict[str, dict[str, float]]:
-    # Each pair keeps its strongest link (two words can be synonyms and derivations).
+    # Each pair keeps its strongest link (two words can be synonyms and derivations). A
+    # word's links keep the order they were first made in: propagated sums them in it.
+    # The linking is written out in both loops: they make about 1.3 million links.
     out: dict[str, dict[str, float]] = {}
-
-    def link(a: str, b: str, weight: float) -> None:
-        if a != b:
-            row = out.setdefault(a, {})
-            row[b] = max(row.get(b, 0.0), weight)
-
     if synonym_weight:
         for lemmas in synsets:
             lower = [lemma.lower() for lemma in lemmas]
+            if len(lower) < 2:
+                continue
             for a in lower:
+                row = out.get(a)
                 for b in lower:
-                    link(a, b, synonym_weight)
+                    if a != b:
+                        if row is None:
+                            row = out[a] = {}
+                        old = row.get(b, 0.0)
+                        row[b] = synonym_weight if synonym_weight > old else old
     for a, symbol, b in edges:
         weight = weights.get(symbol)
         if weight:
-            link(a.lower(), b.lower(), weight)
+            a, b = a.lower(), b.lower()
+            if a != b:
+                row = out.get(a)
+                if row is None:
+                    row = out[a] = {}
+                old = row.get(b, 0.0)
+                row[b] = weight if weight > old else old
     return out
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class _Links:
+    """The links of the words that can be pulled (headwords with a row) as arrays, each
+    word's links together and in the order :func:`_neighbours` made them."""
+
+    #: Each word's row in the space, and the summed weight of all its links.
+    rows: npt.NDArray[np.int64]
+    totals: FloatArray
+    #: Each link's word (a position in ``rows``), its neighbour's row in the space (one
+    #: past the last row for a word that is not a headword) and its weight.
+    owners: npt.NDArray[np.int64]
+    neighbours: npt.NDArray[np.int64]
+    weights: FloatArray
+
+
+class _RowOf(dict[str, int]):
+    """Word -> its row in the space, or one past the last row for a word that is not a
+    headword; looked up in the space once per word (a dict lookup after that: the graph
+    has a million links)."""
+
+    def __init__(self, space: SemanticSpace) -> None:
+        super().__init__()
+        self._space = space
+
+    def __missing__(self, word: str) -> int:
+        index = self._space.index_of(word)
+        row = self[word] = len(self._space.headwords) if index is None else index
+        return row
+
+
+def _links(space: SemanticSpace, graph: Mapping[str, Mapping[str, float]]) -> _Links:
+    row_of = _RowOf(space)
+    outside = len(space.headwords)
+    rows: list[int] = []
+    totals: list[float] = []
+    lengths: list[int] = []
+    neighbours: list[int] = []
+    weights: list[float] = []
+    for word, links in graph.items():
+        row = row_of[word]
+        if row == outside:
+            continue
+        rows.append(row)
+        totals.append(sum(links.values()))  # in link order, as the share always was
+        lengths.append(len(links))
+        neighbours.extend(map(row_of.__getitem__, links))
+        weights.extend(links.values())
+    # Only a headword with a row can be pulled.
+    has_row = np.diff(space.matrix.indptr)[rows] > 0
+    kept = np.repeat(has_row, lengths)
+    return _Links(
+        rows=np.array(rows, dtype=np.int64)[has_row],
+        totals=np.array(totals, dtype=np.float64)[has_row],
+        owners=np.repeat(np.arange(int(has_row.sum()), dtype=np.int64),
+                         np.array(lengths, dtype=np.int64)[has_row]),
+        neighbours=np.array(neighbours, dtype=np.int64)[kept],
+        weights=np.array(weights, dtype=np.float64)[kept],
+    )
+
+
+def _pulls(links: _Links, steered: npt.NDArray[np.bool_], table: FloatArray) -> FloatArray:
+    """Each word's Σ weight · target over its links to ``steered`` rows (targets in
+    ``table``), zero for a word that is steered itself.
+
+    The terms of a word are added in the order of its links, from zero, as a loop over its
+    links adding ``weight * target`` to a vector would: step r adds every word's r-th
+    labelled link at once, so the sums are the same bit for bit.
+    """
+    pulls = np.zeros((len(links.rows), len(EMOTIONS)))
+    open_words = ~steered[links.rows]
+    labelled = np.flatnonzero(steered[links.neighbours] & open_words[links.owners])
+    if not len(labelled):
+        return pulls
+    owners = links.owners[labelled]
+    # How many labelled links of its word come before each one (owners are ascending).
+    rank = np.arange(len(owners)) - np.searchsorted(owners, owners)
+    by_rank = labelled[np.argsort(rank, kind="stable")]
+    ends = np.cumsum(np.bincount(rank))
+    for begin, end in zip(np.concatenate(([0], ends[:-1])), ends, strict=True):
+        step = by_rank[begin:end]  # at most one link of each word
+        pulls[links.owners[step]] += links.weights[step, None] * table[links.neighbours[step]]
+    return pulls
 
 
 def propagated(
@@ -211,30 +304,22 @@ def propagated(
     (:meth:`~streamer.meaning.wordnet.WordNet.edges`), ``synsets`` each synset's lemmas.
     Each of ``rounds`` rounds spreads from every word steered so far (a word reached in the
     second round gets γ² of a labelled pull); a word keeps the first target it gets."""
-    rows: dict[int, FloatArray] = {int(i): steering.targets[row]
-                                   for row, i in enumerate(steering.indices)}
-    graph = _neighbours(edges, synsets, dict(relations), synonym_weight)
+    links = _links(space, _neighbours(edges, synsets, dict(relations), synonym_weight))
+    # Every row's target, and whether it has one; the extra last row stands for the
+    # neighbours that are not headwords, which are never steered.
+    steered = np.zeros(len(space.headwords) + 1, dtype=bool)
+    table = np.zeros((len(steered), len(EMOTIONS)))
+    steered[steering.indices] = True
+    table[steering.indices] = steering.targets
     for _round in range(rounds):
-        sources = {space.headwords[i]: target for i, target in rows.items()}
-        reached: dict[int, FloatArray] = {}
-        for word, links in graph.items():
-            index = space.index_of(word)
-            if index is None or index in rows or space.row_size(index) == 0:
-                continue
-            total = sum(links.values())
-            pull = np.zeros(len(EMOTIONS))
-            for neighbour, weight in links.items():
-                target = sources.get(neighbour)
-                if target is not None:
-                    pull += weight * target
-            if not pull.any():
-                continue
-            # The share counts each labelled link by how strongly its word is pulled.
-            share = float(pull.sum()) / total
-            if share >= min_share:
-                reached[index] = gamma * pull / total
-        rows.update(reached)
-    indices = np.array(sorted(rows), dtype=np.int64)
-    targets = (np.stack([rows[int(i)] for i in indices]) if len(indices)
-               else np.zeros((0, len(EMOTIONS))))
-    return Steering(indices, targets)
+        pulls = _pulls(links, steered, table)
+        pulled = np.flatnonzero(pulls.any(axis=1))
+        # The share counts each labelled link by how strongly its word is pulled. Each
+        # row's sum runs along it, as the sum of that one row would.
+        shares = pulls[pulled].sum(axis=1) / links.totals[pulled]
+        reached = pulled[shares >= min_share]
+        rows = links.rows[reached]
+        table[rows] = gamma * pulls[reached] / links.totals[reached, None]
+        steered[rows] = True
+    indices = np.flatnonzero(steered[:-1]).astype(np.int64)
+    return Steering(indices, table[indices])

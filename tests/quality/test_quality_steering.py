@@ -158,6 +158,79 @@ def test_a_second_round_spreads_from_the_words_the_first_reached() -> None:
     assert pulls[space.index_of("tarantula")][FEAR] == pytest.approx(0.5)
 
 
+def _propagated_word_by_word(
+    space: SemanticSpace,
+    steering: Steering,
+    edges: list[tuple[str, str, str]],
+    synsets: list[tuple[str, ...]],
+    relations: tuple[tuple[str, float], ...],
+    gamma: float,
+    min_share: float,
+    rounds: int,
+) -> Steering:
+    """The propagation as the plain loop over every word of the graph, one at a time."""
+    weights = dict(relations)
+    graph: dict[str, dict[str, float]] = {}
+
+    def link(a: str, b: str, weight: float) -> None:
+        if a != b:
+            row = graph.setdefault(a, {})
+            row[b] = max(row.get(b, 0.0), weight)
+
+    for lemmas in synsets:
+        for a in lemmas:
+            for b in lemmas:
+                link(a.lower(), b.lower(), 1.0)
+    for a, symbol, b in edges:
+        if weights.get(symbol):
+            link(a.lower(), b.lower(), weights[symbol])
+    rows = {int(i): steering.targets[n] for n, i in enumerate(steering.indices)}
+    for _round in range(rounds):
+        sources = {space.headwords[i]: target for i, target in rows.items()}
+        reached = {}
+        for word, links in graph.items():
+            index = space.index_of(word)
+            if index is None or index in rows or space.row_size(index) == 0:
+                continue
+            total = sum(links.values())
+            pull = np.zeros(len(EMOTIONS))
+            for neighbour, weight in links.items():
+                if neighbour in sources:
+                    pull += weight * sources[neighbour]
+            if pull.any() and float(pull.sum()) / total >= min_share:
+                reached[index] = gamma * pull / total
+        rows.update(reached)
+    indices = np.array(sorted(rows), dtype=np.int64)
+    return Steering(indices, np.stack([rows[int(i)] for i in indices]))
+
+
+def test_propagation_sums_exactly_as_word_by_word() -> None:
+    # The build visits only the words linked to a source and adds all words' terms at once;
+    # the cached steering must stay bit for bit what one word at a time gives.
+    rng = np.random.default_rng(7)
+    words = [f"w{n}" for n in range(300)]
+    rows = rng.random((300, 5)) * (rng.random((300, 5)) < 0.5)
+    rows[:10] = 0.0  # headwords without a row are never pulled
+    space = build_space(rows, words, ["a", "b", "c", "d", "e"])
+    relations = (("@", 1.0), ("~", 0.3), ("&", 0.7))
+    pool = [*words, "Outside", "w3".upper()]  # not headwords; mixed case
+    edges = [(str(rng.choice(pool)), str(rng.choice(["@", "~", "&", "!"])), str(rng.choice(pool)))
+             for _ in range(3000)]
+    synsets = [tuple(str(w) for w in rng.choice(pool, size=int(rng.integers(1, 5))))
+               for _ in range(150)]
+    steered = np.sort(rng.choice(np.arange(10, 300), size=20, replace=False)).astype(np.int64)
+    direct = Steering(steered, rng.random((20, len(EMOTIONS))))
+    for rounds in (1, 2, 3):
+        got = propagated(space, direct, edges, synsets, relations=relations, gamma=0.5,
+                         min_share=0.05, rounds=rounds)
+        want = _propagated_word_by_word(space, direct, edges, synsets, relations, 0.5, 0.05,
+                                        rounds)
+        assert len(got) > len(direct)
+        assert got.indices.tobytes() == want.indices.tobytes()
+        assert got.targets.dtype == want.targets.dtype
+        assert got.targets.tobytes() == want.targets.tobytes()
+
+
 def test_agreement_keeps_the_dictionary_reading_of_its_own_emotion_words() -> None:
     entries = [LexiconEntry("worrying", "fear"), LexiconEntry("gleeful", "happiness"),
                LexiconEntry("spider", "fear")]
