@@ -39,8 +39,13 @@ import numpy as np
 from scipy import sparse
 
 from streamer.meaning.densify_params import DensifyParams
-from streamer.meaning.paper import gloss_row
-from streamer.meaning.vocabulary import Vocabulary, canonical_lemma, gloss_tokens
+from streamer.meaning.paper import GlossRule
+from streamer.meaning.vocabulary import (
+    Vocabulary,
+    definition_lemma,
+    definition_tokens,
+    gloss_tokens,
+)
 from streamer.meaning.wordnet import WordNet
 
 __all__ = [
@@ -63,22 +68,17 @@ def synset_matrix(
     """``S``: each synset's definition row (paper rule) plus its own basic-word lemmas."""
     from tqdm import tqdm  # a build's progress bar: a loaded engine never imports it
 
-    memo: dict[str, str | None] = {}
-
-    def lemma_of(token: str) -> str | None:
-        if token not in memo:
-            memo[token] = canonical_lemma(wordnet, token)
-        return memo[token]
-
+    rule = GlossRule(vocabulary, lambda token: definition_lemma(wordnet, token))
+    definitions = definition_tokens(wordnet)
     indptr = [0]
     indices: list[int] = []
     data: list[float] = []
     for synset_id in tqdm(synset_ids, desc="definitions", unit="synset", disable=not progress,
                           leave=False):
         synset = wordnet.synsets[synset_id]
-        row = gloss_row(gloss_tokens(synset.definition), vocabulary, lemma_of)
+        row = rule.row(definitions[synset_id])
         if examples and synset.examples:
-            used = gloss_row(gloss_tokens(" ; ".join(synset.examples)), vocabulary, lemma_of)
+            used = rule.row(gloss_tokens(" ; ".join(synset.examples)))
             for used_column, value in used.items():
                 if used_column not in row:
                     row[used_column] = examples * value
@@ -86,9 +86,9 @@ def synset_matrix(
             column = vocabulary.get(lemma)
             if column is not None:
                 row[column] = 1.0
-        for column in sorted(row):
-            indices.append(column)
-            data.append(row[column])
+        columns = sorted(row)
+        indices.extend(columns)
+        data.extend([row[column] for column in columns])
         indptr.append(len(indices))
     return sparse.csr_matrix(
         (np.asarray(data), np.asarray(indices, dtype=np.int32), np.asarray(indptr)),

@@ -57,8 +57,8 @@ from streamer.meaning.vocabulary import (
     STOPWORDS,
     VOCABULARY_VERSION,
     Vocabulary,
-    canonical_lemma,
-    gloss_tokens,
+    definition_lemma,
+    definition_tokens,
     make_vocabulary,
 )
 from streamer.meaning.wordnet import (
@@ -78,6 +78,7 @@ __all__ = [
     "PAPER_SPACE",
     "SPACE_VERSION",
     "ContextScore",
+    "GlossRule",
     "PaperModel",
     "build_paper_space",
     "gloss_matrix",
@@ -102,6 +103,77 @@ BUILD_ESTIMATE: Final = "about 15 s, longer on a busy machine"
 logger = logging.getLogger(__name__)
 
 
+# What a definition token is to the row rule: a basic word's column (0 or more), or one of
+# these.
+_CUE: Final = -1  # a negation cue
+_BREAK: Final = -2  # ends a negation's scope
+_PASSED: Final = -3  # other punctuation, a function word: passed over
+_NOT_BASIC: Final = -4  # a content word that is no basic word: it still uses up the scope
+
+
+class _Kinds(dict[str, int]):
+    """Token -> what it is to the row rule, worked out the first time the token is seen."""
+
+    def __init__(self, vocabulary: Vocabulary, lemma_of: Callable[[str], str | None]) -> None:
+        super().__init__()
+        self._vocabulary = vocabulary
+        self._lemma_of = lemma_of
+
+    def __missing__(self, token: str) -> int:
+        if token in NEGATION_CUES:
+            kind = _CUE
+        elif token in NEGATION_BREAKS:
+            kind = _BREAK
+        elif not token[0].isalpha() or token in STOPWORDS:
+            kind = _PASSED
+        else:
+            lemma = self._lemma_of(token)
+            column = None if lemma is None else self._vocabulary.get(lemma)
+            kind = _NOT_BASIC if column is None else column
+        self[token] = kind
+        return kind
+
+
+class GlossRule:
+    """The row rule of the module docstring over one vocabulary (:meth:`row` is
+    :func:`gloss_row`). What each token is to the rule is worked out once, not at each of
+    its uses (a build reads every definition), so ``lemma_of`` must give a token the same
+    lemma every time."""
+
+    __slots__ = ("_kinds", "_window")
+
+    def __init__(
+        self,
+        vocabulary: Vocabulary,
+        lemma_of: Callable[[str], str | None],
+        window: int = NEGATION_WINDOW,
+    ) -> None:
+        self._kinds = _Kinds(vocabulary, lemma_of)
+        self._window = window
+
+    def row(self, tokens: Iterable[str]) -> dict[int, float]:
+        """Basic-word column -> +1 / −1 for one definition."""
+        kinds = self._kinds
+        row: dict[int, float] = {}
+        scope = 0
+        for token in tokens:
+            kind = kinds[token]
+            if kind == _CUE:
+                scope = self._window
+            elif kind == _BREAK:
+                scope = 0
+            elif kind != _PASSED:
+                negated = scope > 0
+                scope = max(scope - 1, 0)
+                if kind == _NOT_BASIC:
+                    continue
+                if negated:
+                    row.setdefault(kind, -1.0)
+                else:
+                    row[kind] = 1.0
+        return row
+
+
 def gloss_row(
     tokens: Iterable[str],
     vocabulary: Vocabulary,
@@ -109,29 +181,7 @@ def gloss_row(
     window: int = NEGATION_WINDOW,
 ) -> dict[int, float]:
     """Basic-word column -> +1 / −1 for one definition (see the module docstring's rule)."""
-    row: dict[int, float] = {}
-    scope = 0
-    for token in tokens:
-        if token in NEGATION_CUES:
-            scope = window
-            continue
-        if token in NEGATION_BREAKS or not token[0].isalpha():
-            if token in NEGATION_BREAKS:
-                scope = 0
-            continue
-        if token in STOPWORDS:
-            continue
-        negated = scope > 0
-        scope = max(scope - 1, 0)
-        lemma = lemma_of(token)
-        column = None if lemma is None else vocabulary.get(lemma)
-        if column is None:
-            continue
-        if negated:
-            row.setdefault(column, -1.0)
-        else:
-            row[column] = 1.0
-    return row
+    return GlossRule(vocabulary, lemma_of, window).row(tokens)
 
 
 def _merge(into: dict[int, float], row: Mapping[int, float]) -> None:
@@ -154,20 +204,19 @@ def gloss_matrix(
     from tqdm import tqdm  # a build's progress bar: a loaded engine never imports it
 
     names = tuple(headwords) if headwords is not None else tuple(wordnet.lemmas())
-    memo: dict[str, str | None] = {}
 
     def lemma_of(token: str) -> str | None:
-        if token not in memo:
-            # A basic word counts as itself even where the dictionary lacks it as a lemma.
-            memo[token] = token if token in vocabulary else canonical_lemma(wordnet, token)
-        return memo[token]
+        # A basic word counts as itself even where the dictionary lacks it as a lemma.
+        return token if token in vocabulary else definition_lemma(wordnet, token)
 
+    rule = GlossRule(vocabulary, lemma_of)
+    tokens = definition_tokens(wordnet)
     synset_rows: dict[str, dict[int, float]] = {}
     for synset in tqdm(
         wordnet.synsets.values(), desc="definitions", unit="synset", disable=not progress,
         leave=False,
     ):
-        synset_rows[synset.id] = gloss_row(gloss_tokens(synset.definition), vocabulary, lemma_of)
+        synset_rows[synset.id] = rule.row(tokens[synset.id])
     indptr = [0]
     indices: list[int] = []
     data: list[float] = []
@@ -178,9 +227,9 @@ def gloss_matrix(
         own = vocabulary.get(headword)
         if own is not None:
             row[own] = 1.0
-        for column in sorted(row):
-            indices.append(column)
-            data.append(row[column])
+        columns = sorted(row)
+        indices.extend(columns)
+        data.extend([row[column] for column in columns])
         indptr.append(len(indices))
     matrix = sparse.csr_matrix(
         (np.asarray(data), np.asarray(indices, dtype=np.int32), np.asarray(indptr)),

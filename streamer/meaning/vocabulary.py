@@ -24,7 +24,7 @@ from __future__ import annotations
 import hashlib
 import re
 from collections import Counter
-from collections.abc import Callable, Iterable, Iterator
+from collections.abc import Callable, Iterable, Iterator, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Final
@@ -43,6 +43,8 @@ __all__ = [
     "VOCABULARY_VERSION",
     "Vocabulary",
     "canonical_lemma",
+    "definition_lemma",
+    "definition_tokens",
     "gloss_frequency_vocabulary",
     "gloss_tokens",
     "make_vocabulary",
@@ -108,8 +110,11 @@ def gloss_tokens(text: str) -> list[str]:
     Clitics are cut (``man's`` -> ``man``) and a contracted negation becomes ``not``
     (``doesn't`` -> ``not``: the auxiliary is a function word anyway).
     """
+    tokens: list[str] = _TOKEN.findall(text.lower())
+    if "'" not in text:  # most definitions: no clitic to cut
+        return tokens
     out: list[str] = []
-    for token in _TOKEN.findall(text.lower()):
+    for token in tokens:
         base, apostrophe, suffix = token.partition("'")
         if not apostrophe or not base:
             out.append(token)
@@ -168,6 +173,49 @@ def canonical_lemma(wordnet: WordNet, token: str) -> str | None:
     return forms[0] if forms else None
 
 
+def definition_tokens(wordnet: WordNet) -> Mapping[str, tuple[str, ...]]:
+    """Every synset's definition as :func:`gloss_tokens` splits it, by synset id; split once
+    per parse (the vocabulary and the rows of a build both read every definition)."""
+    return wordnet.derived(_tokenised_definitions)
+
+
+def _tokenised_definitions(wordnet: WordNet) -> dict[str, tuple[str, ...]]:
+    # One string for each kind of token (45,000 kinds, 1.4 million tokens): they are kept
+    # as long as the parse, in a fourth of the memory.
+    kinds: dict[str, str] = {}
+    out: dict[str, tuple[str, ...]] = {}
+    for synset in wordnet.synsets.values():
+        tokens = gloss_tokens(synset.definition)
+        out[synset.id] = tuple(map(kinds.setdefault, tokens, tokens))
+    return out
+
+
+def _is_content(token: str) -> bool:
+    # Function words are not lemmatised as definition words ("has" is not the noun "ha").
+    return token[0].isalpha() and token not in STOPWORDS
+
+
+class _ContentLemmas(dict[str, str | None]):
+    """Definition token -> its canonical lemma (None for a function word or punctuation),
+    worked out once per token and parse: the vocabulary and the rows look up the same
+    tokens."""
+
+    def __init__(self, wordnet: WordNet) -> None:
+        super().__init__()
+        self._wordnet = wordnet
+
+    def __missing__(self, token: str) -> str | None:
+        lemma = self[token] = canonical_lemma(self._wordnet, token) if _is_content(token) else None
+        return lemma
+
+
+def definition_lemma(wordnet: WordNet, token: str) -> str | None:
+    """:func:`canonical_lemma` of ``token``, kept with the parse for a content word."""
+    if not _is_content(token):
+        return canonical_lemma(wordnet, token)
+    return wordnet.derived(_ContentLemmas)[token]
+
+
 @dataclass(frozen=True, slots=True)
 class Vocabulary:
     """An ordered set of basic words (the columns of M)."""
@@ -204,20 +252,10 @@ class Vocabulary:
 
 
 def _definition_lemma_counts(wordnet: WordNet) -> Counter[str]:
-    memo: dict[str, str | None] = {}
+    lemmas = wordnet.derived(_ContentLemmas)  # content words only, as in the rows
     counts: Counter[str] = Counter()
-    for synset in wordnet.synsets.values():
-        seen: set[str] = set()
-        for token in gloss_tokens(synset.definition):
-            if token not in memo:
-                # Function words are skipped before lemmatising, as in the rows ("has" is
-                # not the noun "ha").
-                useful = token[0].isalpha() and token not in STOPWORDS
-                memo[token] = canonical_lemma(wordnet, token) if useful else None
-            lemma = memo[token]
-            if lemma is not None:
-                seen.add(lemma)
-        counts.update(seen)
+    for tokens in definition_tokens(wordnet).values():
+        counts.update({lemma for token in tokens if (lemma := lemmas[token]) is not None})
     return counts
 
 

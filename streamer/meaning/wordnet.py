@@ -42,7 +42,7 @@ from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from importlib import metadata
 from pathlib import Path
-from typing import Final
+from typing import Final, TypeVar, cast
 
 from streamer.collector import collector_paused
 from streamer.errors import DictionaryError
@@ -67,6 +67,8 @@ __all__ = [
     "parse_exceptions",
     "source_fingerprint",
 ]
+
+_T = TypeVar("_T")
 
 ENV_WORDNET_DIR: Final = "KANSEI_WORDNET_DIR"
 DEBIAN_WORDNET_DIR: Final = Path("/usr/share/wordnet")
@@ -378,6 +380,8 @@ class WordNet:
     sense_order: dict[str, list[str]] = field(default_factory=dict, repr=False)
     _index: dict[str, list[str]] = field(default_factory=dict, repr=False)
     _lemma_pos: dict[str, set[str]] = field(default_factory=dict, repr=False)
+    _derived: dict[Callable[[WordNet], object], object] = field(
+        default_factory=dict, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         for synset in self.synsets.values():
@@ -401,6 +405,14 @@ class WordNet:
         table = {pos: {k: tuple(v) for k, v in (exceptions or {}).get(pos, {}).items()}
                  for pos in POS_ORDER}
         return cls(directory=None, synsets={s.id: s for s in synsets}, exceptions=table)
+
+    def derived(self, compute: Callable[[WordNet], _T]) -> _T:
+        """``compute(self)``, computed once and kept with this parse: for what more than one
+        step of a build derives from the whole dictionary (the tokenised definitions). It
+        never goes stale, as the parse is never changed."""
+        if compute not in self._derived:
+            self._derived[compute] = compute(self)
+        return cast(_T, self._derived[compute])
 
     # -- licence ---------------------------------------------------------------------
     @property
