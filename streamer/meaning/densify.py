@@ -34,8 +34,10 @@ A headword's row is the sum of the ``F`` rows of all its synsets, all parts of s
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 
 import numpy as np
+import numpy.typing as npt
 from scipy import sparse
 
 from streamer.meaning.densify_params import DensifyParams
@@ -96,25 +98,59 @@ def synset_matrix(
     )
 
 
+@dataclass(frozen=True, slots=True, eq=False)
+class _Pointers:
+    """Every pointer of a dictionary from one of its synsets to another, in synset and
+    pointer order: positions in ``wordnet.synsets`` (``position``) and the pointer's
+    symbol."""
+
+    position: dict[str, int]
+    sources: npt.NDArray[np.int64]
+    targets: npt.NDArray[np.int64]
+    symbols: npt.NDArray[np.int64]  # positions in names
+    names: tuple[str, ...]
+
+
+def _pointers(wordnet: WordNet) -> _Pointers:
+    # Read once per parse: a build makes two relation matrices from its 380,000 pointers.
+    position = {synset_id: i for i, synset_id in enumerate(wordnet.synsets)}
+    codes: dict[str, int] = {}
+    sources: list[int] = []
+    targets: list[int] = []
+    symbols: list[int] = []
+    for i, synset in enumerate(wordnet.synsets.values()):
+        for pointer in synset.pointers:
+            j = position.get(pointer.target)
+            if j is not None and j != i:
+                sources.append(i)
+                targets.append(j)
+                symbols.append(codes.setdefault(pointer.symbol, len(codes)))
+    return _Pointers(position, np.array(sources, dtype=np.int64),
+                     np.array(targets, dtype=np.int64), np.array(symbols, dtype=np.int64),
+                     tuple(codes))
+
+
 def relation_matrix(
     wordnet: WordNet, synset_ids: Sequence[str], relations: Sequence[tuple[str, float]]
 ) -> sparse.csr_matrix:
-    """``R``: weight of the pointer from synset i to synset j (summed over pointers)."""
-    position = {synset_id: i for i, synset_id in enumerate(synset_ids)}
+    """``R``: weight of the pointer from synset i to synset j (summed over pointers), for
+    distinct ``synset_ids``."""
+    pointers = wordnet.derived(_pointers)
     weights = dict(relations)
-    rows: list[int] = []
-    cols: list[int] = []
-    vals: list[float] = []
-    for i, synset_id in enumerate(synset_ids):
-        for pointer in wordnet.synsets[synset_id].pointers:
-            weight = weights.get(pointer.symbol)
-            j = position.get(pointer.target)
-            if weight and j is not None and j != i:
-                rows.append(i)
-                cols.append(j)
-                vals.append(weight)
+    weight_of = np.array([weights.get(name) or 0.0 for name in pointers.names],
+                         dtype=np.float64)
+    # Each synset's position among synset_ids (-1: not among them).
+    local = np.full(len(pointers.position), -1, dtype=np.int64)
+    local[[pointers.position[synset_id] for synset_id in synset_ids]] = np.arange(len(synset_ids))
+    rows, cols = local[pointers.sources], local[pointers.targets]
+    vals = weight_of[pointers.symbols]
+    kept = (rows >= 0) & (cols >= 0) & (vals != 0.0)
+    # By row, each row's pointers in their order: the entries, and so their sums, as
+    # reading synset_ids one after the other gives.
+    order = np.argsort(rows[kept], kind="stable")
     n = len(synset_ids)
-    return sparse.csr_matrix((vals, (rows, cols)), shape=(n, n))
+    return sparse.csr_matrix(
+        (vals[kept][order], (rows[kept][order], cols[kept][order])), shape=(n, n))
 
 
 def top_k_rows(matrix: sparse.csr_matrix, k: int) -> sparse.csr_matrix:
