@@ -42,7 +42,7 @@ from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from importlib import metadata
 from pathlib import Path
-from typing import Final, TypeVar, cast
+from typing import Final, NamedTuple, TypeVar, cast
 
 from streamer.collector import collector_paused
 from streamer.errors import DictionaryError
@@ -145,8 +145,9 @@ _ADJ_MARKER: Final = re.compile(r"\((?:a|p|ip)\)$")
 _EXAMPLE: Final = re.compile(r'"([^"]*)"')
 
 
-@dataclass(frozen=True, slots=True)
-class Pointer:
+# A named tuple rather than a frozen dataclass: a parse makes 380,000 pointers, which a
+# frozen dataclass takes a third of a second longer to make.
+class Pointer(NamedTuple):
     """One pointer of a synset: ``symbol`` (see :data:`POINTER_SYMBOLS`) to ``target``.
 
     ``source_word``/``target_word`` are 1-based lemma numbers for a lexical pointer (a
@@ -196,6 +197,21 @@ def _synset_id(offset: str, pos: str) -> str:
     return f"{offset}-{'a' if pos == _SATELLITE else pos}"
 
 
+class _WordNumbers(dict[str, tuple[int, int]]):
+    """A pointer's four hex digits -> its source and target word numbers, each worked out
+    once (a few hundred distinct values for the 380,000 pointers of a parse; only
+    four-digit ones are kept, so never more than 65,536)."""
+
+    def __missing__(self, digits: str) -> tuple[int, int]:
+        numbers = (int(digits[:2], 16), int(digits[2:], 16))
+        if len(digits) == 4:
+            self[digits] = numbers
+        return numbers
+
+
+_WORD_NUMBERS: Final = _WordNumbers()
+
+
 def parse_data_line(line: str) -> Synset:
     """Parse one line of a ``data.*`` file (wndb(5WN)).
 
@@ -218,12 +234,8 @@ def parse_data_line(line: str) -> Synset:
         cursor += 1
         # Positional construction: this loop builds ~380,000 pointers per parse.
         pointers = [
-            Pointer(
-                fields[i],
-                _synset_id(fields[i + 1], fields[i + 2]),
-                int(fields[i + 3][:2], 16),
-                int(fields[i + 3][2:], 16),
-            )
+            Pointer(fields[i], _synset_id(fields[i + 1], fields[i + 2]),
+                    *_WORD_NUMBERS[fields[i + 3]])
             for i in range(cursor, cursor + 4 * pointer_count, 4)
         ]
         if len(pointers) != pointer_count or len(lemmas) != word_count:
@@ -585,6 +597,7 @@ def load_sense_order(directory: Path) -> dict[str, list[str]]:
         path = directory / f"index.{name}"
         if not path.is_file():
             continue
+        suffix = _synset_id("", pos)  # an offset plus this is its synset's id
         with path.open(encoding="utf-8", errors="replace") as handle:
             for line in handle:
                 if line.startswith(" "):
@@ -596,6 +609,5 @@ def load_sense_order(directory: Path) -> dict[str, list[str]]:
                     raise DictionaryError(f"malformed WordNet index line in {path}") from exc
                 offsets = fields[len(fields) - count :] if count else []
                 order.setdefault(fields[0].lower(), []).extend(
-                    _synset_id(offset, pos) for offset in offsets
-                )
+                    [offset + suffix for offset in offsets])
     return order
