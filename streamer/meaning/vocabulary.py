@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import hashlib
 import re
+import weakref
 from collections import Counter
 from collections.abc import Callable, Iterable, Iterator, Mapping
 from dataclasses import dataclass, field
@@ -202,10 +203,16 @@ class _ContentLemmas(dict[str, str | None]):
 
     def __init__(self, wordnet: WordNet) -> None:
         super().__init__()
-        self._wordnet = wordnet
+        # Kept by the parse itself (WordNet.derived): a strong reference back would make a
+        # cycle, and the parse's millions of objects would wait for the cyclic collector
+        # (a second of CPU to walk them) instead of going when the build lets go of them.
+        self._wordnet = weakref.ref(wordnet)
 
     def __missing__(self, token: str) -> str | None:
-        lemma = self[token] = canonical_lemma(self._wordnet, token) if _is_content(token) else None
+        wordnet = self._wordnet()
+        if wordnet is None:
+            raise ReferenceError("the parse these lemmas belong to is gone")
+        lemma = self[token] = canonical_lemma(wordnet, token) if _is_content(token) else None
         return lemma
 
 

@@ -421,7 +421,9 @@ class WordNet:
     def derived(self, compute: Callable[[WordNet], _T]) -> _T:
         """``compute(self)``, computed once and kept with this parse: for what more than one
         step of a build derives from the whole dictionary (the tokenised definitions). It
-        never goes stale, as the parse is never changed."""
+        never goes stale, as the parse is never changed. What it returns must not hold the
+        parse itself (a weak reference at most): the parse would then be freed only by the
+        cyclic collector."""
         if compute not in self._derived:
             self._derived[compute] = compute(self)
         return cast(_T, self._derived[compute])
