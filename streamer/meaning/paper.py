@@ -164,7 +164,8 @@ class GlossRule:
                 scope = 0
             elif kind != _PASSED:
                 negated = scope > 0
-                scope = max(scope - 1, 0)
+                if negated:  # the word uses up one place of the scope
+                    scope -= 1
                 if kind == _NOT_BASIC:
                     continue
                 if negated:
