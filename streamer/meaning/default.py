@@ -34,7 +34,7 @@ correlation per candidate — with five changes, each measured (see the docs):
    ``fast=False`` (a test checks both agree). Steering pulls are added exactly through the
    items' 6 × 6 Gram matrices.
 
-The space is built once (≈ 13 s on an idle 2-core machine) and cached on disk like the
+The space is built once (≈ 10 s on an idle 2-core machine) and cached on disk like the
 paper's space (:mod:`streamer.meaning.cache`).
 """
 

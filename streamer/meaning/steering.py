@@ -246,7 +246,7 @@ def _links(space: SemanticSpace, graph: Mapping[str, Mapping[str, float]]) -> _L
         if row == outside:
             continue
         rows.append(row)
-        totals.append(sum(links.values()))  # in link order, as the share always was
+        totals.append(sum(links.values()))  # the word's links summed in their order
         lengths.append(len(links))
         neighbours.extend(map(row_of.__getitem__, links))
         weights.extend(links.values())
