@@ -420,16 +420,19 @@ def _learn(
 
 
 def relearn(
-    model: DefaultModel, params: DefaultParams, source: Path | str | None = None
+    model: DefaultModel, params: DefaultParams, source: Path | str | None = None,
+    *, wordnet: WordNet | None = None,
 ) -> DefaultModel:
     """``model``'s space with items and steering learned again for ``params``, in memory.
 
     For variants that differ only in what the items learn from (``affect_part="train"``:
     the dev figures on the authored lexicon's held-out part), without building and caching
-    a second space. ``params`` must describe the same space (rows, vocabulary)."""
+    a second space. ``params`` must describe the same space (rows, vocabulary). ``wordnet``:
+    the dictionary of ``source`` already parsed, if the caller holds it (else it is parsed)."""
     if params.vocabulary_size != len(model.space.basic_words):
         raise ConfigError("relearn keeps the space: only training and affect settings may change")
-    wordnet = load_wordnet(find_wordnet_dir(source))
+    if wordnet is None:
+        wordnet = load_wordnet(find_wordnet_dir(source))
     items, _counts, steering = _learn(model.space, wordnet, params)
     return DefaultModel(
         model.space, items, wordnet.exceptions, epsilon=model.epsilon,

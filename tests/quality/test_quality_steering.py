@@ -33,6 +33,7 @@ from streamer.meaning.steering import (
     steering_targets,
 )
 from streamer.meaning.term import Term
+from streamer.meaning.wordnet import WordNet
 from streamer.pipeline import Pipeline
 from streamer.text.rules import DATA_DIR
 from streamer.vocab import EMOTIONS
@@ -328,13 +329,14 @@ def _reader(pipeline: Pipeline) -> WordReader:
 
 
 def test_held_out_authored_words_regression_guard(
-    default_model: EmotionModel, pipeline: Pipeline
+    default_model: EmotionModel, pipeline: Pipeline, wordnet: WordNet
 ) -> None:
     # Measured when round 6 shipped: 76.1 % top-1, 74.6 % balanced on the 1,190 held-out
     # authored words (the model learning from the other 80 % only; before round 6: 57.2 /
     # 55.1). The guard sits a little below, to catch regressions.
     assert isinstance(default_model, DefaultModel)
-    held_out = relearn(default_model, DefaultParams(affect_part="train"))
+    # the worker's parse (the users of the wordnet fixture share one worker: markers.SHARED)
+    held_out = relearn(default_model, DefaultParams(affect_part="train"), wordnet=wordnet)
     dev = Lexicon(tuple(affect_entries(data_lexicon(AFFECT_FILE).entries, "dev")), "dev")
     text_step = Pipeline(held_out, speller=pipeline.speller)
     figures = evaluate_model(held_out, dev, _reader(text_step))
