@@ -76,7 +76,7 @@ examples:
 
 #: Said when ``kansei serve`` listens before its meaning model is loaded.
 LOADING: Final = ("meaning model: loading in the background (a second or two; a first start "
-                  "builds the word space, about 20 s, and reads lines with the affect lexicons "
+                  "builds the word space, about 15 s, and reads lines with the affect lexicons "
                   "alone meanwhile)")
 
 

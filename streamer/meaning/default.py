@@ -195,13 +195,13 @@ AFFECT_WEIGHT: Final = 2.0
 #: and needs 40 MB more).
 VOCABULARY_SIZE: Final = 2000
 
-#: The build's steps and their shares of its time (measured: 9, 7, 17, 14 and 24 s of 71 s
-#: on the loaded 2-core test machine), for the progress line; and how long it takes.
+#: The build's steps and their shares of its time (measured: seconds of a 14-s build on the
+#: idle 2-core test machine), for the progress line; and how long it takes (10-14 s there).
 BUILD_STEPS: Final[tuple[tuple[str, float], ...]] = (
-    ("parsing WordNet", 9.0), ("basic vocabulary", 7.0), ("densified rows", 17.0),
-    ("eigendecomposition", 14.0), ("emotion items and steering", 24.0),
+    ("parsing WordNet", 2.2), ("basic vocabulary", 1.9), ("densified rows", 3.1),
+    ("eigendecomposition", 2.9), ("emotion items and steering", 4.2),
 )
-BUILD_ESTIMATE: Final = "about 20 s, longer on a busy machine"
+BUILD_ESTIMATE: Final = "about 15 s, longer on a busy machine"
 
 logger = logging.getLogger(__name__)
 

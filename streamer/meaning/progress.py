@@ -3,7 +3,7 @@
 A build takes tens of seconds (a first start after install), in a few steps of very unequal
 length, some of them one long library call (the eigendecomposition) that reports nothing.
 So a ticker thread writes the state every :data:`INTERVAL` seconds, whatever the step:
-``kansei: building the default word space (first start only, about 20 s): 40 % (densified
+``kansei: building the default word space (first start only, about 15 s): 40 % (densified
 rows), 9 s``. On a terminal the line is rewritten in place; elsewhere (a log, a pipe, a
 service manager) each is a plain line of its own. The percentage counts finished steps by
 their measured share of the build's time.
