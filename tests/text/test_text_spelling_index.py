@@ -134,6 +134,16 @@ def _int32(values: list[int]) -> bytes:
     return np.array(values, dtype="<i4").tobytes()
 
 
+@pytest.fixture(scope="module")
+def kept_index(rules: TextRules, tmp_path_factory: pytest.TempPathFactory) -> tuple[str, bytes]:
+    """The name and bytes of the index file a first start keeps: built once for the damage
+    cases, each of which then builds it again from its damaged copy."""
+    folder = tmp_path_factory.mktemp("kept-index")
+    build_speller(Model("v1"), rules, kept_in=folder)
+    path = _kept_file(folder)
+    return path.name, path.read_bytes()
+
+
 @pytest.mark.parametrize("damage", [
     "truncated", "not ours", "a delete of a word outside the index", "another key",
     "a count of zero", "candidates outside the index", "starts out of order",
@@ -141,10 +151,10 @@ def _int32(values: list[int]) -> bytes:
     "too large", "nested too deep", "a header field more"])
 def test_a_file_that_is_not_an_index_of_ours_is_built_again_and_replaced(
         tmp_path: Path, rules: TextRules, damage: str, caplog: pytest.LogCaptureFixture,
-        monkeypatch: pytest.MonkeyPatch) -> None:
-    build_speller(Model("v1"), rules, kept_in=tmp_path)
-    path = _kept_file(tmp_path)
-    raw = path.read_bytes()
+        monkeypatch: pytest.MonkeyPatch, kept_index: tuple[str, bytes]) -> None:
+    name, raw = kept_index
+    path = tmp_path / name
+    path.write_bytes(raw)
     head, sections = _sections(raw)
     assert _joined(dict(head), dict(sections)) == raw, "the test's reading of the layout"
     words = sections["words"].decode().splitlines()
