@@ -30,9 +30,8 @@ and rises steeply because the reader has learned calm chat facts and instruction
 pack spawns near the river at night", reader_chat_calm_train.tsv) from felt situations: a
 calm one stays below the threshold, a felt one is lifted to full size. The constants were
 tuned on dev sets only (GoEmotions dev, the bundled chat dev set and the reader's chat,
-styles and situations dev sets; docs/model-card.md, in step 8, for comments steps 10 and 14,
-the lexicon's and the reader's weights last in step 21, with the reader's logits sharpened by
-:data:`streamer.meaning.train.SHARPNESS`).
+styles and situations dev sets; docs/model-card.md, last in step 8 and, for comments, steps
+10 and 14, with the reader's logits sharpened by :data:`streamer.meaning.train.SHARPNESS`).
 A learned fusion (a logistic regression over these inputs and the rules' cues, trained on
 out-of-fold reader probabilities) was measured and not kept (docs/model-card.md, "A learned
 fusion").
@@ -69,8 +68,8 @@ Adjust = Callable[[str, Mapping[str, float]], Mapping[str, float]]
 class FusionParams:
     """The weights of the fusion formula (module docstring)."""
 
-    lexicon: float = 0.4
-    model: float = 2.0
+    lexicon: float = 0.3
+    model: float = 1.8
     floor: float = 0.3
     damping: float = 1.0
     strong: float = 0.6
