@@ -52,17 +52,17 @@ from pathlib import Path
 from types import MappingProxyType
 from typing import TYPE_CHECKING, Any, Final, cast
 
-from adapters._services import EVENTS_REFRESH_SECRET as REFRESH_SECRET
 from adapters._services import (
+    EVENTS_REFRESH_SECRET,
     EVENTS_TOKEN_SECRET,
     EVENTSUB_URL,
+    STREAMERBOT_PASSWORD_ENV,
+    STREAMERBOT_PASSWORD_SECRET,
     TWITCH_API,
+    YOUTUBE_API,
+    YOUTUBE_KEY_ENV,
+    YOUTUBE_KEY_SECRET,
 )
-from adapters._services import STREAMERBOT_PASSWORD_ENV as PASSWORD_ENV
-from adapters._services import STREAMERBOT_PASSWORD_SECRET as PASSWORD_SECRET
-from adapters._services import YOUTUBE_API as DEFAULT_API
-from adapters._services import YOUTUBE_KEY_ENV as KEY_ENV
-from adapters._services import YOUTUBE_KEY_SECRET as KEY_SECRET
 from streamer import checks
 from streamer.animation.mood import MoodConfig
 from streamer.chat import irc, twitch_auth
@@ -146,7 +146,7 @@ class ChatSettings:
     write_limit: int = WRITE_LIMIT
     #: PONGs a second at most, however fast a server PINGs (irc.IrcConfig.pong_rate)
     pong_rate: float = 1.0
-    youtube_api: str = DEFAULT_API
+    youtube_api: str = YOUTUBE_API
     youtube_interval: float = 6.0
     #: the YouTube Data API key (never logged, never shown in a repr)
     youtube_key: str | None = field(default=None, repr=False)
@@ -773,7 +773,7 @@ class ChatInput:
         auth = twitch_auth.TwitchAuth(
             twitch_auth.Config(s.twitch_client_id, EVENTSUB_SCOPES, s.backoff_base,
                                s.backoff_cap),
-            _read_secret(EVENTS_TOKEN_SECRET), _read_secret(REFRESH_SECRET), self._rng)
+            _read_secret(EVENTS_TOKEN_SECRET), _read_secret(EVENTS_REFRESH_SECRET), self._rng)
         return EventSubReader(f"twitch:{target.channel.lstrip('#')}", target.channel.lstrip("#"),
                               auth, ws_url=s.eventsub_url, api=s.twitch_api,
                               auth_url=s.twitch_auth_url, take=conn.take, report=self._report,
@@ -815,9 +815,7 @@ class ChatInput:
 
         s = self.settings
         if not s.youtube_key:
-            raise ConfigError(f"--chat {target} needs a YouTube Data API key: set {KEY_ENV} "
-                              f"or put the key in {_secret_path(KEY_SECRET)} (see "
-                              "docs/streaming/youtube.md)")
+            raise ConfigError(_no_youtube_key(target))
         config = YouTubeConfig(target.channel, min_interval=s.youtube_interval,
                                backoff_base=s.backoff_base, backoff_cap=s.backoff_cap)
         return YouTubeReader(str(target), config, s.youtube_api, s.youtube_key, conn.take,
@@ -885,7 +883,7 @@ def _prefix(value: Any, what: str) -> str:
 def _api_url(value: Any, what: str) -> str:
     url = checks.text(value, what, max_len=500)
     if not url.startswith(("https://", "http://")) or " " in url:
-        raise ConfigError(f"{what} must be an http(s) address like {DEFAULT_API}, not {url!r}")
+        raise ConfigError(f"{what} must be an http(s) address like {YOUTUBE_API}, not {url!r}")
     return url
 
 
@@ -912,7 +910,12 @@ def _secret_path(name: str) -> Path:
 def _youtube_key() -> str | None:
     from streamer.userconfig import read_secret
 
-    return os.environ.get(KEY_ENV, "").strip() or read_secret(KEY_SECRET)
+    return os.environ.get(YOUTUBE_KEY_ENV, "").strip() or read_secret(YOUTUBE_KEY_SECRET)
+
+
+def _no_youtube_key(target: object) -> str:
+    return (f"--chat {target} needs a YouTube Data API key: set {YOUTUBE_KEY_ENV} or put the "
+            f"key in {_secret_path(YOUTUBE_KEY_SECRET)} (see docs/streaming/youtube.md)")
 
 
 def _no_client_id(target: object) -> str:
@@ -932,7 +935,7 @@ def _keep_tokens(tokens: twitch_auth.Tokens) -> None:
 
     write_secret(EVENTS_TOKEN_SECRET, tokens.access)
     if tokens.refresh:
-        write_secret(REFRESH_SECRET, tokens.refresh)
+        write_secret(EVENTS_REFRESH_SECRET, tokens.refresh)
 
 
 def _event_targets(value: Any, what: str) -> tuple[ChatTarget, ...]:
@@ -966,7 +969,8 @@ def _ws_url(value: Any, what: str) -> str:
 def _streamerbot_password() -> str | None:
     from streamer.userconfig import read_secret
 
-    return os.environ.get(PASSWORD_ENV, "") or read_secret(PASSWORD_SECRET)
+    return (os.environ.get(STREAMERBOT_PASSWORD_ENV, "")
+            or read_secret(STREAMERBOT_PASSWORD_SECRET))
 
 
 def settings_from(values: Mapping[str, Any], token: str | None = None,
@@ -1006,9 +1010,7 @@ def _build(values: Mapping[str, Any], ctx: BuildContext) -> ChatInput:
                           "the Twitch login the token belongs to")
     youtube = next((t for t in targets if t.youtube), None)
     if youtube is not None and not settings.youtube_key:
-        raise ConfigError(f"--chat {youtube} needs a YouTube Data API key: set {KEY_ENV} or "
-                          f"put the key in {_secret_path(KEY_SECRET)} (see "
-                          "docs/streaming/youtube.md)")
+        raise ConfigError(_no_youtube_key(youtube))
     events = next(iter(settings.events), None)
     if events is not None and not settings.twitch_client_id:
         raise ConfigError(_no_client_id(events))
@@ -1017,8 +1019,8 @@ def _build(values: Mapping[str, Any], ctx: BuildContext) -> ChatInput:
                 and not is_loopback_host(target.host):
             log.warning("%s is on another computer and Kansei Face has no password for it: "
                         "turn on Authentication in Streamer.bot's WebSocket Server settings "
-                        "and set %s (or the %s secret)", target, PASSWORD_ENV,
-                        PASSWORD_SECRET)
+                        "and set %s (or the %s secret)", target, STREAMERBOT_PASSWORD_ENV,
+                        STREAMERBOT_PASSWORD_SECRET)
     server = settings.twitch_server
     targets = tuple(
         ChatTarget(t.source, server.host, server.port, t.channel, t.tls, t.nick)
@@ -1031,12 +1033,13 @@ def _describe(chat: ChatInput) -> str:
     for conn in chat.connections:
         t = conn.target
         if t.youtube:
-            key = f"key from {KEY_ENV} or the {KEY_SECRET} secret"
+            key = f"key from {YOUTUBE_KEY_ENV} or the {YOUTUBE_KEY_SECRET} secret"
             lines.append(f"chat: {t} (YouTube Data API at {chat.settings.youtube_api}, {key})")
             continue
         if t.streamerbot:
-            password = f"password from {PASSWORD_ENV} or the {PASSWORD_SECRET} secret" \
-                if chat.settings.streamerbot_password else "no password"
+            password = (f"password from {STREAMERBOT_PASSWORD_ENV} or the "
+                        f"{STREAMERBOT_PASSWORD_SECRET} secret"
+                        if chat.settings.streamerbot_password else "no password")
             lines.append(f"chat: {t} (Streamer.bot's WebSocket server, {password})")
             continue
         lines.append(f"chat: {t} ({t.host}:{t.port}, {'TLS' if t.tls else 'plain TCP'}, "
@@ -1103,7 +1106,7 @@ SPEC: Final = AdapterSpec(
                toml="boolean"),
         Option("control_prefix", _prefix, "what those commands start with", DEFAULT_PREFIX),
         Option("twitch_server", checks.endpoint, "Twitch's IRC endpoint (TLS)", TWITCH_SERVER),
-        Option("youtube_api", _api_url, "the YouTube Data API's address", DEFAULT_API),
+        Option("youtube_api", _api_url, "the YouTube Data API's address", YOUTUBE_API),
         Option("youtube_interval", lambda v, w: checks.number(v, w, low=1.0, high=60.0),
                "seconds at least between two reads of a YouTube chat (each costs 5 quota "
                "units; the default 6 keeps a 3-hour stream within the 10,000 a day)", 6.0,

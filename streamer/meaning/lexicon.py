@@ -23,6 +23,7 @@ from __future__ import annotations
 from collections.abc import Iterable
 from dataclasses import dataclass
 from importlib import resources
+from importlib.resources.abc import Traversable
 from pathlib import Path
 
 from streamer.errors import LexiconError
@@ -142,15 +143,19 @@ def bundled_lexicon(split: str) -> Lexicon:
 
 def data_lexicon(filename: str) -> Lexicon:
     """A lexicon file shipped in ``streamer/meaning/data`` (e.g. ``empath_train.tsv``)."""
-    return parse_lexicon(data_lexicon_bytes(filename).decode("utf-8"), filename)
+    return parse_lexicon(_data_file(filename).read_text("utf-8"), filename)
 
 
 def data_lexicon_bytes(filename: str) -> bytes:
-    """The bytes of a lexicon file shipped in ``streamer/meaning/data``."""
+    """The bytes of a lexicon file shipped in ``streamer/meaning/data`` (a cache key's)."""
+    return _data_file(filename).read_bytes()
+
+
+def _data_file(filename: str) -> Traversable:
     data = resources.files("streamer.meaning.data").joinpath(filename)
     if not data.is_file():
         raise LexiconError(f"no bundled lexicon file {filename!r}")
-    return data.read_bytes()
+    return data
 
 
 def format_lexicon(entries: Iterable[LexiconEntry], header: str = "") -> str:

@@ -222,8 +222,8 @@ def test_propagation_sums_exactly_as_word_by_word() -> None:
     steered = np.sort(rng.choice(np.arange(10, 300), size=20, replace=False)).astype(np.int64)
     direct = Steering(steered, rng.random((20, len(EMOTIONS))))
     for rounds in (1, 2, 3):
-        got = propagated(space, direct, edges, synsets, relations=relations, gamma=0.5,
-                         min_share=0.05, rounds=rounds)
+        got = propagated(space, direct, edges, synsets, relations=relations,
+                         synonym_weight=1.0, gamma=0.5, min_share=0.05, rounds=rounds)
         want = _propagated_word_by_word(space, direct, edges, synsets, relations, 0.5, 0.05,
                                         rounds)
         assert len(got) > len(direct)
